@@ -70,6 +70,29 @@ fn benches(c: &mut Criterion) {
         b.iter(|| run(&model, &opts, &|| {}).expect("sweep runs"))
     });
     g.finish();
+
+    // Issue 9: the traced sweep (arclength continuation of the whole curve, Floquet stability
+    // of every traced and grid point, located peaks, up and down walks) against the stepped
+    // sweep of earlier versions (no stability: today's baseline) and the stepped sweep with
+    // the stability of every point. All with the case's settings: 301 grid speeds, 10 harmonics.
+    let model = kubo(|_| {});
+    let mut g = c.benchmark_group("kubo_continuation_vs_stepped");
+    g.sample_size(10);
+    let mut stepped = options();
+    stepped.continuation.enabled = false;
+    stepped.continuation.stability = gearsim::case::StabilityMethod::None;
+    g.bench_function("stepped_no_stability_baseline", |b| {
+        b.iter(|| run(&model, &stepped, &|| {}).expect("sweep runs"))
+    });
+    let mut stepped_stable = options();
+    stepped_stable.continuation.enabled = false;
+    g.bench_function("stepped_with_stability", |b| {
+        b.iter(|| run(&model, &stepped_stable, &|| {}).expect("sweep runs"))
+    });
+    g.bench_function("traced_with_stability", |b| {
+        b.iter(|| run(&model, &opts, &|| {}).expect("sweep runs"))
+    });
+    g.finish();
 }
 
 criterion_group!(sweeps, benches);

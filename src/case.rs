@@ -441,6 +441,216 @@ pub struct Analysis {
     /// Output folder (default out/<case-name>).
     #[serde(default)]
     pub output_dir: Option<PathBuf>,
+    /// Arclength continuation, stability and bifurcations of the sweep (docs/continuation.md).
+    #[serde(default)]
+    pub continuation: Continuation,
+}
+
+/// How periodic solutions are judged stable.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StabilityMethod {
+    /// Floquet multipliers from the monodromy matrix (default).
+    #[default]
+    Monodromy,
+    /// Floquet multipliers by Hill's method (`hill_harmonics` harmonics of the perturbation).
+    Hill,
+    /// No stability analysis (every converged solution is reported as found).
+    None,
+}
+
+/// Where a sweep lands after a jump.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Landing {
+    /// On the single stable solution known at the next speed if there is exactly one; the
+    /// time integration decides between several, or when there is none (default).
+    #[default]
+    Auto,
+    /// Always by time integration from the lost solution.
+    TimeIntegration,
+}
+
+/// `[analysis.continuation]`: arclength continuation of the sweep (docs/continuation.md).
+/// Steps are in scaled arclength: a speed change of the whole sweep range or a mesh
+/// displacement change of the largest static mesh deflection W/k both count as 1.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Continuation {
+    /// Trace the solution curves by arclength continuation (default). `false`: the stepped
+    /// sweep (natural-parameter continuation from the neighbouring speed), with the stability
+    /// verdict of every point but no folds traced.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// First step (scaled arclength, default 0.01).
+    #[serde(default = "default_initial_step")]
+    pub initial_step: f64,
+    /// Smallest step before the trace gives up (default 1e-7).
+    #[serde(default = "default_min_step")]
+    pub min_step: f64,
+    /// Largest step (default 0.1).
+    #[serde(default = "default_max_step")]
+    pub max_step: f64,
+    /// Largest speed change of one step as a fraction of the speed range (default 0.01).
+    #[serde(default = "default_max_speed_step")]
+    pub max_speed_step: f64,
+    /// Target distance between predicted and corrected points (scaled, default 0.01).
+    #[serde(default = "default_predictor_error")]
+    pub predictor_error: f64,
+    /// Largest turn of the tangent between two points (deg, default 45): a guard against
+    /// jumping to another part of the curve.
+    #[serde(default = "default_max_turn_deg")]
+    pub max_turn_deg: f64,
+    /// Longest period (in excitation periods) whose curves are traced after period
+    /// doublings: 1, 2, 4, 8 (default 4).
+    #[serde(default = "default_max_period")]
+    pub max_period: usize,
+    /// Stability method (default monodromy).
+    #[serde(default)]
+    pub stability: StabilityMethod,
+    /// Harmonics of the perturbation in Hill's method (0: twice the balanced harmonics).
+    #[serde(default)]
+    pub hill_harmonics: usize,
+    /// Modes up to this multiple of the highest balanced frequency (at the top speed) enter
+    /// the stability model (default 2).
+    #[serde(default = "default_mode_cutoff_factor")]
+    pub mode_cutoff_factor: f64,
+    /// Participation factor kappa of the stability model (a mode is kept when its
+    /// participation exceeds kappa times its damping ratio); absent: chosen from the model,
+    /// 0: every mode below the cutoff (docs/continuation.md).
+    #[serde(default)]
+    pub participation_factor: Option<f64>,
+    /// Limit the step near lightly damped linear resonances that the mesh excites, so that a
+    /// narrow peak is resolved (default true).
+    #[serde(default = "yes")]
+    pub resolve_narrow_resonances: bool,
+    /// Where a jump lands (default auto).
+    #[serde(default)]
+    pub landing: Landing,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_initial_step() -> f64 {
+    0.01
+}
+fn default_min_step() -> f64 {
+    1e-7
+}
+fn default_max_step() -> f64 {
+    0.1
+}
+fn default_max_speed_step() -> f64 {
+    0.01
+}
+fn default_predictor_error() -> f64 {
+    0.01
+}
+fn default_max_turn_deg() -> f64 {
+    45.0
+}
+fn default_max_period() -> usize {
+    4
+}
+fn default_mode_cutoff_factor() -> f64 {
+    2.0
+}
+
+impl Default for Continuation {
+    fn default() -> Self {
+        Continuation {
+            enabled: true,
+            initial_step: default_initial_step(),
+            min_step: default_min_step(),
+            max_step: default_max_step(),
+            max_speed_step: default_max_speed_step(),
+            predictor_error: default_predictor_error(),
+            max_turn_deg: default_max_turn_deg(),
+            max_period: default_max_period(),
+            stability: StabilityMethod::default(),
+            hill_harmonics: 0,
+            mode_cutoff_factor: default_mode_cutoff_factor(),
+            participation_factor: None,
+            resolve_narrow_resonances: true,
+            landing: Landing::default(),
+        }
+    }
+}
+
+impl Continuation {
+    /// Checks every setting; the error names the field under `analysis.continuation`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let f = |k: &str| format!("analysis.continuation.{k}");
+        for (k, v) in [
+            ("initial_step", self.initial_step),
+            ("min_step", self.min_step),
+            ("max_step", self.max_step),
+            ("max_speed_step", self.max_speed_step),
+            ("predictor_error", self.predictor_error),
+            ("max_turn_deg", self.max_turn_deg),
+            ("mode_cutoff_factor", self.mode_cutoff_factor),
+        ] {
+            positive(f(k), v)?;
+        }
+        if self.min_step > self.max_step {
+            return Err((
+                f("min_step"),
+                format!(
+                    "must not exceed max_step ({} > {})",
+                    self.min_step, self.max_step
+                ),
+            ));
+        }
+        if self.initial_step < self.min_step || self.initial_step > self.max_step {
+            return Err((
+                f("initial_step"),
+                format!(
+                    "must lie between min_step {} and max_step {}, got {}",
+                    self.min_step, self.max_step, self.initial_step
+                ),
+            ));
+        }
+        if self.max_speed_step > 1.0 {
+            return Err((
+                f("max_speed_step"),
+                format!(
+                    "is a fraction of the speed range, at most 1, got {}",
+                    self.max_speed_step
+                ),
+            ));
+        }
+        if self.max_turn_deg >= 180.0 {
+            return Err((
+                f("max_turn_deg"),
+                format!("must be below 180, got {}", self.max_turn_deg),
+            ));
+        }
+        if ![1, 2, 4, 8].contains(&self.max_period) {
+            return Err((
+                f("max_period"),
+                format!(
+                    "must be 1, 2, 4 or 8 (periods reached by doublings), got {}",
+                    self.max_period
+                ),
+            ));
+        }
+        if self.hill_harmonics > 400 {
+            return Err((
+                f("hill_harmonics"),
+                format!("must be at most 400, got {}", self.hill_harmonics),
+            ));
+        }
+        if let Some(k) = self.participation_factor {
+            if !(k.is_finite() && k >= 0.0) {
+                return Err((
+                    f("participation_factor"),
+                    format!("must be finite and >= 0, got {k}"),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 fn default_harmonics() -> usize {
@@ -1048,6 +1258,7 @@ impl Case {
         for (k, s) in a.time_history_speeds_rpm.iter().enumerate() {
             positive(format!("analysis.time_history_speeds_rpm[{k}]"), *s)?;
         }
+        a.continuation.validate()?;
         Ok(())
     }
 }

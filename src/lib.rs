@@ -42,6 +42,8 @@ pub mod mesh;
 pub mod modal;
 pub mod model;
 pub mod output;
+pub mod reduced;
 pub mod sim;
+pub mod stability;
 pub mod study;
 pub mod sweep;

@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::error::ModelError;
 use crate::linalg::{complex_eigen, symmetric_generalized_eigen, RealLu};
-use crate::model::{Dof, Model, Motion, DOF_PER_NODE};
+use crate::model::{Dof, GlobalMatrices, Model, Motion, DOF_PER_NODE};
 
 /// Relative threshold of the rigid-mode test (see the module doc).
 const RIGID_TOLERANCE: f64 = 1e-10;
@@ -289,28 +289,110 @@ pub fn rigid_body_modes(
     Ok(modes)
 }
 
+/// Every undamped elastic mode of the model (mesh at its mean stiffness, zero speed), with
+/// the rigid-body modes set apart: the one dense eigen-solution that the modal analysis, the
+/// reduced model of [`crate::reduced`] and the per-mode hysteretic damping all start from.
+pub struct ElasticModes {
+    /// Global matrices at zero spin.
+    pub matrices: GlobalMatrices,
+    /// Rigid-body modes (found exactly, see the module doc).
+    pub rigid: Vec<RigidMode>,
+    /// Squared natural frequencies w^2 (rad^2/s^2) of the elastic modes, ascending.
+    pub eigenvalues: Vec<f64>,
+    /// Mass-normalised elastic mode shapes, one column per entry of `eigenvalues`.
+    pub shapes: Mat<f64>,
+}
+
+impl ElasticModes {
+    /// Solves the undamped eigenproblem (K + K_mesh) phi = w^2 M phi of `model`.
+    pub fn new(model: &Model) -> Result<Self, ModelError> {
+        let g = model.global_matrices(0.0);
+        let k_total = &g.stiffness + &g.mesh_stiffness;
+        let rigid = rigid_body_modes(model, &k_total, &g.mass)?;
+        let (values, vectors) = symmetric_generalized_eigen(&k_total, &g.mass)?;
+        let n = model.dof_count();
+        // Rigid participation of each eigenvector: || Phi_r^T M phi ||^2 (1 for a rigid mode).
+        let mr: Vec<Vec<f64>> = rigid.iter().map(|r| mat_vec(&g.mass, &r.shape)).collect();
+        let mut keep = Vec::new();
+        for idx in 0..values.len() {
+            let participation: f64 = mr
+                .iter()
+                .map(|m| {
+                    let d: f64 = (0..n).map(|i| m[i] * vectors[(i, idx)]).sum();
+                    d * d
+                })
+                .sum();
+            if participation <= 0.5 {
+                keep.push(idx);
+            }
+        }
+        Ok(ElasticModes {
+            eigenvalues: keep.iter().map(|&i| values[i]).collect(),
+            shapes: Mat::from_fn(n, keep.len(), |r, c| vectors[(r, keep[c])]),
+            rigid,
+            matrices: g,
+        })
+    }
+
+    /// Number of elastic modes.
+    pub fn len(&self) -> usize {
+        self.eigenvalues.len()
+    }
+
+    /// True when the model has no elastic mode.
+    pub fn is_empty(&self) -> bool {
+        self.eigenvalues.is_empty()
+    }
+
+    /// Natural frequency of elastic mode `i` (rad/s).
+    pub fn frequency_rad_s(&self, i: usize) -> f64 {
+        self.eigenvalues[i].max(0.0).sqrt()
+    }
+
+    /// Shape of elastic mode `i` (mass-normalised, one value per dof).
+    pub fn shape(&self, i: usize) -> Vec<f64> {
+        (0..self.shapes.nrows())
+            .map(|r| self.shapes[(r, i)])
+            .collect()
+    }
+
+    /// The viscous damping matrix that gives every elastic mode i the damping of the loss
+    /// factor at its own frequency: C_h = M Phi diag(h_i / w_i) Phi^T M with
+    /// h_i = phi_i^T H phi_i, so zeta_i = h_i / (2 w_i^2) (= eta / 2 for a uniform loss
+    /// factor). Rigid modes carry no strain and get none. The time-domain form of i H used
+    /// by `gearsim simulate --hysteresis modal` and by the stability analysis.
+    pub fn hysteretic_equivalent_damping(&self) -> Mat<f64> {
+        let g = &self.matrices;
+        let n = g.mass.nrows();
+        let mphi = &g.mass * &self.shapes;
+        let hphi = &g.hysteretic * &self.shapes;
+        let coef: Vec<f64> = (0..self.len())
+            .map(|i| {
+                let w = self.frequency_rad_s(i);
+                if w > 0.0 {
+                    (0..n)
+                        .map(|r| self.shapes[(r, i)] * hphi[(r, i)])
+                        .sum::<f64>()
+                        / w
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let scaled = Mat::from_fn(n, self.len(), |r, i| mphi[(r, i)] * coef[i]);
+        let c = &scaled * mphi.transpose();
+        Mat::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]))
+    }
+}
+
 /// Undamped modes, damping estimates and the interference table.
 pub fn analyse(model: &Model, mode_count: usize) -> Result<ModalResult, ModelError> {
-    let g = model.global_matrices(0.0);
-    let k_total = &g.stiffness + &g.mesh_stiffness;
-    let rigid = rigid_body_modes(model, &k_total, &g.mass)?;
-    let (values, vectors) = symmetric_generalized_eigen(&k_total, &g.mass)?;
-    let n = model.dof_count();
-    // Rigid participation of each eigenvector: || Phi_r^T M phi ||^2 (1 for a rigid mode).
-    let mr: Vec<Vec<f64>> = rigid.iter().map(|r| mat_vec(&g.mass, &r.shape)).collect();
+    let elastic = ElasticModes::new(model)?;
+    let g = &elastic.matrices;
+    let rigid = elastic.rigid.clone();
     let mut modes = Vec::new();
-    for (idx, &lambda) in values.iter().enumerate() {
-        let phi: Vec<f64> = (0..n).map(|i| vectors[(i, idx)]).collect();
-        let participation: f64 = mr
-            .iter()
-            .map(|m| {
-                let d: f64 = m.iter().zip(&phi).map(|(a, b)| a * b).sum();
-                d * d
-            })
-            .sum();
-        if participation > 0.5 {
-            continue;
-        }
+    for (idx, &lambda) in elastic.eigenvalues.iter().enumerate() {
+        let phi = elastic.shape(idx);
         if modes.len() >= mode_count {
             break;
         }

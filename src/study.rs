@@ -29,7 +29,7 @@ use crate::case::{Case, LoadedCase, SteSource};
 use crate::hb::ContactRegime;
 use crate::ldp::{LdpResult, PositionResult};
 use crate::model::Model;
-use crate::sweep::{SweepOptions, SweepResult};
+use crate::sweep::{PointStatus, SweepOptions, SweepResult};
 
 /// A study that cannot be read or run; every variant names the study file.
 #[derive(Debug, thiserror::Error)]
@@ -657,7 +657,14 @@ pub struct VariantSummary {
     /// NaN when the mesh has no LDP table.
     pub ste_peak_to_peak_m: f64,
     pub ste_h1_m: f64,
+    /// Points where nothing converged (solver failures).
     pub not_converged_points: usize,
+    /// Points without stable periodic motion (traced sweeps): their DSLR is the time
+    /// integration's, and they count in the maxima above.
+    pub not_periodic_points: usize,
+    /// Points whose periodic solution is unstable (stepped sweeps with a stability verdict):
+    /// left out of the maxima, the motion does not happen.
+    pub unstable_points: usize,
     /// Linear gear-pair (mesh) mode: the elastic mode with the largest mesh strain-energy
     /// share, at the mean mesh stiffness (Hz), and the driver speed at which the mesh
     /// frequency meets it, 60 f / z (the thesis's "torsional resonance", Table 5.8).
@@ -915,27 +922,52 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &Option<LdpCurves>) -> Varia
         ste_peak_to_peak_m: f64::NAN,
         ste_h1_m: f64::NAN,
         not_converged_points: 0,
+        not_periodic_points: 0,
+        unstable_points: 0,
         mesh_mode_hz: f64::NAN,
         mesh_mode_resonance_rpm: f64::NAN,
     };
     for b in &sweep.branches {
         for p in &b.points {
-            let Some(v) = &p.values else {
-                s.not_converged_points += 1;
-                continue;
+            // The DSLR extremes of the motion at this speed: the periodic solution's, or the
+            // time integration's where there is no stable periodic motion.
+            let (dslr_max, dslr_min, regime) = match p.status() {
+                PointStatus::NotConverged => {
+                    s.not_converged_points += 1;
+                    continue;
+                }
+                PointStatus::Unstable => {
+                    s.unstable_points += 1;
+                    continue;
+                }
+                PointStatus::NotPeriodic => {
+                    s.not_periodic_points += 1;
+                    let Some(td) = &p.time_domain else { continue };
+                    let (Some(&hi), Some(&lo)) = (td.dslr_max.first(), td.dslr_min.first()) else {
+                        continue;
+                    };
+                    (hi, lo, None)
+                }
+                PointStatus::Converged => {
+                    let Some(m) = p.values.as_ref().and_then(|v| v.meshes.first()) else {
+                        continue;
+                    };
+                    (m.dslr_max, m.dslr_min, Some(m.regime))
+                }
             };
-            let Some(m) = v.meshes.first() else { continue };
-            if exceeds(m.dslr_max, s.max_dslr) {
-                s.max_dslr = m.dslr_max;
+            if exceeds(dslr_max, s.max_dslr) {
+                s.max_dslr = dslr_max;
                 s.max_dslr_speed_rpm = p.speed_rpm;
-                s.regime_at_max = Some(m.regime);
+                s.regime_at_max = regime;
             }
-            if exceeds(-m.dslr_min, -s.min_dslr) {
-                s.min_dslr = m.dslr_min;
+            if exceeds(-dslr_min, -s.min_dslr) {
+                s.min_dslr = dslr_min;
             }
-            if m.dslr_min <= 1e-9 && exceeds(-p.speed_rpm, -s.separation_onset_rpm) {
+            if dslr_min <= 1e-9 && exceeds(-p.speed_rpm, -s.separation_onset_rpm) {
                 s.separation_onset_rpm = p.speed_rpm;
             }
+            let Some(v) = &p.values else { continue };
+            let Some(m) = v.meshes.first() else { continue };
             if exceeds(m.dte_peak_to_peak_m, s.max_dte_peak_to_peak_m) {
                 s.max_dte_peak_to_peak_m = m.dte_peak_to_peak_m;
             }

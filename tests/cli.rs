@@ -67,7 +67,18 @@ fn sweep_writes_every_output_with_units_and_no_nan() {
         if f.ends_with(".csv") {
             let header = text.lines().next().unwrap();
             for col in header.split(',') {
-                let unitless = ["direction", "status", "iterations", "relative_residual"];
+                // Counts and verdicts: the period in excitation periods, the Floquet modulus,
+                // the traced curve's number.
+                let unitless = [
+                    "direction",
+                    "status",
+                    "iterations",
+                    "relative_residual",
+                    "period",
+                    "stability",
+                    "floquet_multiplier_max",
+                    "curve",
+                ];
                 let ok = unitless.contains(&col)
                     || col.contains("dslr")
                     || col.ends_with("_regime")

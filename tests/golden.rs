@@ -2,7 +2,8 @@
 //! modal table) and of two shipped studies on a coarse speed grid (summary and regression
 //! tables), compared with numeric tolerances. The physics behind them is checked
 //! elsewhere (tests/sweep_physics.rs, tests/hb_superposition.rs, tests/hb_time_domain.rs,
-//! tests/model_physics.rs); these files catch any unintended change of the numbers.
+//! tests/model_physics.rs, tests/continuation.rs); these files catch any unintended change
+//! of the numbers.
 //!
 //! Regenerate (then review the diff) with:
 //!     GEARSIM_REGENERATE_GOLDEN=1 cargo test --release --test golden
@@ -155,6 +156,14 @@ fn munro_golden() {
 #[test]
 fn lin_golden() {
     golden_case("lin");
+}
+
+/// The light pair's traced curves, bifurcations and jumps; the physics behind them (time
+/// integration of the period-2 branch, fold speeds against a fine stepped sweep, stability
+/// verdicts at perturbed states) is in tests/continuation.rs.
+#[test]
+fn light_pair_golden() {
+    golden_case("light_pair");
 }
 
 /// A shipped study, reduced to a coarse speed grid, against its golden summary and

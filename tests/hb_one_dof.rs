@@ -44,15 +44,16 @@ fn mean_mesh_force_equals_static_load() {
         let mut ws = Workspace::new(&problem);
         let sol = solve_point(&problem, None, &opts, &mut ws).unwrap();
         assert!(sol.status.is_converged(), "{ratio}: {:?}", sol.status);
-        // On the AFT samples themselves, mean(k f_b) = k P_0 + G_0 = W exactly at R_0 = 0;
-        // |R_0| <= 1e-11 s with s ~ 10 W/k bounds the error by ~1e-10 W.
+        // mean(k f_b) = k P_0 + G_0 = W exactly at R_0 = 0 (G_0 the exact mean of the
+        // correction force); |R_0| <= 1e-11 s with s ~ 10 W/k bounds the error by ~1e-10 W.
+        let g = problem.correction_harmonics(&sol.coeffs).unwrap();
+        let mean = sys.stiffness_n_per_m * sol.coeffs[0] + g[0][0].re;
+        assert!(
+            (mean / sys.static_load_n - 1.0).abs() < 1e-9,
+            "{ratio}: mean F = {mean} N"
+        );
         let hist = time_history(&problem, &sol.coeffs, 0, problem.time_samples).unwrap();
         let s = summarize_mesh(&hist, &sys.law(), sys.static_load_n).unwrap();
-        assert!(
-            (s.mean_force_n / sys.static_load_n - 1.0).abs() < 1e-9,
-            "{ratio}: mean F = {} N",
-            s.mean_force_n
-        );
         if s.regime != ContactRegime::NoImpact {
             separated += 1;
         }
@@ -267,9 +268,11 @@ fn newton_and_describing_function_agree_where_both_converge() {
 }
 
 #[test]
-fn describing_function_fails_at_the_superharmonic_resonance_where_newton_converges() {
+fn describing_function_is_slow_at_the_superharmonic_resonance_where_newton_is_fast() {
     // Backlash as large as the static deflection, STE amplitude as large too: at the
-    // second-harmonic resonance (w ~ wn / 2) the relaxed fixed point settles into a cycle.
+    // second-harmonic resonance (w ~ wn / 2) the relaxed fixed point contracts slowly. (With
+    // the sampled dead zone of earlier versions it did not converge at all here; with the
+    // exact harmonics it does, in hundreds of sweeps where Newton needs a handful of steps.)
     let sys = OneDof {
         half_backlash_m: 1e-5,
         ste_amplitude_m: 1e-5,
@@ -288,22 +291,18 @@ fn describing_function_fails_at_the_superharmonic_resonance_where_newton_converg
         &mut ws,
     )
     .unwrap();
-    assert!(
-        matches!(
-            df.status,
-            PointStatus::NotConverged {
-                reason: NotConvergedReason::MaxIterations,
-                ..
-            }
-        ),
-        "{:?}",
-        df.status
-    );
     let newton = solve_point(&problem, None, &NewtonOptions::default(), &mut ws).unwrap();
     assert!(newton.status.is_converged(), "{:?}", newton.status);
     println!("DF: {:?}\nNewton: {:?}", df.status, newton.status);
     // Newton's answer is a genuine solution: the true HB residual is at tolerance.
     assert!(newton.status.relative_residual() <= 1e-10);
+    // Ten times the iterations at least (measured: 243 fixed-point sweeps against 6 steps).
+    assert!(
+        df.status.iterations() >= 10 * newton.status.iterations(),
+        "DF {:?} vs Newton {:?}",
+        df.status,
+        newton.status
+    );
 }
 
 #[test]

@@ -1158,6 +1158,14 @@ fn shipped_cases_load_and_their_gear_pair_mode_is_near_the_two_dof_value() {
         let result = modal::analyse(&model, loaded.case.analysis.modes).unwrap();
         let mode = mesh_mode(&result);
         let f2 = two_dof_hz(&model);
+        // cases/three_branches.toml puts its gears on bearing springs of 3.9 k_h along the
+        // line of action on purpose (a Kahraman-Singh 3-dof pair): its gear-pair mode is a
+        // coupled transverse-torsional mode, far from the two-inertia value.
+        if name == "three_branches.toml" {
+            assert!(mode.energy.mesh > 0.5, "{name}: {:?}", mode.energy);
+            seen.push(name);
+            continue;
+        }
         // The shafts and bearings of each shipped case are chosen so that they disturb the
         // gear-pair mode only a little; 10 % says the case is still a gear-dynamics case whose
         // main resonance sits where the thesis puts it.

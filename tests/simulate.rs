@@ -150,8 +150,8 @@ fn hb_options(speeds: Vec<f64>, directions: Vec<Direction>, histories: Vec<f64>)
             ..Default::default()
         }),
         time_history_speeds_rpm: histories,
-        time_samples: 0,
         output_samples: 4096,
+        ..Default::default()
     }
 }
 

@@ -39,7 +39,14 @@ fn ldp_source_feeds_the_sweep_with_its_stiffness_and_harmonics() {
     let r = run(&model, &opts, &|| {}).expect("sweep");
     for b in &r.branches {
         for p in &b.points {
-            let v = p.values.as_ref().expect("converged");
+            let v = p.values.as_ref().unwrap_or_else(|| {
+                panic!(
+                    "{:?} sweep at {} rpm: {:?}",
+                    b.direction,
+                    p.speed_rpm,
+                    p.status()
+                )
+            });
             // Mean mesh force is the static load (semi-definite drive train handled exactly).
             assert!((v.meshes[0].mean_force_n / 2295.0 - 1.0).abs() < 1e-6);
         }

@@ -177,6 +177,7 @@ fn backlash_no_effect_in_contact_and_resonance_down_when_separating() {
             .find(|v| v.parameter_values == [b, z])
             .unwrap_or_else(|| panic!("variant b = {b} mm, zeta = {z}"))
     };
+    let mut separated = 0;
     for z in [0.1, 0.08] {
         let linear = by(0.0, z);
         let mut compared = 0;
@@ -219,10 +220,38 @@ fn backlash_no_effect_in_contact_and_resonance_down_when_separating() {
             sep.summary.min_dslr <= 0.0,
             "teeth must separate at b = 0.1 mm"
         );
-        // Once the teeth separate, more backlash changes nothing (thesis, end of 5.10).
+        // Once the teeth separate, more backlash changes nothing while the back flanks stay
+        // apart (thesis, end of 5.10): the same periodic solution at b = 0.05 and 0.1 mm
+        // wherever neither touches the back flank (no impact or single-sided). Where the motion
+        // rattles onto the back flank (no stable periodic motion: time integration) it does.
         let b05 = by(0.05, z);
-        assert!((b05.summary.max_dslr - sep.summary.max_dslr).abs() < 1e-3 * sep.summary.max_dslr);
+        for (p0, p1) in b05.sweep.branches[0]
+            .points
+            .iter()
+            .zip(&sep.sweep.branches[0].points)
+        {
+            let (Some(a), Some(c)) = (&p0.values, &p1.values) else {
+                continue;
+            };
+            let (a, c) = (&a.meshes[0], &c.meshes[0]);
+            use gearsim::hb::ContactRegime::{NoImpact, SingleSided};
+            if matches!(a.regime, NoImpact | SingleSided)
+                && matches!(c.regime, NoImpact | SingleSided)
+            {
+                if a.regime == SingleSided {
+                    separated += 1;
+                }
+                assert!(
+                    (a.dslr_max - c.dslr_max).abs() < 1e-6 * a.dslr_max,
+                    "zeta = {z}, {} rpm: DSLR {} at b = 0.05 mm vs {} at 0.1 mm",
+                    p0.speed_rpm,
+                    a.dslr_max,
+                    c.dslr_max
+                );
+            }
+        }
     }
+    assert!(separated > 0, "no periodic single-sided point compared");
     // Lower damping, higher peak (fig. 5.48 against 5.47).
     assert!(by(0.1, 0.08).summary.max_dslr > by(0.1, 0.1).summary.max_dslr);
 }

@@ -61,6 +61,15 @@ pub struct Args {
     /// the mesh frequency) or `reject` (refuse a model with a loss factor).
     #[arg(long, default_value = "modal", value_parser = ["modal", "viscous", "reject"])]
     pub hysteresis: String,
+    /// Integrate the reduced model of the stability analysis (the modes the meshes and forces
+    /// excite, plus static corrections; docs/continuation.md) instead of the full model: its
+    /// explicit step is not set by stiff bearings. The loss factor is then always per mode.
+    #[arg(long)]
+    pub reduced: bool,
+    /// Participation factor of the reduced model (with --reduced): 0 keeps every mode below
+    /// the cutoff that a mesh or force reaches; default automatic.
+    #[arg(long)]
+    pub participation: Option<f64>,
 }
 
 /// Parse `start:stop:step` (rpm).
@@ -115,6 +124,26 @@ pub fn run(args: Args) -> Result<()> {
         },
         ..SimOptions::default()
     };
+    if args.reduced {
+        let a = &loaded.case.analysis;
+        let red = gearsim::reduced::ReducedModel::new(
+            &model,
+            &gearsim::reduced::ReductionOptions::for_speeds(
+                &model,
+                a.speed_stop_rpm.max(args.speed.unwrap_or(0.0)),
+                a.continuation.mode_cutoff_factor,
+                args.participation.or(a.continuation.participation_factor),
+            ),
+        )
+        .with_context(|| format!("{}: cannot reduce the model", path.display()))?;
+        println!(
+            "reduced model: {} elastic mode(s) and {} static correction(s) of {} dof",
+            red.kept.len(),
+            red.attachments,
+            model.dof_count()
+        );
+        opts.reduced = Some(std::sync::Arc::new(red));
+    }
     if args.bifurcation {
         opts.periods_keep = 64;
     }

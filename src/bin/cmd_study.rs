@@ -68,11 +68,7 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
                 "-".into()
             },
             fmt(m.max_bearing_dynamic_force_n, 1),
-            if m.not_converged_points > 0 {
-                format!("  ({} points did NOT converge)", m.not_converged_points)
-            } else {
-                String::new()
-            }
+            point_notes(m)
         );
     }
     for f in &result.fits {
@@ -101,4 +97,29 @@ pub fn run(args: Args) -> Result<()> {
         run_one(file, dir)?;
     }
     Ok(())
+}
+
+/// What a variant's sweep left without a stable periodic solution, for the summary line.
+fn point_notes(m: &gearsim::study::VariantSummary) -> String {
+    let mut notes = Vec::new();
+    if m.not_converged_points > 0 {
+        notes.push(format!(
+            "{} points did NOT converge",
+            m.not_converged_points
+        ));
+    }
+    if m.not_periodic_points > 0 {
+        notes.push(format!(
+            "{} points without stable periodic motion (time integration)",
+            m.not_periodic_points
+        ));
+    }
+    if m.unstable_points > 0 {
+        notes.push(format!("{} unstable points left out", m.unstable_points));
+    }
+    if notes.is_empty() {
+        String::new()
+    } else {
+        format!("  ({})", notes.join("; "))
+    }
 }

@@ -43,6 +43,14 @@ enum Command {
         /// Override the sweep: forward, backward, both or independent.
         #[arg(long, value_parser = ["forward", "backward", "both", "independent"])]
         sweep: Option<String>,
+        /// Stepped sweep from speed to speed instead of the arclength continuation
+        /// (analysis.continuation.enabled = false); stability is still judged.
+        #[arg(long)]
+        stepped: bool,
+        /// Confirm by time integration every speed that is not a stable period-1 solution
+        /// (period-n, unstable or not periodic): writes confirmation.csv.
+        #[arg(long)]
+        confirm: bool,
     },
     /// Load distribution of every mesh that has an [meshes.ldp] table: loaded static
     /// transmission error, unloaded TE, secant and tangent mesh stiffness, pairs in contact and
@@ -100,7 +108,9 @@ fn run() -> Result<()> {
             harmonics,
             method,
             sweep,
-        } => run_sweep(&case, out, harmonics, method, sweep),
+            stepped,
+            confirm,
+        } => run_sweep(&case, out, harmonics, method, sweep, stepped, confirm),
         Command::Modes {
             case,
             out,
@@ -176,6 +186,8 @@ fn run_sweep(
     harmonics: Option<usize>,
     method: Option<String>,
     sweep: Option<String>,
+    stepped: bool,
+    confirm: bool,
 ) -> Result<()> {
     use gearsim::case::{Method, SweepDirection};
     let (loaded, model) = load_with(path, |c| {
@@ -193,6 +205,9 @@ fn run_sweep(
             Some("both") => c.analysis.sweep = SweepDirection::Both,
             Some("independent") => c.analysis.sweep = SweepDirection::Independent,
             _ => {}
+        }
+        if stepped {
+            c.analysis.continuation.enabled = false;
         }
     })?;
     let opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case.analysis);
@@ -212,37 +227,186 @@ fn run_sweep(
         result.harmonics,
         elapsed.as_secs_f64()
     );
-    for b in &result.branches {
-        let failed: Vec<f64> = b
-            .points
-            .iter()
-            .filter(|p| !p.converged)
-            .map(|p| p.speed_rpm)
-            .collect();
-        for (j, m) in result.mesh_names.iter().enumerate() {
-            print_max_dslr(
-                b.direction.name(),
-                m,
-                b.points.iter().filter_map(|p| {
-                    p.values
-                        .as_ref()
-                        .map(|v| (p.speed_rpm, v.meshes[j].dslr_max))
-                }),
-            );
-        }
-        if failed.is_empty() {
-            println!("  {} sweep: every point converged", b.direction.name());
-        } else {
+    print_sweep_summary(&result);
+    let mut files = files;
+    if confirm {
+        let found = gearsim::sweep::confirm::confirm(
+            &model,
+            &result,
+            loaded.case.analysis.continuation.max_period,
+        )
+        .with_context(|| {
+            format!(
+                "{}: confirmation by time integration failed",
+                path.display()
+            )
+        })?;
+        let agree = found.iter().filter(|c| c.agree).count();
+        println!(
+            "  confirmed by time integration: {agree} of {} point(s) agree (confirmation.csv)",
+            found.len()
+        );
+        for c in found.iter().filter(|c| !c.agree) {
             println!(
-                "  {} sweep: {} point(s) did NOT converge (marked not_converged in the CSV files): {:?} rpm",
-                b.direction.name(),
-                failed.len(),
-                failed
+                "    {} sweep at {:.0} rpm: sweep {} (period {:?}, DSLR {:.3}), integration {} (DSLR {:.3})",
+                c.direction.name(),
+                c.speed_rpm,
+                c.status.name(),
+                c.period,
+                c.sweep_dslr_max,
+                c.periodicity,
+                c.dslr_max
             );
         }
+        files.push(output::sweep::write_confirmation(&dir, &found)?);
     }
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())
+}
+
+/// Speeds as compact ranges of consecutive grid points: "1300-1450, 2000 rpm".
+fn speed_ranges(all: &[f64], picked: &[f64]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < all.len() {
+        if !picked.contains(&all[i]) {
+            i += 1;
+            continue;
+        }
+        let start = all[i];
+        while i + 1 < all.len() && picked.contains(&all[i + 1]) {
+            i += 1;
+        }
+        parts.push(if all[i] == start {
+            format!("{start:.0}")
+        } else {
+            format!("{start:.0}-{:.0}", all[i])
+        });
+        i += 1;
+    }
+    format!("{} rpm", parts.join(", "))
+}
+
+/// What a sweep found, in a few lines: the traced curves and bifurcations, and per sweep
+/// direction the peak DSLR, the jumps, the periods and anything not converged.
+fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
+    use gearsim::sweep::PointStatus;
+    if let Some(s) = &result.stability_model {
+        println!(
+            "  stability: {} on {} elastic mode(s) (up to {:.0} Hz) and {} static correction(s); {} weakly coupled mode(s) left out",
+            s.method,
+            s.modes_kept,
+            s.kept_frequencies_hz.last().copied().unwrap_or(0.0),
+            s.attachments,
+            s.modes_left_out
+        );
+    }
+    if !result.curves.is_empty() {
+        let mut periods: Vec<usize> = result.curves.iter().map(|c| c.period).collect();
+        periods.sort_unstable();
+        periods.dedup();
+        println!(
+            "  traced {} solution curve(s) (period {}) through {} points",
+            result.curves.len(),
+            periods
+                .iter()
+                .map(|p| p.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            result.curves.iter().map(|c| c.points.len()).sum::<usize>()
+        );
+        if !result.bifurcations.is_empty() {
+            let list: Vec<String> = result
+                .bifurcations
+                .iter()
+                .map(|b| {
+                    format!(
+                        "{} {:.1} rpm (period {})",
+                        b.kind.name().replace('_', " "),
+                        b.speed_rpm,
+                        b.period
+                    )
+                })
+                .collect();
+            println!("  bifurcations: {}", list.join("; "));
+        }
+    }
+    for b in &result.branches {
+        let name = b.direction.name();
+        let speeds: Vec<f64> = b.points.iter().map(|p| p.speed_rpm).collect();
+        for (j, m) in result.mesh_names.iter().enumerate() {
+            match b.max_dslr(j) {
+                Some((speed, dslr)) => {
+                    println!("  {name} sweep, mesh {m}: max DSLR {dslr:.3} at {speed:.0} rpm")
+                }
+                None => println!("  {name} sweep, mesh {m}: no point with a result"),
+            }
+        }
+        for jmp in result.jumps.iter().filter(|j| j.direction == b.direction) {
+            let to = match jmp.jump.to_curve {
+                Some(c) => format!("curve {c}"),
+                None => "no stable periodic motion".to_string(),
+            };
+            println!(
+                "  {name} sweep: jump at {:.1} rpm ({}) to {} at {:.0} rpm",
+                jmp.jump.from_speed_rpm,
+                jmp.jump.cause.replace('_', " "),
+                to,
+                jmp.jump.to_speed_rpm
+            );
+        }
+        let mut periods: Vec<usize> = b
+            .points
+            .iter()
+            .filter_map(|p| p.period)
+            .filter(|&n| n > 1)
+            .collect();
+        periods.sort_unstable();
+        periods.dedup();
+        for n in periods {
+            let at: Vec<f64> = b
+                .points
+                .iter()
+                .filter(|p| p.period == Some(n))
+                .map(|p| p.speed_rpm)
+                .collect();
+            println!(
+                "  {name} sweep: period-{n} motion at {}",
+                speed_ranges(&speeds, &at)
+            );
+        }
+        let with = |st: PointStatus| -> Vec<f64> {
+            b.points
+                .iter()
+                .filter(|p| p.status() == st)
+                .map(|p| p.speed_rpm)
+                .collect()
+        };
+        let unstable = with(PointStatus::NotConverged);
+        let chaotic = with(PointStatus::NotPeriodic);
+        let flagged = with(PointStatus::Unstable);
+        if !chaotic.is_empty() {
+            println!(
+                "  {name} sweep: NO stable periodic motion at {} (time integration; marked not_periodic)",
+                speed_ranges(&speeds, &chaotic)
+            );
+        }
+        if !flagged.is_empty() {
+            println!(
+                "  {name} sweep: UNSTABLE solutions at {} (marked unstable)",
+                speed_ranges(&speeds, &flagged)
+            );
+        }
+        if unstable.is_empty() && chaotic.is_empty() && flagged.is_empty() {
+            println!("  {name} sweep: every point converged and stable");
+        } else if !unstable.is_empty() {
+            println!(
+                "  {name} sweep: {} point(s) did NOT converge (marked not_converged in the CSV files): {}",
+                unstable.len(),
+                speed_ranges(&speeds, &unstable)
+            );
+        }
+    }
 }
 
 /// Print the largest DSLR of a branch and its speed from (speed_rpm, dslr_max) pairs of the

@@ -136,13 +136,32 @@ impl<'m> Condensation<'m> {
         observed: Vec<usize>,
         time_samples: usize,
     ) -> Result<Self, ModelError> {
+        Self::with_period(model, observed, time_samples, 1)
+    }
+
+    /// The condensation for responses of `period` fundamental periods (a period-n motion
+    /// after period doublings): the fundamental is divided by `period` and the harmonics
+    /// multiplied by it, so that the same highest frequency is balanced; the excitations sit
+    /// on every `period`-th harmonic. `time_samples` 0 chooses the default for the larger
+    /// harmonic count.
+    pub fn with_period(
+        model: &'m Model,
+        observed: Vec<usize>,
+        time_samples: usize,
+        period: u64,
+    ) -> Result<Self, ModelError> {
+        if period == 0 {
+            return Err(ModelError::input("period", "must be at least 1"));
+        }
         // Fundamental: the largest frequency of which every excitation is a whole multiple.
         let mut freqs: Vec<Ratio> = model.meshes.iter().map(|m| m.mesh_frequency).collect();
         for m in &model.meshes {
             freqs.extend(m.eccentricities.iter().map(|e| e.frequency));
         }
         freqs.extend(model.forces.iter().map(|f| f.frequency));
-        let fundamental = freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b));
+        let common = freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b));
+        let fundamental = common.times(Ratio::new(1, period));
+        let time_samples = time_samples * period as usize;
         let mesh_order: Vec<u64> = model
             .meshes
             .iter()

@@ -24,6 +24,51 @@ use serde::{Deserialize, Serialize};
 
 use super::HbError;
 
+/// A law that is linear between breakpoints: g(p) = offset[r] + slope[r] p on region r,
+/// region r lying above the first r of the ascending `breaks` (at most two breakpoints:
+/// fixed arrays, so that asking a law for its pieces allocates nothing).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pieces {
+    breaks: [f64; 2],
+    offset: [f64; 3],
+    slope: [f64; 3],
+    count: usize,
+}
+
+impl Pieces {
+    /// The pieces from `breaks` (ascending, at most two) and one (offset, slope) per region.
+    pub fn new(breaks: &[f64], offset: &[f64], slope: &[f64]) -> Self {
+        assert!(
+            breaks.len() <= 2 && offset.len() == breaks.len() + 1 && slope.len() == offset.len()
+        );
+        let mut p = Pieces {
+            breaks: [0.0; 2],
+            offset: [0.0; 3],
+            slope: [0.0; 3],
+            count: breaks.len(),
+        };
+        p.breaks[..breaks.len()].copy_from_slice(breaks);
+        p.offset[..offset.len()].copy_from_slice(offset);
+        p.slope[..slope.len()].copy_from_slice(slope);
+        p
+    }
+
+    /// Breakpoints (ascending).
+    pub fn breaks(&self) -> &[f64] {
+        &self.breaks[..self.count]
+    }
+
+    /// Region of a displacement (the number of breakpoints below it).
+    pub fn region(&self, p: f64) -> usize {
+        self.breaks().iter().filter(|&&b| p > b).count()
+    }
+
+    /// (offset, slope) of region r.
+    pub fn line(&self, r: usize) -> (f64, f64) {
+        (self.offset[r], self.slope[r])
+    }
+}
+
 /// Force law of one gear mesh along its line of action. A value, not a flag: the residual
 /// asks the law for g(p) and dg/dp and never which variant it holds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -77,6 +122,29 @@ impl MeshLaw {
             });
         }
         Ok(())
+    }
+
+    /// Displacements (m) where dg/dp jumps: the gap edges -b and +b (none for b = 0). The
+    /// linearised law is constant between them, which the stability analysis uses.
+    pub fn kinks_m(&self) -> Vec<f64> {
+        let b = self.half_backlash_m();
+        if b > 0.0 {
+            vec![-b, b]
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// The correction force g as a piecewise-linear law (N, N/m), for the exact harmonics of
+    /// [`super::exact`]; `None` would send a law through the sampled evaluation.
+    pub fn pieces(&self) -> Option<Pieces> {
+        let k = self.stiffness_n_per_m();
+        let b = self.half_backlash_m();
+        Some(if b > 0.0 {
+            Pieces::new(&[-b, b], &[k * b, 0.0, -k * b], &[0.0, -k, 0.0])
+        } else {
+            Pieces::new(&[], &[0.0], &[0.0])
+        })
     }
 
     /// Dead-zone displacement f_b(p) (m) for relative displacement `p_m` (m).

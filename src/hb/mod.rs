@@ -32,7 +32,9 @@
 
 pub mod branch;
 pub mod condense;
+pub mod continuation;
 pub mod describing;
+pub mod exact;
 pub mod fourier;
 pub mod homotopy;
 pub mod law;
@@ -52,8 +54,8 @@ pub use homotopy::HomotopyOptions;
 pub use law::MeshLaw;
 pub use newton::{solve_point, NewtonOptions};
 pub use post::{
-    contact_regime, peak_to_peak, rms_about_mean, summarize_mesh, time_history, ContactRegime,
-    MeshSummary, MeshTimeHistory,
+    contact_regime, mesh_time_history, peak_to_peak, rms_about_mean, summarize_mesh, time_history,
+    ContactRegime, MeshSummary, MeshTimeHistory,
 };
 pub use residual::{HarmonicProblem, Workspace};
 

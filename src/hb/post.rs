@@ -116,8 +116,30 @@ pub fn time_history(
             reason: format!("need at least 2H+1 = {nh} samples per period"),
         });
     }
-    let w = problem.fundamental_rad_s;
-    let c = &coeffs[mesh * nh..(mesh + 1) * nh];
+    mesh_time_history(
+        &problem.laws[mesh],
+        problem.damping_n_s_per_m[mesh],
+        problem.fundamental_rad_s,
+        &coeffs[mesh * nh..(mesh + 1) * nh],
+        samples,
+    )
+}
+
+/// Time history of one mesh from its own coefficients `coeffs` (2H+1, `hb` layout, m) at
+/// fundamental `fundamental_rad_s` with force law `law` and mesh damping `damping_n_s_per_m`:
+/// what [`time_history`] computes, without a whole problem (the continuation summarises
+/// points this way). `samples` >= 2H+1 is the caller's to guarantee.
+pub fn mesh_time_history(
+    law: &MeshLaw,
+    damping_n_s_per_m: f64,
+    fundamental_rad_s: f64,
+    coeffs: &[f64],
+    samples: usize,
+) -> Result<MeshTimeHistory, HbError> {
+    let nh = coeffs.len();
+    let h = (nh - 1) / 2;
+    let w = fundamental_rad_s;
+    let c = coeffs;
     let mut dc = vec![0.0; nh];
     fourier::derivative(c, w, &mut dc);
     let mut f = FourierWorkspace::new(h, samples);
@@ -125,12 +147,10 @@ pub fn time_history(
     let mut v = vec![0.0; samples];
     f.synthesize(c, &mut p);
     f.synthesize(&dc, &mut v);
-    let law = problem.laws[mesh];
-    let damping = problem.damping_n_s_per_m[mesh];
     let force: Vec<f64> = p
         .iter()
         .zip(v.iter())
-        .map(|(&pi, &vi)| law.elastic_force_n(pi) + damping * vi)
+        .map(|(&pi, &vi)| law.elastic_force_n(pi) + damping_n_s_per_m * vi)
         .collect();
     let period = 2.0 * std::f64::consts::PI / w;
     let time_s = (0..samples)

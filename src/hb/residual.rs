@@ -29,6 +29,7 @@
 
 use num_complex::Complex64;
 
+use super::exact::{self, ExactScratch};
 use super::fourier::{self, FourierWorkspace};
 use super::homotopy::HomotopyBuffers;
 use super::law::MeshLaw;
@@ -327,6 +328,21 @@ impl HarmonicProblem {
         Ok(())
     }
 
+    /// The one-sided harmonics G_0..G_H of every mesh's correction force g(p(t)) at
+    /// `coeffs` (the same evaluation as the residual: exact for piecewise-linear laws), per
+    /// mesh. For the recovery of every other dof, x_k = x_lin,k - X~_W,k G_k.
+    pub fn correction_harmonics(&self, coeffs: &[f64]) -> Result<Vec<Vec<Complex64>>, HbError> {
+        self.check_dimensions()?;
+        check_len("coeffs", self.unknown_count(), coeffs.len())?;
+        check_finite_real("coeffs", coeffs)?;
+        let mut ws = Workspace::new(self);
+        self.evaluate_nonlinear(coeffs, &mut ws, false);
+        let h = self.harmonics;
+        Ok((0..self.mesh_count())
+            .map(|j| ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)].to_vec())
+            .collect())
+    }
+
     /// Fills `ws.g_harm` (G_k, one-sided, per mesh) and, if `with_gamma`, `ws.gamma`
     /// (two-sided Gamma_n, n = 0..2H, per mesh). `ws` must have been ensured.
     pub(crate) fn evaluate_nonlinear(&self, coeffs: &[f64], ws: &mut Workspace, with_gamma: bool) {
@@ -337,6 +353,24 @@ impl HarmonicProblem {
             let law = self.laws[j];
             ws.fourier
                 .synthesize(&coeffs[j * nh..(j + 1) * nh], &mut ws.p_samples);
+            if let Some(pieces) = law.pieces() {
+                let g_two = &mut ws.g_two_sided[..h + 1];
+                let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
+                exact::harmonics(
+                    &coeffs[j * nh..(j + 1) * nh],
+                    &ws.p_samples,
+                    &pieces,
+                    g_two,
+                    with_gamma.then_some(gam),
+                    &mut ws.exact,
+                );
+                let gh = &mut ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)];
+                gh[0] = Complex64::new(g_two[0].re, 0.0);
+                for k in 1..=h {
+                    gh[k] = g_two[k] * 2.0;
+                }
+                continue;
+            }
             for s in 0..ws.p_samples.len() {
                 let p = ws.p_samples[s];
                 ws.g_samples[s] = law.correction_force_n(p);
@@ -480,6 +514,8 @@ pub struct Workspace {
     pub(crate) nu: Vec<Complex64>,
     // Amplitude-homotopy buffers.
     pub(crate) homotopy: HomotopyBuffers,
+    // Exact piecewise-linear harmonics.
+    pub(crate) exact: ExactScratch,
 }
 
 impl Workspace {
@@ -524,6 +560,7 @@ impl Workspace {
             cpivots: vec![0; meshes],
             nu: vec![zc; meshes * (h + 1)],
             homotopy: HomotopyBuffers::new(n),
+            exact: ExactScratch::default(),
         }
     }
 
@@ -584,9 +621,10 @@ fn check_real(what: &str, v: &[Complex64]) -> Result<(), HbError> {
 mod tests {
     use super::*;
 
-    /// Brute-force Jacobian of G w.r.t. P for one mesh: dG_c/dP_d = analyze(dg/dp * basis_d).
+    /// The Toeplitz-plus-Hankel Jacobian against central differences of the exact residual
+    /// (continuously differentiable: the piecewise-linear harmonics are exact integrals).
     #[test]
-    fn toeplitz_hankel_block_equals_brute_force_projection() {
+    fn jacobian_equals_central_differences_of_the_residual() {
         let h = 4;
         let n = 64;
         let law = MeshLaw::DeadZone {
@@ -613,28 +651,22 @@ mod tests {
         problem
             .residual(&coeffs, &mut r, Some(&mut jac), &mut ws)
             .unwrap();
-        let mut f = FourierWorkspace::new(h, n);
-        let mut p = vec![0.0; n];
-        f.synthesize(&coeffs, &mut p);
-        let mut basis = vec![0.0; nh];
-        let mut phi = vec![0.0; n];
-        let mut col = vec![0.0; nh];
+        let step = 1e-6;
+        let (mut rp, mut rm) = (vec![0.0; nh], vec![0.0; nh]);
         for d in 0..nh {
-            basis.iter_mut().for_each(|v| *v = 0.0);
-            basis[d] = 1.0;
-            f.synthesize(&basis, &mut phi);
-            for s in 0..n {
-                phi[s] *= law.correction_stiffness_n_per_m(p[s]);
-            }
-            f.analyze(&phi, &mut col);
+            let mut x = coeffs.to_vec();
+            x[d] += step;
+            problem.residual(&x, &mut rp, None, &mut ws).unwrap();
+            x[d] -= 2.0 * step;
+            problem.residual(&x, &mut rm, None, &mut ws).unwrap();
             for c in 0..nh {
-                let expected = col[c] + if c == d { 1.0 } else { 0.0 };
-                // Both are the same finite sums in different order: round-off only.
+                let fd = (rp[c] - rm[c]) / (2.0 * step);
+                // Central differences: O(step^2) truncation (the Jacobian is Lipschitz away
+                // from grazing), round-off 1e-16 / step.
                 assert!(
-                    (jac[c * nh + d] - expected).abs() < 1e-12,
-                    "entry ({c},{d}): {} vs {}",
-                    jac[c * nh + d],
-                    expected
+                    (jac[c * nh + d] - fd).abs() < 1e-7,
+                    "entry ({c},{d}): {} vs {fd}",
+                    jac[c * nh + d]
                 );
             }
         }

@@ -54,6 +54,8 @@ pub fn summary_table(result: &StudyResult) -> Result<Table, OutputError> {
             "ste_h1_m",
             "contact_ratio",
             "not_converged_points",
+            "not_periodic_points",
+            "unstable_points",
         ]
         .iter()
         .map(|s| s.to_string()),
@@ -85,6 +87,8 @@ pub fn summary_table(result: &StudyResult) -> Result<Table, OutputError> {
             num_or_empty(s.ste_h1_m),
             num_or_empty(v.ldp.as_ref().map_or(f64::NAN, |l| l.contact_ratio)),
             s.not_converged_points.into(),
+            s.not_periodic_points.into(),
+            s.unstable_points.into(),
         ]);
         t.push_row(row)?;
     }

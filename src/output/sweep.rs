@@ -4,9 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{Cell, LinePlot, OutputError, Panels, Series, Table};
+use super::plot::palette;
+use super::{Cell, LinePlot, OutputError, Panels, Rgb, Series, Table};
 use crate::hb::ContactRegime;
-use crate::sweep::{Direction, SpeedResult, SweepResult};
+use crate::sweep::{Direction, PointKind, PointStatus, SpeedResult, SweepResult};
 
 fn regime_name(r: ContactRegime) -> &'static str {
     match r {
@@ -16,12 +17,8 @@ fn regime_name(r: ContactRegime) -> &'static str {
     }
 }
 
-fn status(p: &SpeedResult) -> &'static str {
-    if p.converged {
-        "converged"
-    } else {
-        "not_converged"
-    }
+fn empty() -> Cell {
+    Cell::Text(String::new())
 }
 
 /// A table with the per-point columns every sweep file starts with, then `extra` columns
@@ -31,11 +28,26 @@ fn sweep_table(
     extra: &[String],
     values: impl Fn(&SpeedResult) -> Vec<Cell>,
 ) -> Result<Table, OutputError> {
+    sweep_table_with(result, extra, values, |_| None)
+}
+
+/// [`sweep_table`] with `fallback` filling the extra columns of points without a converged
+/// solution (the time-domain values of a speed without stable periodic motion).
+fn sweep_table_with(
+    result: &SweepResult,
+    extra: &[String],
+    values: impl Fn(&SpeedResult) -> Vec<Cell>,
+    fallback: impl Fn(&SpeedResult) -> Option<Vec<Cell>>,
+) -> Result<Table, OutputError> {
     let mut cols: Vec<String> = [
         "speed_rpm",
         "mesh_frequency_hz",
         "direction",
         "status",
+        "period",
+        "stability",
+        "floquet_multiplier_max",
+        "curve",
         "iterations",
         "relative_residual",
     ]
@@ -46,22 +58,47 @@ fn sweep_table(
     let mut t = Table::new(cols)?;
     for b in &result.branches {
         for p in &b.points {
+            let (stability, multiplier) = match p.stability {
+                Some(s) => (
+                    Cell::from(if s.stable { "stable" } else { "unstable" }),
+                    Cell::from(s.max_multiplier_modulus),
+                ),
+                None => (empty(), empty()),
+            };
+            // The period of the motion: the solution's, or what the time integration found
+            // (period_<n>) where no periodic solution was followed.
+            let period = match (p.period, &p.time_domain) {
+                (Some(n), _) if p.converged => Cell::from(n),
+                (_, Some(td)) => td
+                    .periodicity
+                    .strip_prefix("period_")
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .map(Cell::from)
+                    .unwrap_or_else(empty),
+                _ => empty(),
+            };
             let mut row: Vec<Cell> = vec![
                 p.speed_rpm.into(),
                 p.mesh_frequency_hz.into(),
                 b.direction.name().into(),
-                status(p).into(),
+                p.status().name().into(),
+                period,
+                stability,
+                multiplier,
+                p.curve.map(Cell::from).unwrap_or_else(empty),
                 p.iterations.into(),
                 if p.relative_residual.is_finite() {
                     p.relative_residual.into()
                 } else {
-                    Cell::Text(String::new())
+                    empty()
                 },
             ];
             if p.converged {
                 row.extend(values(p));
+            } else if let Some(cells) = fallback(p) {
+                row.extend(cells);
             } else {
-                row.extend(extra.iter().map(|_| Cell::Text(String::new())));
+                row.extend(extra.iter().map(|_| empty()));
             }
             t.push_row(row)?;
         }
@@ -116,22 +153,45 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             cols.push(format!("{m}_{c}"));
         }
     }
-    let t = sweep_table(result, &cols, |p| {
-        let v = p.values.as_ref().expect("converged points have values");
-        v.meshes
-            .iter()
-            .flat_map(|m| {
-                vec![
-                    Cell::from(m.dslr_max),
-                    m.dslr_min.into(),
-                    regime_name(m.regime).into(),
-                    m.max_force_n.into(),
-                    m.min_force_n.into(),
-                    m.mean_force_n.into(),
-                ]
-            })
-            .collect()
-    })?;
+    let t = sweep_table_with(
+        result,
+        &cols,
+        |p| {
+            let v = p.values.as_ref().expect("converged points have values");
+            v.meshes
+                .iter()
+                .flat_map(|m| {
+                    vec![
+                        Cell::from(m.dslr_max),
+                        m.dslr_min.into(),
+                        regime_name(m.regime).into(),
+                        m.max_force_n.into(),
+                        m.min_force_n.into(),
+                        m.mean_force_n.into(),
+                    ]
+                })
+                .collect()
+        },
+        |p| {
+            // Without a stable periodic solution: the extreme force ratios the time
+            // integration found there, nothing else.
+            let td = p.time_domain.as_ref()?;
+            Some(
+                (0..td.dslr_max.len())
+                    .flat_map(|j| {
+                        vec![
+                            Cell::from(td.dslr_max[j]),
+                            td.dslr_min[j].into(),
+                            empty(),
+                            empty(),
+                            empty(),
+                            empty(),
+                        ]
+                    })
+                    .collect(),
+            )
+        },
+    )?;
     save(t, "dslr.csv", &mut written)?;
 
     // Dynamic transmission error (.msh).
@@ -212,19 +272,38 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             "driver speed (rpm)",
             "DSLR = F / W (-)",
         );
-        for s in series_for(result, "max", |p| {
-            p.values.as_ref().map(|v| v.meshes[j].dslr_max)
-        }) {
+        // Only stable solutions join a sweep's line; an unstable one (independent sweeps) is
+        // drawn with the unstable curve parts.
+        let stable_value = |p: &SpeedResult, f: &dyn Fn(&crate::sweep::MeshPoint) -> f64| {
+            (p.status() == PointStatus::Converged)
+                .then(|| p.values.as_ref().map(|v| f(&v.meshes[j])))
+                .flatten()
+        };
+        for s in series_for(result, "max", |p| stable_value(p, &|m| m.dslr_max)) {
             plot = plot.series(s);
         }
-        for s in series_for(result, "min", |p| {
-            p.values.as_ref().map(|v| v.meshes[j].dslr_min)
-        }) {
+        for s in series_for(result, "min", |p| stable_value(p, &|m| m.dslr_min)) {
+            plot = plot.series(s);
+        }
+        for s in stability_series(result, j) {
             plot = plot.series(s);
         }
         let p = dir.join(format!("dslr_{m}.svg"));
         plot.write_svg(&p, 1000, 650)?;
         written.push(p);
+        if !result.curves.is_empty() {
+            let mut plot = LinePlot::new(
+                format!("Solution curves, mesh {m}: {}", result.title),
+                "driver speed (rpm)",
+                "DSLR max = F / W (-)",
+            );
+            for s in curve_series(result, j) {
+                plot = plot.series(s);
+            }
+            let p = dir.join(format!("branches_{m}.svg"));
+            plot.write_svg(&p, 1000, 650)?;
+            written.push(p);
+        }
 
         let mut plot = LinePlot::new(
             format!("Dynamic transmission error, mesh {m}"),
@@ -256,6 +335,10 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         let p = dir.join("bearing_forces.svg");
         plot.write_svg(&p, 1000, 650)?;
         written.push(p);
+    }
+
+    if !result.curves.is_empty() {
+        write_continuation(dir, result, &mut written)?;
     }
 
     // Time histories over one period (thesis figs. 5.49-5.52).
@@ -318,4 +401,303 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         written.push(p);
     }
     Ok(written)
+}
+
+/// Light grey of the unstable parts of the solution curves.
+const UNSTABLE_GREY: Rgb = Rgb(160, 160, 160);
+
+/// The markers of a kind of located point, with its legend name and colour.
+fn kind_style(kind: PointKind) -> (&'static str, Rgb) {
+    match kind {
+        PointKind::Fold => ("fold", Rgb(214, 39, 40)),
+        PointKind::PeriodDoubling => ("period doubling", Rgb(148, 103, 189)),
+        PointKind::NeimarkSacker => ("Neimark-Sacker", Rgb(44, 160, 44)),
+        PointKind::Peak => ("DSLR peak", Rgb(127, 127, 127)),
+        PointKind::Regular => ("", Rgb(0, 0, 0)),
+    }
+}
+
+/// Unstable parts of the traced curves (grey, dashed), the located bifurcations (markers) and
+/// the speeds without stable periodic motion (the time integration's DSLR, markers), for the
+/// DSLR plot of mesh `j`.
+fn stability_series(result: &SweepResult, j: usize) -> Vec<Series> {
+    let mut out = Vec::new();
+    let mut unstable: Vec<(f64, f64)> = Vec::new();
+    for c in &result.curves {
+        let mut last_unstable = false;
+        for p in &c.points {
+            if p.is_unstable() || (last_unstable && p.kind.is_bifurcation()) {
+                unstable.push((p.speed_rpm, p.meshes[j].dslr_max));
+                last_unstable = p.is_unstable();
+            } else {
+                if last_unstable {
+                    // Close the unstable stretch on the boundary point.
+                    unstable.push((p.speed_rpm, p.meshes[j].dslr_max));
+                }
+                unstable.push((f64::NAN, f64::NAN));
+                last_unstable = false;
+            }
+        }
+        unstable.push((f64::NAN, f64::NAN));
+    }
+    for b in &result.branches {
+        for p in &b.points {
+            if p.status() == PointStatus::Unstable {
+                if let Some(v) = &p.values {
+                    unstable.push((p.speed_rpm, v.meshes[j].dslr_max));
+                    unstable.push((f64::NAN, f64::NAN));
+                }
+            }
+        }
+    }
+    if unstable.iter().any(|p| p.0.is_finite()) {
+        out.push(Series::dashed("unstable solutions", unstable).with_color(UNSTABLE_GREY));
+    }
+    for kind in [
+        PointKind::Fold,
+        PointKind::PeriodDoubling,
+        PointKind::NeimarkSacker,
+    ] {
+        let pts: Vec<(f64, f64)> = result
+            .bifurcations
+            .iter()
+            .filter(|b| b.kind == kind)
+            .map(|b| (b.speed_rpm, b.dslr_max[j]))
+            .collect();
+        if !pts.is_empty() {
+            let (name, color) = kind_style(kind);
+            out.push(Series::scatter(name, pts).with_markers().with_color(color));
+        }
+    }
+    for b in &result.branches {
+        let pts: Vec<(f64, f64)> = b
+            .points
+            .iter()
+            .filter_map(|p| {
+                p.time_domain
+                    .as_ref()
+                    .map(|td| (p.speed_rpm, td.dslr_max[j]))
+            })
+            .collect();
+        if !pts.is_empty() {
+            out.push(
+                Series::scatter(
+                    format!(
+                        "no stable periodic motion, time integration ({} sweep)",
+                        b.direction.name()
+                    ),
+                    pts,
+                )
+                .with_markers()
+                .with_color(Rgb(0, 0, 0)),
+            );
+        }
+    }
+    out
+}
+
+/// Every traced curve: stable parts solid (one colour per period), unstable parts grey dashed,
+/// located points as markers.
+fn curve_series(result: &SweepResult, j: usize) -> Vec<Series> {
+    let mut out = Vec::new();
+    let mut periods: Vec<usize> = result.curves.iter().map(|c| c.period).collect();
+    periods.sort_unstable();
+    periods.dedup();
+    for (pi, &period) in periods.iter().enumerate() {
+        let mut stable = Vec::new();
+        for c in result.curves.iter().filter(|c| c.period == period) {
+            for p in &c.points {
+                if p.is_unstable() {
+                    stable.push((f64::NAN, f64::NAN));
+                } else {
+                    stable.push((p.speed_rpm, p.meshes[j].dslr_max));
+                }
+            }
+            stable.push((f64::NAN, f64::NAN));
+        }
+        out.push(Series::line(format!("stable, period {period}"), stable).with_color(palette(pi)));
+    }
+    out.extend(
+        stability_series(result, j)
+            .into_iter()
+            .filter(|s| !s.name.starts_with("no stable")),
+    );
+    let peaks: Vec<(f64, f64)> = result
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter())
+        .filter(|p| p.kind == PointKind::Peak)
+        .map(|p| (p.speed_rpm, p.meshes[j].dslr_max))
+        .collect();
+    if !peaks.is_empty() {
+        let (name, color) = kind_style(PointKind::Peak);
+        out.push(Series::scatter(name, peaks).with_color(color));
+    }
+    out
+}
+
+/// branches.csv (every traced point), bifurcations.csv and jumps.csv.
+fn write_continuation(
+    dir: &Path,
+    result: &SweepResult,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), OutputError> {
+    let mut cols: Vec<String> = [
+        "curve",
+        "period",
+        "point",
+        "arclength",
+        "speed_rpm",
+        "stability",
+        "floquet_multiplier_max",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for m in &result.mesh_names {
+        for c in ["dslr_max", "dslr_min", "regime"] {
+            cols.push(format!("{m}_{c}"));
+        }
+    }
+    let mut t = Table::new(cols)?;
+    for c in &result.curves {
+        for p in &c.points {
+            let (stability, modulus) = match &p.floquet {
+                Some(f) => (
+                    Cell::from(if p.kind.is_bifurcation() {
+                        "critical"
+                    } else if f.stable {
+                        "stable"
+                    } else {
+                        "unstable"
+                    }),
+                    Cell::from(f.max_modulus),
+                ),
+                None => (empty(), empty()),
+            };
+            let mut row = vec![
+                Cell::from(c.id),
+                c.period.into(),
+                p.kind.name().into(),
+                p.arclength.into(),
+                p.speed_rpm.into(),
+                stability,
+                modulus,
+            ];
+            for m in &p.meshes {
+                row.push(m.dslr_max.into());
+                row.push(m.dslr_min.into());
+                row.push(regime_name(m.regime).into());
+            }
+            t.push_row(row)?;
+        }
+    }
+    let path = dir.join("branches.csv");
+    t.write_csv(&path)?;
+    written.push(path);
+
+    let mut cols: Vec<String> = [
+        "curve",
+        "period",
+        "type",
+        "speed_rpm",
+        "arclength",
+        "multiplier_re",
+        "multiplier_im",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for m in &result.mesh_names {
+        cols.push(format!("{m}_dslr_max"));
+    }
+    let mut t = Table::new(cols)?;
+    for b in &result.bifurcations {
+        let (re, im) = b
+            .multiplier
+            .map(|(re, im)| (Cell::from(re), Cell::from(im)))
+            .unwrap_or_else(|| (empty(), empty()));
+        let mut row = vec![
+            Cell::from(b.curve),
+            b.period.into(),
+            b.kind.name().into(),
+            b.speed_rpm.into(),
+            b.arclength.into(),
+            re,
+            im,
+        ];
+        row.extend(b.dslr_max.iter().map(|&d| Cell::from(d)));
+        t.push_row(row)?;
+    }
+    let path = dir.join("bifurcations.csv");
+    t.write_csv(&path)?;
+    written.push(path);
+
+    let mut t = Table::new(
+        [
+            "direction",
+            "from_speed_rpm",
+            "to_speed_rpm",
+            "from_curve",
+            "to_curve",
+            "cause",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    )?;
+    for j in &result.jumps {
+        t.push_row(vec![
+            Cell::from(j.direction.name()),
+            j.jump.from_speed_rpm.into(),
+            j.jump.to_speed_rpm.into(),
+            j.jump.from_curve.map(Cell::from).unwrap_or_else(empty),
+            j.jump.to_curve.map(Cell::from).unwrap_or_else(empty),
+            j.jump.cause.as_str().into(),
+        ])?;
+    }
+    let path = dir.join("jumps.csv");
+    t.write_csv(&path)?;
+    written.push(path);
+    Ok(())
+}
+
+/// confirmation.csv: the time-domain check of the points that are not stable period-1
+/// solutions (`gearsim sweep --confirm`).
+pub fn write_confirmation(
+    dir: &Path,
+    confirmations: &[crate::sweep::confirm::Confirmation],
+) -> Result<PathBuf, OutputError> {
+    let mut t = Table::new(
+        [
+            "speed_rpm",
+            "direction",
+            "status",
+            "period",
+            "sweep_dslr_max",
+            "time_domain_periodicity",
+            "time_domain_dslr_max",
+            "agree",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    )?;
+    for c in confirmations {
+        t.push_row(vec![
+            Cell::from(c.speed_rpm),
+            c.direction.name().into(),
+            c.status.name().into(),
+            c.period.map(Cell::from).unwrap_or_else(empty),
+            if c.sweep_dslr_max.is_finite() {
+                c.sweep_dslr_max.into()
+            } else {
+                empty()
+            },
+            c.periodicity.as_str().into(),
+            c.dslr_max.into(),
+            (if c.agree { "yes" } else { "no" }).into(),
+        ])?;
+    }
+    let path = dir.join("confirmation.csv");
+    t.write_csv(&path)?;
+    Ok(path)
 }

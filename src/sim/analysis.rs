@@ -94,7 +94,7 @@ pub enum Start {
 }
 
 /// Settings of the time-domain analyses.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SimOptions {
     /// Relative tolerance of the integrator; absolute tolerances and the largest step follow
     /// from it ([`GearedSystem::suggested_tolerances`]). Default 1e-7.
@@ -120,6 +120,8 @@ pub struct SimOptions {
     pub hysteresis: Hysteresis,
     /// Initial state of a run. Default [`Start::HarmonicBalance`].
     pub start: Start,
+    /// Integrate this reduced model instead of the full one (default None: the full model).
+    pub reduced: Option<std::sync::Arc<crate::reduced::ReducedModel>>,
 }
 
 impl Default for SimOptions {
@@ -135,6 +137,7 @@ impl Default for SimOptions {
             samples_per_period: 128,
             hysteresis: Hysteresis::EquivalentViscousAtMeshFrequency,
             start: Start::HarmonicBalance,
+            reduced: None,
         }
     }
 }
@@ -189,6 +192,7 @@ impl SimOptions {
     fn model_options(&self) -> TimeModelOptions {
         TimeModelOptions {
             hysteresis: self.hysteresis,
+            reduced: self.reduced.clone(),
         }
     }
 }
@@ -493,7 +497,7 @@ fn run_point(
     let m = sys.mesh_count();
     let loads = sys.static_loads_n().to_vec();
     let stiff: Vec<f64> = model.meshes.iter().map(|x| x.stiffness_n_per_m).collect();
-    let tol = GearedSystem::suggested_tolerances(model, sys.speed_rpm(), opts.relative_tolerance);
+    let tol = sys.tolerances(model, opts.relative_tolerance);
     let mut run = Runner {
         sys,
         tol,
@@ -655,6 +659,8 @@ pub fn steady_response(
         Some(y) => (y, "given"),
         None => start_state(model, speed_rpm, opts.start)?,
     };
+    // A full-model state given to a reduced model is projected onto its coordinates.
+    let y0 = sys.state_of(y0);
     check_initial(&sys, &y0)?;
     let (mut summary, rec, extra, final_state, stats) = run_point(model, &sys, y0, opts, true)?;
     summary.started_from = from.to_string();
@@ -707,6 +713,12 @@ pub fn start_state(
             time_history_speeds_rpm: Vec::new(),
             time_samples: 0,
             output_samples: 0,
+            // Only the solution is needed here: no continuation, no stability analysis.
+            continuation: crate::case::Continuation {
+                enabled: false,
+                stability: crate::case::StabilityMethod::None,
+                ..Default::default()
+            },
         };
         if let Ok(r) = crate::sweep::run(model, &opts, &|| {}) {
             if let Some(p) = r.branches.first().and_then(|b| b.points.first()) {
@@ -738,6 +750,7 @@ fn sweep_branch(
             Some(y) => (y, "previous_speed"),
             None => start_state(model, s, opts.start)?,
         };
+        let y0 = sys.state_of(y0);
         let point = match run_point(model, &sys, y0, opts, false) {
             Ok((mut summary, _, _, fin, stats)) => {
                 summary.started_from = from.to_string();
@@ -875,6 +888,7 @@ pub fn speed_ramp(
     }
     let m = model.meshes.len();
     let (mut y, _) = start_state(model, from_rpm, opts.start)?;
+    y = GearedSystem::with_options(model, from_rpm, &opts.model_options())?.state_of(y);
     let mut out = RampResponse {
         mesh_names: model.meshes.iter().map(|x| x.name.clone()).collect(),
         static_load_n: model.meshes.iter().map(|x| x.static_load_n).collect(),
@@ -894,7 +908,7 @@ pub fn speed_ramp(
         let sys = GearedSystem::with_options(model, speed, &opts.model_options())?;
         let mut run = Runner {
             sys: &sys,
-            tol: GearedSystem::suggested_tolerances(model, speed, opts.relative_tolerance),
+            tol: sys.tolerances(model, opts.relative_tolerance),
             y,
             h_next,
             spp: opts.samples_per_period,

@@ -54,11 +54,13 @@ use std::f64::consts::PI;
 use super::ode::{Dopri5, OdeError, OdeSystem, Sample, Stats, Tolerances};
 use crate::error::ModelError;
 use crate::hb::condense::Condensation;
-use crate::hb::fourier::{self, FourierWorkspace};
+use crate::hb::fourier;
 use crate::hb::MeshLaw;
 use crate::linalg::RealLu;
 use crate::modal::StaticSolver;
 use crate::model::{Model, Ratio};
+use crate::reduced::ReducedModel;
+use std::sync::Arc;
 
 /// How the loss-factor matrix H is treated in the time domain (see module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -76,9 +78,14 @@ pub enum Hysteresis {
 }
 
 /// Options of [`GearedSystem::with_options`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct TimeModelOptions {
     pub hysteresis: Hysteresis,
+    /// Integrate the reduced model (kept modes plus static corrections, src/reduced.rs)
+    /// instead of the full one: the stiff modes that set an explicit step on a finite-element
+    /// model with stiff bearings are then quasi-static. Its loss factor is always the per-mode
+    /// equivalent viscous damping (the reduced model carries it).
+    pub reduced: Option<Arc<ReducedModel>>,
 }
 
 /// Errors of the time-domain analyses.
@@ -137,6 +144,9 @@ pub struct GearedSystem {
     events: Vec<(usize, f64)>,
     /// Static loads W_j (N).
     static_loads_n: Vec<f64>,
+    /// For a reduced model: the projection M V of full states onto its coordinates, and the
+    /// absolute tolerance of a coordinate (per unit of the mesh deflection scale).
+    reduction: Option<Arc<ReducedModel>>,
 }
 
 /// Fundamental of a model as a multiple of the driver speed: the largest frequency of which
@@ -183,6 +193,9 @@ impl GearedSystem {
         if model.meshes.is_empty() {
             return Err(ModelError::input("meshes", "the model has no gear mesh"));
         }
+        if let Some(red) = &opts.reduced {
+            return Self::reduced(model, red.clone(), speed_rpm);
+        }
         let n = model.dof_count();
         let spin = Model::reference_speed_rad_s(speed_rpm);
         let g = model.global_matrices(spin);
@@ -204,23 +217,8 @@ impl GearedSystem {
                     damping = Mat::from_fn(n, n, |i, j| damping[(i, j)] + s * g.hysteretic[(i, j)]);
                 }
                 Hysteresis::EquivalentViscousPerMode => {
-                    let k_total = &g.stiffness + &g.mesh_stiffness;
-                    let (values, phi) =
-                        crate::linalg::symmetric_generalized_eigen(&k_total, &g.mass)?;
-                    let largest = values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                    let mphi = &g.mass * &phi;
-                    let hphi = &g.hysteretic * &phi;
-                    let mut coef = vec![0.0; n];
-                    for (i, &lambda) in values.iter().enumerate() {
-                        // Rigid-body modes (w = 0) carry no strain, hence no loss.
-                        if lambda > 1e-12 * largest {
-                            let h: f64 = (0..n).map(|r| phi[(r, i)] * hphi[(r, i)]).sum();
-                            coef[i] = h / lambda.sqrt();
-                        }
-                    }
-                    let scaled = Mat::from_fn(n, n, |r, i| mphi[(r, i)] * coef[i]);
-                    let ch = &scaled * mphi.transpose();
-                    damping = Mat::from_fn(n, n, |i, j| damping[(i, j)] + 0.5 * (ch[(i, j)] + ch[(j, i)]));
+                    let ch = crate::modal::ElasticModes::new(model)?.hysteretic_equivalent_damping();
+                    damping = &damping + &ch;
                 }
             }
         }
@@ -229,26 +227,106 @@ impl GearedSystem {
         let k_total = &g.stiffness + &g.mesh_stiffness;
         let stiffness_acc = mat_to_row_major(&(&minv * &k_total));
         let damping_acc = mat_to_row_major(&(&minv * &damping));
+        let mesh_couplings: Vec<Vec<f64>> = model
+            .meshes
+            .iter()
+            .map(|m| {
+                let mut w = vec![0.0; n];
+                for &(i, c) in &m.coupling {
+                    w[i] += c;
+                }
+                w
+            })
+            .collect();
+        let force_vectors: Vec<Vec<f64>> = model
+            .forces
+            .iter()
+            .map(|f| {
+                let mut v = vec![0.0; n];
+                v[f.dof] = 1.0;
+                v
+            })
+            .collect();
+        Self::from_parts(
+            model,
+            speed_rpm,
+            &minv,
+            (stiffness_acc, damping_acc),
+            &model.static_force,
+            &mesh_couplings,
+            &force_vectors,
+            None,
+        )
+    }
+
+    /// The reduced model at driver speed `speed_rpm`: state [q, q'] of the reduced
+    /// coordinates, the same meshes (their coupling vectors reduced), forces and events.
+    pub fn reduced(
+        model: &Model,
+        red: Arc<ReducedModel>,
+        speed_rpm: f64,
+    ) -> Result<Self, ModelError> {
+        if !(speed_rpm.is_finite() && speed_rpm > 0.0) {
+            return Err(ModelError::input(
+                "speed_rpm",
+                format!("the time-domain model needs a finite speed > 0 rpm, got {speed_rpm}"),
+            ));
+        }
+        if model.meshes.is_empty() {
+            return Err(ModelError::input("meshes", "the model has no gear mesh"));
+        }
+        let spin = Model::reference_speed_rad_s(speed_rpm);
+        let minv = RealLu::new(&red.mass, "reduced mass matrix (time-domain model)")?.inverse();
+        let stiffness_acc = mat_to_row_major(&(&minv * &red.stiffness));
+        let damping_acc = mat_to_row_major(&(&minv * &red.damping_at(spin)));
+        Self::from_parts(
+            model,
+            speed_rpm,
+            &minv,
+            (stiffness_acc, damping_acc),
+            &red.static_force,
+            &red.mesh_coupling,
+            &red.force_vectors,
+            Some(Arc::clone(&red)),
+        )
+    }
+
+    /// What the full and the reduced model share: meshes, forces, events and the static load
+    /// from the coupling and force vectors in the system's own coordinates (dense), and the
+    /// check that M^-1 K, M^-1 C and M^-1 f are finite.
+    #[allow(clippy::too_many_arguments)]
+    fn from_parts(
+        model: &Model,
+        speed_rpm: f64,
+        minv: &Mat<f64>,
+        (stiffness_acc, damping_acc): (Vec<f64>, Vec<f64>),
+        static_force: &[f64],
+        mesh_couplings: &[Vec<f64>],
+        force_vectors: &[Vec<f64>],
+        reduction: Option<Arc<ReducedModel>>,
+    ) -> Result<Self, ModelError> {
+        let n = minv.nrows();
+        let spin = Model::reference_speed_rad_s(speed_rpm);
         let minv_vec = |v: &[f64]| -> Vec<f64> {
             (0..n)
                 .map(|i| (0..n).map(|j| minv[(i, j)] * v[j]).sum())
                 .collect()
         };
-        let static_acc = minv_vec(&model.static_force);
         let mut meshes = Vec::new();
         let mut events = Vec::new();
-        for (j, m) in model.meshes.iter().enumerate() {
-            let mut w = vec![0.0; n];
-            for &(i, c) in &m.coupling {
-                w[i] += c;
-            }
+        for (j, (m, w)) in model.meshes.iter().zip(mesh_couplings).enumerate() {
             if m.half_backlash_m > 0.0 {
                 events.push((j, m.half_backlash_m));
                 events.push((j, -m.half_backlash_m));
             }
             meshes.push(TimeMesh {
-                coupling: m.coupling.clone(),
-                minv_w: minv_vec(&w),
+                coupling: w
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| **c != 0.0)
+                    .map(|(i, &c)| (i, c))
+                    .collect(),
+                minv_w: minv_vec(w),
                 law: MeshLaw::DeadZone {
                     stiffness_n_per_m: m.stiffness_n_per_m,
                     half_backlash_m: m.half_backlash_m,
@@ -267,7 +345,8 @@ impl GearedSystem {
         let forces = model
             .forces
             .iter()
-            .map(|f| {
+            .zip(force_vectors)
+            .map(|(f, v)| {
                 let scale = if f.unbalance {
                     let ws = model.shafts[f.shaft].speed_ratio * spin;
                     ws * ws
@@ -277,21 +356,27 @@ impl GearedSystem {
                 TimeForce {
                     omega_rad_s: f.frequency.value() * spin,
                     amplitude: f.amplitude * scale,
-                    minv_col: (0..n).map(|i| minv[(i, f.dof)]).collect(),
+                    minv_col: minv_vec(v),
                 }
             })
             .collect();
+        let what = if reduction.is_some() {
+            "reduced time-domain model"
+        } else {
+            "time-domain model"
+        };
         let sys = GearedSystem {
             n,
             speed_rpm,
             fundamental_rad_s: fundamental_ratio(model).value() * spin,
             stiffness_acc,
             damping_acc,
-            static_acc,
+            static_acc: minv_vec(static_force),
             meshes,
             forces,
             events,
             static_loads_n: model.meshes.iter().map(|m| m.static_load_n).collect(),
+            reduction,
         };
         if let Some(i) = sys
             .stiffness_acc
@@ -301,11 +386,42 @@ impl GearedSystem {
             .position(|v| !v.is_finite())
         {
             return Err(ModelError::numerics(
-                "time-domain model",
+                what,
                 format!("non-finite entry {i} in M^-1 K, M^-1 C or M^-1 f"),
             ));
         }
         Ok(sys)
+    }
+
+    /// A full state [x, v] of the model as a state of this system: itself for the full
+    /// model, its projection for a reduced one (a state of this system's own size passes).
+    pub fn state_of(&self, y: Vec<f64>) -> Vec<f64> {
+        match &self.reduction {
+            Some(red) if y.len() != 2 * self.n => red.project_state(&y),
+            _ => y,
+        }
+    }
+
+    /// Tolerances of this system at `relative` (see [`Self::suggested_tolerances`]): for a
+    /// reduced model the coordinates are scaled so that the absolute error of the mesh
+    /// displacement stays `relative` times the static mesh deflection.
+    pub fn tolerances(&self, model: &Model, relative: f64) -> Tolerances {
+        let mut tol = Self::suggested_tolerances(model, self.speed_rpm, relative);
+        if self.reduction.is_some() {
+            let d = tol.absolute / relative;
+            let largest = self
+                .meshes
+                .iter()
+                .flat_map(|m| m.coupling.iter().map(|c| c.1.abs()))
+                .fold(0.0f64, f64::max)
+                .max(1e-300);
+            let q = relative * d / largest;
+            let w = self.fundamental_rad_s;
+            let r = self.n;
+            tol.absolute_per_component =
+                Some((0..2 * r).map(|i| if i < r { q } else { q * w }).collect());
+        }
+        tol
     }
 
     /// Number of structural dof n (the state has 2n components).
@@ -745,9 +861,20 @@ pub fn initial_state_from_hb(
     speed_rpm: f64,
     coefficients: &[f64],
 ) -> Result<Vec<f64>, SimError> {
+    initial_state_from_hb_period(model, speed_rpm, coefficients, 1)
+}
+
+/// [`initial_state_from_hb`] for a period-n solution: `coefficients` are harmonics of the
+/// fundamental divided by `period` (the layout of `Condensation::with_period`).
+pub fn initial_state_from_hb_period(
+    model: &Model,
+    speed_rpm: f64,
+    coefficients: &[f64],
+    period: u64,
+) -> Result<Vec<f64>, SimError> {
     let n = model.dof_count();
     let m = model.meshes.len();
-    let cond = Condensation::new(model, (0..n).collect(), 0)?;
+    let cond = Condensation::with_period(model, (0..n).collect(), 0, period)?;
     let point = cond.at(speed_rpm)?;
     let h = point.problem.harmonics;
     let nc = fourier::coefficient_count(h);
@@ -762,17 +889,10 @@ pub fn initial_state_from_hb(
         )
         .into());
     }
-    let samples = point.problem.time_samples;
-    let mut ws = FourierWorkspace::new(h, samples);
-    let mut p_t = vec![0.0; samples];
-    let mut g_c = vec![0.0; nc];
-    let mut g = vec![vec![Complex64::new(0.0, 0.0); h + 1]; m];
-    for (j, law) in point.problem.laws.iter().enumerate() {
-        ws.synthesize(&coefficients[j * nc..(j + 1) * nc], &mut p_t);
-        let g_t: Vec<f64> = p_t.iter().map(|&p| law.correction_force_n(p)).collect();
-        ws.analyze(&g_t, &mut g_c);
-        fourier::to_complex(&g_c, &mut g[j]);
-    }
+    let g = point
+        .problem
+        .correction_harmonics(coefficients)
+        .map_err(|e| ModelError::numerics("initial state from harmonic balance", e.to_string()))?;
     let w0 = point.problem.fundamental_rad_s;
     let mut y = vec![0.0; 2 * n];
     for (k, rec) in point.recovery.iter().enumerate() {
@@ -911,6 +1031,7 @@ harmonics = 5
         assert!(GearedSystem::new(&model, 3000.0).is_err());
         let opts = TimeModelOptions {
             hysteresis: Hysteresis::EquivalentViscousAtMeshFrequency,
+            ..TimeModelOptions::default()
         };
         assert!(GearedSystem::with_options(&model, 3000.0, &opts).is_ok());
         assert!(GearedSystem::new(&case(0.0), 3000.0).is_ok());

@@ -1,0 +1,286 @@
+//! Exact Fourier coefficients of a piecewise-linear law of a trigonometric polynomial: the
+//! harmonic-balance force of a dead zone without aliasing, and a residual that is
+//! continuously differentiable in the coefficients.
+//!
+//! For p(theta) = sum_{m=-H..H} c_m exp(i m theta) (c_0 = X_0, c_m = X_m / 2,
+//! c_-m = conj(X_m) / 2 in the convention of [`super::fourier`]) and a law that is linear on
+//! each region between breakpoints, g(p) = a_r + s_r p on region r, the two-sided
+//! coefficients are sums over the intervals I between the crossings of the breakpoints:
+//!
+//! ```text
+//!   G_n     = (1/2pi) int g(p(theta)) e^{-i n theta} = sum_I ( a_r E_I(n) + s_r sum_m c_m E_I(n - m) )
+//!   Gamma_n = (1/2pi) int g'(p(theta)) e^{-i n theta} = sum_I s_r E_I(n)
+//!   E_I(j)  = (1/2pi) int_I e^{-i j theta} = (e^{-i j a} - e^{-i j b}) / (2 pi i j),   (b - a) / 2 pi for j = 0
+//! ```
+//!
+//! Because g is continuous, d G_n / d X is the integral of g'(p) dp/dX (no boundary terms),
+//! i.e. the same Toeplitz-plus-Hankel structure in Gamma as the sampled (AFT) evaluation of
+//! residual.rs, with exact instead of sampled coefficients. The sampled evaluation makes the
+//! residual only piecewise smooth: its Jacobian jumps whenever a time sample crosses a
+//! breakpoint, so a solution curve traced in speed has kinks (spurious small folds near a
+//! real one); here the Jacobian is continuous, the curves smooth, and the harmonic balance
+//! free of aliasing.
+//!
+//! Crossings: sign changes of p - p_b between the N uniform samples already synthesised (N
+//! >= 16 (H+1) by default), each refined by safeguarded Newton on the polynomial to round-off.
+//! Two crossings closer than one sample interval (a grazing excursion) are not seen; their
+//! contribution is of the order of the cube of the excursion's duration.
+
+use num_complex::Complex64;
+
+use super::law::Pieces;
+
+/// Scratch space of [`harmonics`] (reused, allocation-free once sized).
+#[derive(Debug, Default, Clone)]
+pub struct ExactScratch {
+    crossings: Vec<f64>,
+    c: Vec<Complex64>,
+    ea: Vec<Complex64>,
+    eb: Vec<Complex64>,
+    table: Vec<Complex64>,
+}
+
+/// p(theta) and dp/dtheta of the two-sided coefficients c (index m + H).
+fn evaluate(c: &[Complex64], h: usize, theta: f64) -> (f64, f64) {
+    let z = Complex64::from_polar(1.0, theta);
+    let mut zk = Complex64::new(1.0, 0.0);
+    let mut p = c[h].re;
+    let mut dp = 0.0;
+    for k in 1..=h {
+        zk *= z;
+        // c_k z^k + c_-k z^-k = 2 Re(c_k z^k) for a real signal.
+        let t = c[h + k] * zk;
+        p += 2.0 * t.re;
+        dp += -2.0 * k as f64 * t.im;
+    }
+    (p, dp)
+}
+
+/// Root of p(theta) - level in [a, b] (a sign change), by Newton safeguarded by bisection.
+fn refine(c: &[Complex64], h: usize, level: f64, a: f64, b: f64, fa: f64) -> f64 {
+    let (mut lo, mut hi, mut flo) = (a, b, fa);
+    let mut x = 0.5 * (a + b);
+    for _ in 0..60 {
+        let (f, df) = evaluate(c, h, x);
+        let f = f - level;
+        if f == 0.0 {
+            return x;
+        }
+        if (f < 0.0) == (flo < 0.0) {
+            lo = x;
+            flo = f;
+        } else {
+            hi = x;
+        }
+        let newton = x - f / df;
+        x = if df != 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if hi - lo <= 4.0 * f64::EPSILON * (1.0 + x.abs()) {
+            break;
+        }
+    }
+    x.clamp(a, b)
+}
+
+/// Phases (rad, ascending within [0, 2 pi)) where the series with two-sided coefficients `c`
+/// (index m + H) crosses `level`, from the sign changes of its N uniform `samples`, each
+/// refined to round-off; appended to `out`.
+pub fn crossings(c: &[Complex64], samples: &[f64], level: f64, out: &mut Vec<f64>) {
+    let h = (c.len() - 1) / 2;
+    let n = samples.len();
+    let step = 2.0 * std::f64::consts::PI / n as f64;
+    for s in 0..n {
+        let fa = samples[s] - level;
+        let fb = samples[(s + 1) % n] - level;
+        if fa == 0.0 {
+            out.push(s as f64 * step);
+        } else if fa * fb < 0.0 {
+            out.push(refine(
+                c,
+                h,
+                level,
+                s as f64 * step,
+                (s + 1) as f64 * step,
+                fa,
+            ));
+        }
+    }
+}
+
+/// Two-sided coefficients c_m (index m + H) of the real series `coeffs` (fourier layout).
+pub fn two_sided(coeffs: &[f64], out: &mut Vec<Complex64>) {
+    let h = (coeffs.len() - 1) / 2;
+    out.clear();
+    out.resize(2 * h + 1, Complex64::new(0.0, 0.0));
+    out[h] = Complex64::new(coeffs[0], 0.0);
+    for k in 1..=h {
+        let x = Complex64::new(coeffs[2 * k - 1], coeffs[2 * k]) * 0.5;
+        out[h + k] = x;
+        out[h - k] = x.conj();
+    }
+}
+
+/// p(theta) of the series with two-sided coefficients `c`.
+pub fn value(c: &[Complex64], theta: f64) -> f64 {
+    evaluate(c, (c.len() - 1) / 2, theta).0
+}
+
+/// e^{-i j theta} for j = -H..2H into `out` (index j + H).
+fn exponentials(theta: f64, h: usize, out: &mut Vec<Complex64>) {
+    out.clear();
+    out.resize(3 * h + 1, Complex64::new(0.0, 0.0));
+    let z = Complex64::from_polar(1.0, -theta);
+    out[h] = Complex64::new(1.0, 0.0);
+    for j in 1..=2 * h {
+        out[h + j] = out[h + j - 1] * z;
+    }
+    for j in 1..=h {
+        out[h - j] = out[h + j].conj();
+    }
+}
+
+/// Exact two-sided coefficients G_n (n = 0..H, into `g_two`) and, if `gamma` is given,
+/// Gamma_n (n = 0..2H) of the law `pieces` of the series with real coefficients `coeffs`
+/// (2H+1, fourier layout), whose N uniform samples are `samples`.
+pub fn harmonics(
+    coeffs: &[f64],
+    samples: &[f64],
+    pieces: &Pieces,
+    g_two: &mut [Complex64],
+    mut gamma: Option<&mut [Complex64]>,
+    scratch: &mut ExactScratch,
+) {
+    let h = (coeffs.len() - 1) / 2;
+    let zero = Complex64::new(0.0, 0.0);
+    g_two.iter_mut().for_each(|z| *z = zero);
+    if let Some(g) = gamma.as_deref_mut() {
+        g.iter_mut().for_each(|z| *z = zero);
+    }
+    two_sided(coeffs, &mut scratch.c);
+    let c = &scratch.c;
+    // Crossings of every breakpoint, from the sign changes of the samples (cyclic).
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let cr = &mut scratch.crossings;
+    cr.clear();
+    cr.push(0.0);
+    for &level in pieces.breaks() {
+        crossings(c, samples, level, cr);
+    }
+    cr.push(two_pi);
+    cr.sort_by(f64::total_cmp);
+    let inv_two_pi = 1.0 / two_pi;
+    for w in 1..cr.len() {
+        let (a, b) = (cr[w - 1], cr[w]);
+        if b <= a {
+            continue;
+        }
+        let r = pieces.region(evaluate(c, h, 0.5 * (a + b)).0);
+        let (offset, slope) = pieces.line(r);
+        if offset == 0.0 && slope == 0.0 {
+            continue;
+        }
+        exponentials(a, h, &mut scratch.ea);
+        exponentials(b, h, &mut scratch.eb);
+        // E_I(j) for j = -H..2H (index j + H), once per interval.
+        let table = &mut scratch.table;
+        table.clear();
+        for idx in 0..=3 * h {
+            let j = idx as f64 - h as f64;
+            table.push(if idx == h {
+                Complex64::new((b - a) * inv_two_pi, 0.0)
+            } else {
+                // (e^{-ija} - e^{-ijb}) / (2 pi i j) = -i (e^{-ija} - e^{-ijb}) / (2 pi j)
+                let d = scratch.ea[idx] - scratch.eb[idx];
+                Complex64::new(d.im, -d.re) / (two_pi * j)
+            });
+        }
+        for (nn, g) in g_two.iter_mut().enumerate() {
+            // E(n) sits at index n + H; E(n - m) for m = -H..H at n + H - m = n + 2H - (m + H).
+            let mut v = table[nn + h] * offset;
+            if slope != 0.0 {
+                let mut s = zero;
+                for (m, cm) in c.iter().enumerate() {
+                    s += cm * table[nn + 2 * h - m];
+                }
+                v += s * slope;
+            }
+            *g += v;
+        }
+        if let Some(gam) = gamma.as_deref_mut() {
+            if slope != 0.0 {
+                for (nn, g) in gam.iter_mut().enumerate() {
+                    *g += table[nn + h] * slope;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hb::fourier::FourierWorkspace;
+
+    fn dead_zone(k: f64, b: f64) -> Pieces {
+        Pieces::new(&[-b, b], &[k * b, 0.0, -k * b], &[0.0, -k, 0.0])
+    }
+
+    /// The exact coefficients against a brute-force sampled transform with very many samples.
+    #[test]
+    fn exact_coefficients_match_a_fine_sampled_transform() {
+        let h = 5;
+        let coeffs = [
+            0.3, 0.5, -0.2, 0.1, 0.15, -0.05, 0.02, 0.03, 0.01, -0.02, 0.005,
+        ];
+        let pieces = dead_zone(3.0, 0.4);
+        let coarse = 64;
+        let mut ws = FourierWorkspace::new(h, coarse);
+        let mut p = vec![0.0; coarse];
+        ws.synthesize(&coeffs, &mut p);
+        let mut g = vec![Complex64::new(0.0, 0.0); h + 1];
+        let mut gam = vec![Complex64::new(0.0, 0.0); 2 * h + 1];
+        harmonics(
+            &coeffs,
+            &p,
+            &pieces,
+            &mut g,
+            Some(&mut gam),
+            &mut ExactScratch::default(),
+        );
+        let fine = 1 << 20;
+        let mut wf = FourierWorkspace::new(h, fine);
+        let mut pf = vec![0.0; fine];
+        wf.synthesize(&coeffs, &mut pf);
+        let law = |x: f64| {
+            let (a, s) = pieces.line(pieces.region(x));
+            (a + s * x, s)
+        };
+        for nn in 0..=2 * h {
+            let (mut gs, mut ds) = (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
+            for (s, &x) in pf.iter().enumerate() {
+                let e = Complex64::from_polar(
+                    1.0,
+                    -(nn as f64) * 2.0 * std::f64::consts::PI * s as f64 / fine as f64,
+                );
+                let (v, d) = law(x);
+                gs += e * v;
+                ds += e * d;
+            }
+            gs /= fine as f64;
+            ds /= fine as f64;
+            // The sampled sum converges like 1/N (jumps of g'): 2^20 samples give ~1e-6.
+            if nn <= h {
+                assert!((gs - g[nn]).norm() < 1e-6, "G_{nn}: {} vs {}", g[nn], gs);
+            }
+            assert!(
+                (ds - gam[nn]).norm() < 3e-5,
+                "Gamma_{nn}: {} vs {}",
+                gam[nn],
+                ds
+            );
+        }
+    }
+}

@@ -1,0 +1,376 @@
+//! Floquet multipliers of a linear time-periodic system with rank-one time-varying terms,
+//! by the monodromy matrix and by Hill's method.
+//!
+//! ```text
+//!   dz/dt = A(t) z,   A(t) = A_0 + sum_j b_j ( k_j(t) c_j^T + d_j(t) v_j^T ),   A(t + T) = A(t)
+//! ```
+//!
+//! Each channel j is one non-linear coordinate (a gear mesh): c_j^T z and v_j^T z are its
+//! displacement and velocity, b_j is where its force enters, and k_j(t), d_j(t) are the
+//! linearised stiffness and damping of its law beyond what A_0 already holds. They are
+//! piecewise constant over the period ([`Segment`]s): exact for a dead zone, whose
+//! derivative jumps only where the mesh crosses a gap edge.
+//!
+//! Monodromy: Phi = exp(A_S tau_S) ... exp(A_1 tau_1) (each segment's exponential by
+//! [`super::expm::expm`]); the multipliers are its eigenvalues, mu = exp(lambda T).
+//!
+//! Hill (Hill 1886; for harmonic balance: Lazarus & Thomas 2010, C. R. Mecanique 338; Krack
+//! & Gross 2019 ch. 5): with z = exp(lambda t) sum_{k=-K..K} Z_k exp(i k w t) the exponents
+//! are the eigenvalues of the truncated Hill matrix
+//!
+//! ```text
+//!   H_{kl} = delta_kl (A_0 - i k w I) + sum_j b_j ( K_j[k-l] c_j^T + D_j[k-l] v_j^T ),
+//!   K_j[n] = (1/T) int_0^T k_j(t) exp(-i n w t) dt
+//! ```
+//!
+//! (Fourier coefficients of the piecewise-constant coefficients, in closed form). Of its
+//! d (2K+1) eigenvalues the d whose eigenvectors carry the largest share of their norm in
+//! the central block k = 0 are the Floquet exponents (Lazarus & Thomas's criterion): the
+//! others are copies shifted by multiples of i w, most distorted by the truncation.
+
+use faer::{c64, Mat};
+use num_complex::Complex64;
+
+use super::expm::expm;
+use super::StabilityError;
+
+/// One non-linear coordinate of the system: its force input and its observations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channel {
+    /// b_j: where the force of the law enters dz/dt (length d).
+    pub input: Vec<f64>,
+    /// c_j: the coordinate's displacement is c_j . z.
+    pub displacement: Vec<f64>,
+    /// v_j: the coordinate's velocity is v_j . z.
+    pub velocity: Vec<f64>,
+}
+
+/// A part of the period on which every channel's coefficients are constant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// Duration (s).
+    pub duration_s: f64,
+    /// k_j on this segment, per channel (units of the law: N/m for a mesh).
+    pub stiffness: Vec<f64>,
+    /// d_j on this segment, per channel (N s/m for a mesh).
+    pub damping: Vec<f64>,
+}
+
+/// A linear time-periodic system (see the module doc).
+#[derive(Debug, Clone)]
+pub struct PeriodicSystem {
+    /// A_0 (d x d).
+    pub base: Mat<f64>,
+    pub channels: Vec<Channel>,
+    /// Segments in time order from t = 0; their durations sum to the period.
+    pub segments: Vec<Segment>,
+}
+
+impl PeriodicSystem {
+    /// State dimension d.
+    pub fn dimension(&self) -> usize {
+        self.base.nrows()
+    }
+
+    /// Period T (s): the sum of the segment durations.
+    pub fn period_s(&self) -> f64 {
+        self.segments.iter().map(|s| s.duration_s).sum()
+    }
+
+    /// A on one segment.
+    fn segment_matrix(&self, seg: &Segment) -> Mat<f64> {
+        let d = self.dimension();
+        let mut a = self.base.clone();
+        for (j, ch) in self.channels.iter().enumerate() {
+            let (k, c) = (seg.stiffness[j], seg.damping[j]);
+            if k == 0.0 && c == 0.0 {
+                continue;
+            }
+            for r in 0..d {
+                let b = ch.input[r];
+                if b == 0.0 {
+                    continue;
+                }
+                for col in 0..d {
+                    a[(r, col)] += b * (k * ch.displacement[col] + c * ch.velocity[col]);
+                }
+            }
+        }
+        a
+    }
+
+    fn check(&self) -> Result<(), StabilityError> {
+        let d = self.dimension();
+        let bad = |what: &str| Err(StabilityError::Input(what.to_string()));
+        if self.base.ncols() != d || d == 0 {
+            return bad("the base matrix must be square and non-empty");
+        }
+        for ch in &self.channels {
+            if ch.input.len() != d || ch.displacement.len() != d || ch.velocity.len() != d {
+                return bad("channel vectors must have the state dimension");
+            }
+        }
+        let m = self.channels.len();
+        if self.segments.is_empty() {
+            return bad("at least one segment is needed");
+        }
+        for s in &self.segments {
+            if s.stiffness.len() != m || s.damping.len() != m {
+                return bad("every segment needs one coefficient per channel");
+            }
+            if !(s.duration_s.is_finite() && s.duration_s >= 0.0) {
+                return bad("segment durations must be finite and >= 0");
+            }
+        }
+        if !(self.period_s() > 0.0) {
+            return bad("the period must be > 0");
+        }
+        Ok(())
+    }
+
+    /// The monodromy matrix Phi(T) (state transition over one period from t = 0).
+    pub fn monodromy(&self) -> Result<Mat<f64>, StabilityError> {
+        self.check()?;
+        let d = self.dimension();
+        let mut phi = Mat::<f64>::identity(d, d);
+        for seg in &self.segments {
+            if seg.duration_s == 0.0 {
+                continue;
+            }
+            let a = self.segment_matrix(seg) * faer::Scale(seg.duration_s);
+            let e = expm(&a).ok_or(StabilityError::Numerics(
+                "matrix exponential of a segment failed",
+            ))?;
+            phi = &e * &phi;
+        }
+        Ok(phi)
+    }
+
+    /// Floquet multipliers from the eigenvalues of the monodromy matrix.
+    pub fn multipliers_monodromy(&self) -> Result<Vec<Complex64>, StabilityError> {
+        let phi = self.monodromy()?;
+        let values = phi
+            .eigenvalues()
+            .map_err(|_| StabilityError::Numerics("eigenvalues of the monodromy matrix"))?;
+        let out: Vec<Complex64> = values.iter().map(|z| Complex64::new(z.re, z.im)).collect();
+        if out.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+            return Err(StabilityError::Numerics("non-finite Floquet multiplier"));
+        }
+        Ok(out)
+    }
+
+    /// Two-sided Fourier coefficients X[n], n = -2K..2K, of a piecewise-constant function
+    /// with value `value(seg)` on each segment, at fundamental w = 2 pi / T.
+    fn coefficients(&self, harmonics: usize, value: impl Fn(&Segment) -> f64) -> Vec<Complex64> {
+        let t = self.period_s();
+        let w = 2.0 * std::f64::consts::PI / t;
+        let count = 4 * harmonics + 1;
+        let mut out = vec![Complex64::new(0.0, 0.0); count];
+        let mut start = 0.0;
+        for seg in &self.segments {
+            let v = value(seg);
+            let end = start + seg.duration_s;
+            if v != 0.0 {
+                for (idx, o) in out.iter_mut().enumerate() {
+                    let n = idx as f64 - 2.0 * harmonics as f64;
+                    *o += if n == 0.0 {
+                        Complex64::new(v * seg.duration_s / t, 0.0)
+                    } else {
+                        // (1/T) int_a^b v e^{-i n w t} dt = v (e^{-i n w a} - e^{-i n w b}) / (i n w T)
+                        let ea = Complex64::from_polar(1.0, -n * w * start);
+                        let eb = Complex64::from_polar(1.0, -n * w * end);
+                        (ea - eb) * v / Complex64::new(0.0, n * w * t)
+                    };
+                }
+            }
+            start = end;
+        }
+        out
+    }
+
+    /// Floquet multipliers by Hill's method with harmonics -K..K of the perturbation (see
+    /// the module doc). Dense complex eigen-solution of size d (2K+1): for checks and small
+    /// systems.
+    pub fn multipliers_hill(&self, harmonics: usize) -> Result<Vec<Complex64>, StabilityError> {
+        self.check()?;
+        let d = self.dimension();
+        let blocks = 2 * harmonics + 1;
+        let size = d * blocks;
+        let t = self.period_s();
+        let w = 2.0 * std::f64::consts::PI / t;
+        let k_coef: Vec<Vec<Complex64>> = (0..self.channels.len())
+            .map(|j| self.coefficients(harmonics, |s| s.stiffness[j]))
+            .collect();
+        let d_coef: Vec<Vec<Complex64>> = (0..self.channels.len())
+            .map(|j| self.coefficients(harmonics, |s| s.damping[j]))
+            .collect();
+        let mut h = Mat::<c64>::zeros(size, size);
+        for kb in 0..blocks {
+            let k = kb as f64 - harmonics as f64;
+            for r in 0..d {
+                for c in 0..d {
+                    h[(kb * d + r, kb * d + c)] = c64::new(self.base[(r, c)], 0.0);
+                }
+                h[(kb * d + r, kb * d + r)] -= c64::new(0.0, k * w);
+            }
+            for lb in 0..blocks {
+                let shift = kb as isize - lb as isize + 2 * harmonics as isize;
+                for (j, ch) in self.channels.iter().enumerate() {
+                    let kc = k_coef[j][shift as usize];
+                    let dc = d_coef[j][shift as usize];
+                    if kc.norm() == 0.0 && dc.norm() == 0.0 {
+                        continue;
+                    }
+                    for r in 0..d {
+                        if ch.input[r] == 0.0 {
+                            continue;
+                        }
+                        for c in 0..d {
+                            let v = (kc * ch.displacement[c] + dc * ch.velocity[c]) * ch.input[r];
+                            h[(kb * d + r, lb * d + c)] += c64::new(v.re, v.im);
+                        }
+                    }
+                }
+            }
+        }
+        let (values, vectors) = crate::linalg::complex_eigen(&h)
+            .map_err(|_| StabilityError::Numerics("eigenvalues of the Hill matrix"))?;
+        // Central share of each eigenvector's norm.
+        let mut share: Vec<(f64, usize)> = (0..size)
+            .map(|e| {
+                let total: f64 = (0..size).map(|i| vectors[(i, e)].norm_sqr()).sum();
+                let central: f64 = (harmonics * d..(harmonics + 1) * d)
+                    .map(|i| vectors[(i, e)].norm_sqr())
+                    .sum();
+                (if total > 0.0 { central / total } else { 0.0 }, e)
+            })
+            .collect();
+        share.sort_by(|a, b| b.0.total_cmp(&a.0));
+        // Most central first; a candidate that is an already accepted exponent shifted by
+        // k i w (k != 0) is a copy of it, not a new exponent. This matters at -1: the two
+        // copies a +- i w / 2 of a period-doubling exponent are equally central.
+        let mut accepted: Vec<Complex64> = Vec::with_capacity(d);
+        for &(_, e) in &share {
+            if accepted.len() == d {
+                break;
+            }
+            let lambda = Complex64::new(values[e].re, values[e].im);
+            let copy = accepted.iter().any(|a| {
+                let k = ((lambda.im - a.im) / w).round();
+                k != 0.0 && (lambda - a - Complex64::new(0.0, k * w)).norm() <= 1e-3 * w
+            });
+            if !copy {
+                accepted.push(lambda);
+            }
+        }
+        if accepted.len() < d {
+            return Err(StabilityError::Numerics(
+                "Hill's method found fewer distinct exponents than states",
+            ));
+        }
+        Ok(accepted.iter().map(|l| (l * t).exp()).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A damped oscillator x'' + 2 zeta w x' + w^2 (1 + eps s(t)) x = 0 in the state
+    /// z = [w x, x'], s(t) = -1 on the first `fraction` of the period (a dead-zone-like loss
+    /// of stiffness), 0 elsewhere.
+    fn oscillator(w: f64, zeta: f64, eps: f64, fraction: f64, period: f64) -> PeriodicSystem {
+        let base = Mat::from_fn(2, 2, |i, j| match (i, j) {
+            (0, 1) => w,
+            (1, 0) => -w,
+            (1, 1) => -2.0 * zeta * w,
+            _ => 0.0,
+        });
+        PeriodicSystem {
+            base,
+            channels: vec![Channel {
+                input: vec![0.0, -1.0],
+                displacement: vec![1.0 / w, 0.0],
+                velocity: vec![0.0, 1.0],
+            }],
+            segments: vec![
+                Segment {
+                    duration_s: fraction * period,
+                    stiffness: vec![-eps * w * w],
+                    damping: vec![0.0],
+                },
+                Segment {
+                    duration_s: (1.0 - fraction) * period,
+                    stiffness: vec![0.0],
+                    damping: vec![0.0],
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn time_invariant_system_has_the_multipliers_of_its_eigenvalues() {
+        let (w, zeta, t) = (7.0, 0.05, 0.37);
+        let sys = oscillator(w, zeta, 0.0, 0.3, t);
+        let wd = w * (1.0f64 - zeta * zeta).sqrt();
+        let lambda = Complex64::new(-zeta * w, wd);
+        let expected = (lambda * t).exp();
+        for mu in sys.multipliers_monodromy().unwrap() {
+            let target = if mu.im >= 0.0 {
+                expected
+            } else {
+                expected.conj()
+            };
+            assert!((mu - target).norm() < 1e-13, "{mu} vs {target}");
+        }
+        for mu in sys.multipliers_hill(4).unwrap() {
+            let target = if mu.im >= 0.0 {
+                expected
+            } else {
+                expected.conj()
+            };
+            assert!((mu - target).norm() < 1e-10, "{mu} vs {target}");
+        }
+    }
+
+    /// Parametric resonance: w = the excitation frequency / 2 is unstable for a modulation
+    /// depth well above 4 zeta; Hill converges to the monodromy's multipliers.
+    #[test]
+    fn hill_converges_to_the_monodromy_multipliers() {
+        let (w, eps) = (1.0f64, 0.4f64);
+        // Excitation at twice the mean-stiffness frequency w sqrt(1 - eps / 2).
+        let t = std::f64::consts::PI / (w * (1.0 - 0.5 * eps).sqrt());
+        let sys = oscillator(w, 0.01, eps, 0.5, t);
+        let mut exact = sys.multipliers_monodromy().unwrap();
+        let max = exact.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        assert!(
+            max > 1.0,
+            "principal parametric resonance must be unstable: {max}"
+        );
+        // The product of the multipliers is exp(trace A T) (Liouville): -2 zeta w T here.
+        let det = exact.iter().fold(Complex64::new(1.0, 0.0), |a, b| a * b);
+        assert!((det.re - (-0.02 * t).exp()).abs() < 1e-12 && det.im.abs() < 1e-12);
+        let key = |z: &Complex64| (z.re, z.im);
+        exact.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+        let mut last = f64::INFINITY;
+        for harmonics in [8, 32, 128] {
+            let mut hill = sys.multipliers_hill(harmonics).unwrap();
+            hill.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+            let err = exact
+                .iter()
+                .zip(&hill)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max);
+            // The jumps of the coefficient make Hill converge like 1/K.
+            assert!(
+                err < last,
+                "K = {harmonics}: {err} did not improve on {last}"
+            );
+            last = err;
+        }
+        assert!(
+            last < 1e-2,
+            "Hill with K = 128 is {last} from the monodromy"
+        );
+    }
+}

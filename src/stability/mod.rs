@@ -1,0 +1,329 @@
+//! Stability of a periodic solution of the geared system: Floquet multipliers of the full
+//! linearised model about the harmonic-balance orbit.
+//!
+//! The perturbation dx of a periodic solution obeys the linear time-periodic system
+//!
+//! ```text
+//!   M dx'' + (C + Omega G + C_h + C_mesh) dx' + (K + K_mesh) dx + sum_j w_j gamma_j(t) w_j^T dx = 0
+//!   gamma_j(t) = dg_j/dp (p_j(t))    (-k_j while mesh j is inside its backlash, 0 in contact)
+//! ```
+//!
+//! about the orbit p_j(t) of the harmonic balance, with the loss factor as the per-mode
+//! equivalent viscous damping C_h (a time-domain model is needed; the same form `gearsim
+//! simulate` uses by default). It is written on the reduced model of [`crate::reduced`]
+//! (kept elastic modes plus static correction: bearing, shaft and gear-body modes all take
+//! part, not only the mesh coordinates) in the scaled first-order state
+//! z = [S q, q'], S = diag(sqrt(K_r,ii)), whose entries are all of the order of the
+//! frequencies (so the matrix exponentials need few squarings):
+//!
+//! ```text
+//!   A_0 = [[0, S], [-M_r^-1 K_r S^-1, -M_r^-1 (C_r + Omega G_r)]],
+//!   channel j: input b_j = [0, -M_r^-1 w_r,j], displacement c_j = [S^-1 w_r,j, 0], velocity [0, w_r,j]
+//! ```
+//!
+//! gamma_j(t) is piecewise constant: it jumps where p_j(t) crosses a kink of the law (the
+//! gap edges +-b_j), located on the truncated Fourier series of the orbit to round-off.
+//! [`floquet`] gives the multipliers from the monodromy matrix (the default) or by Hill's
+//! method. Rigid-body modes are outside the reduced model: they decouple exactly (no mesh,
+//! bearing or damper sees them) and would only add the trivial multiplier 1.
+//!
+//! Verdict: stable when no multiplier lies outside the unit circle (|mu| <= 1 + 1e-7, the
+//! margin against round-off; a neutral multiplier of an undamped mode counts as stable). Where one leaves it, its position says what happens
+//! ([`CrossingKind`]): +1 a fold (saddle-node), -1 a period doubling, a complex pair a
+//! Neimark-Sacker (secondary Hopf) bifurcation to quasi-periodic motion.
+
+pub mod expm;
+pub mod floquet;
+
+use faer::Mat;
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::hb::exact;
+use crate::hb::MeshLaw;
+use crate::linalg::RealLu;
+use crate::reduced::ReducedModel;
+pub use floquet::{Channel, PeriodicSystem, Segment};
+
+/// Margin on |mu| against round-off in the stability verdict: a neutral multiplier (an
+/// undamped mode) counts as stable.
+pub const STABILITY_MARGIN: f64 = 1e-7;
+
+/// Errors of the stability analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StabilityError {
+    /// Inconsistent input (dimensions, non-finite values).
+    #[error("stability analysis: {0}")]
+    Input(String),
+    /// A factorisation, exponential or eigen-solution failed.
+    #[error("stability analysis: {0}")]
+    Numerics(&'static str),
+}
+
+/// How the multipliers are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+pub enum FloquetMethod {
+    /// Eigenvalues of the monodromy matrix (piecewise exponentials): exact for the
+    /// piecewise-constant linearisation, the default.
+    #[default]
+    Monodromy,
+    /// Hill's method with this many harmonics of the perturbation.
+    Hill(usize),
+}
+
+/// Where a multiplier leaves the unit circle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum CrossingKind {
+    /// Through +1: a fold (saddle-node) of the periodic solution.
+    Fold,
+    /// Through -1: a period doubling.
+    PeriodDoubling,
+    /// A complex pair: a Neimark-Sacker (secondary Hopf) bifurcation.
+    NeimarkSacker,
+}
+
+impl CrossingKind {
+    /// The kind of a multiplier on (or near) the unit circle: real (|Im| <= 1e-6 |mu|)
+    /// positive is a fold, real negative a period doubling, complex a Neimark-Sacker pair.
+    pub fn of(mu: Complex64) -> Self {
+        if mu.im.abs() <= 1e-6 * mu.norm() {
+            if mu.re > 0.0 {
+                CrossingKind::Fold
+            } else {
+                CrossingKind::PeriodDoubling
+            }
+        } else {
+            CrossingKind::NeimarkSacker
+        }
+    }
+
+    /// Lower-case name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            CrossingKind::Fold => "fold",
+            CrossingKind::PeriodDoubling => "period_doubling",
+            CrossingKind::NeimarkSacker => "neimark_sacker",
+        }
+    }
+}
+
+/// Floquet multipliers of one periodic solution and the verdict.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Floquet {
+    /// Multipliers, largest modulus first.
+    #[serde(skip)]
+    pub multipliers: Vec<Complex64>,
+    /// Largest |mu|.
+    pub max_modulus: f64,
+    /// The multiplier of largest modulus.
+    #[serde(skip)]
+    pub critical: Complex64,
+    /// Every |mu| <= 1 + [`STABILITY_MARGIN`].
+    pub stable: bool,
+}
+
+impl Floquet {
+    /// Sorts `multipliers` and judges them.
+    pub fn from_multipliers(mut multipliers: Vec<Complex64>) -> Self {
+        multipliers.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+        let critical = multipliers
+            .first()
+            .copied()
+            .unwrap_or(Complex64::new(0.0, 0.0));
+        let max_modulus = critical.norm();
+        Floquet {
+            multipliers,
+            max_modulus,
+            critical,
+            stable: max_modulus <= 1.0 + STABILITY_MARGIN,
+        }
+    }
+
+    /// Kind of the critical multiplier's position.
+    pub fn crossing(&self) -> CrossingKind {
+        CrossingKind::of(self.critical)
+    }
+}
+
+/// The reduced model in the first-order form of the module doc, built once per sweep.
+#[derive(Debug, Clone)]
+pub struct StabilityModel {
+    reduced: ReducedModel,
+    /// M_r^-1 (r x r).
+    mass_inverse: Mat<f64>,
+    /// M_r^-1 K_r, M_r^-1 C_r and M_r^-1 G_r (per unit reference spin).
+    stiffness_acc: Mat<f64>,
+    damping_acc: Mat<f64>,
+    gyroscopic_acc: Mat<f64>,
+    /// S = diag(sqrt(K_r,ii)).
+    scale: Vec<f64>,
+}
+
+impl StabilityModel {
+    /// First-order form of `reduced`.
+    pub fn new(reduced: ReducedModel) -> Result<Self, StabilityError> {
+        let r = reduced.dimension();
+        let lu = RealLu::new(&reduced.mass, "reduced mass matrix")
+            .map_err(|_| StabilityError::Numerics("the reduced mass matrix is singular"))?;
+        let mass_inverse = lu.inverse();
+        let scale: Vec<f64> = (0..r)
+            .map(|i| reduced.stiffness[(i, i)].max(0.0).sqrt())
+            .collect();
+        if scale.iter().any(|&s| !(s > 0.0 && s.is_finite())) {
+            return Err(StabilityError::Numerics(
+                "a reduced coordinate has no stiffness",
+            ));
+        }
+        Ok(StabilityModel {
+            stiffness_acc: &mass_inverse * &reduced.stiffness,
+            damping_acc: &mass_inverse * &reduced.damping,
+            gyroscopic_acc: &mass_inverse * &reduced.gyroscopic,
+            reduced,
+            mass_inverse,
+            scale,
+        })
+    }
+
+    /// The reduced model behind it.
+    pub fn reduced(&self) -> &ReducedModel {
+        &self.reduced
+    }
+
+    /// State dimension d = 2 r.
+    pub fn dimension(&self) -> usize {
+        2 * self.reduced.dimension()
+    }
+
+    /// The linear time-periodic system of the perturbations of the periodic solution with
+    /// mesh coefficients `coeffs` (hb layout: mesh-major, 2H+1 each, of p) at fundamental
+    /// `fundamental_rad_s`, mesh laws `laws`, reference-shaft spin `spin_rad_s`.
+    pub fn system(
+        &self,
+        spin_rad_s: f64,
+        fundamental_rad_s: f64,
+        laws: &[MeshLaw],
+        coeffs: &[f64],
+    ) -> Result<PeriodicSystem, StabilityError> {
+        let red = &self.reduced;
+        let r = red.dimension();
+        let m = laws.len();
+        if m != red.mesh_coupling.len() || m == 0 || coeffs.len() % m != 0 {
+            return Err(StabilityError::Input(format!(
+                "{m} mesh laws for {} meshes and {} coefficients",
+                red.mesh_coupling.len(),
+                coeffs.len()
+            )));
+        }
+        if !(fundamental_rad_s > 0.0 && fundamental_rad_s.is_finite())
+            || coeffs.iter().any(|c| !c.is_finite())
+        {
+            return Err(StabilityError::Input(
+                "the fundamental must be > 0 and the coefficients finite".into(),
+            ));
+        }
+        let nc = coeffs.len() / m;
+        debug_assert_eq!(nc % 2, 1);
+        let s = &self.scale;
+        let mk = &self.stiffness_acc;
+        let (mc, mg) = (&self.damping_acc, &self.gyroscopic_acc);
+        let base = Mat::from_fn(2 * r, 2 * r, |i, j| match (i < r, j < r) {
+            (true, true) => 0.0,
+            (true, false) => {
+                if j - r == i {
+                    s[i]
+                } else {
+                    0.0
+                }
+            }
+            (false, true) => -mk[(i - r, j)] / s[j],
+            (false, false) => -(mc[(i - r, j - r)] + spin_rad_s * mg[(i - r, j - r)]),
+        });
+        let channels: Vec<Channel> = red
+            .mesh_coupling
+            .iter()
+            .map(|w| {
+                let minv_w: Vec<f64> = (0..r)
+                    .map(|i| (0..r).map(|k| self.mass_inverse[(i, k)] * w[k]).sum())
+                    .collect();
+                let mut input = vec![0.0; 2 * r];
+                let mut displacement = vec![0.0; 2 * r];
+                let mut velocity = vec![0.0; 2 * r];
+                for i in 0..r {
+                    input[r + i] = -minv_w[i];
+                    displacement[i] = w[i] / s[i];
+                    velocity[r + i] = w[i];
+                }
+                Channel {
+                    input,
+                    displacement,
+                    velocity,
+                }
+            })
+            .collect();
+        // Segment boundaries: every crossing of every kink of every law, on the samples of
+        // the series (16 per highest harmonic) refined to round-off.
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let h = (nc - 1) / 2;
+        let samples = crate::hb::fourier::default_sample_count(h);
+        let mut fws = crate::hb::fourier::FourierWorkspace::new(h, samples);
+        let mut p_t = vec![0.0; samples];
+        let mut two: Vec<Vec<Complex64>> = Vec::with_capacity(m);
+        let mut bounds = vec![0.0, two_pi];
+        for (j, law) in laws.iter().enumerate() {
+            let cj = &coeffs[j * nc..(j + 1) * nc];
+            let mut c = Vec::new();
+            exact::two_sided(cj, &mut c);
+            let kinks = law.kinks_m();
+            if !kinks.is_empty() {
+                fws.synthesize(cj, &mut p_t);
+                for kink in kinks {
+                    exact::crossings(&c, &p_t, kink, &mut bounds);
+                }
+            }
+            two.push(c);
+        }
+        bounds.sort_by(f64::total_cmp);
+        bounds.dedup_by(|a, b| (*a - *b).abs() <= 1e-14);
+        let period = two_pi / fundamental_rad_s;
+        let mut segments = Vec::with_capacity(bounds.len());
+        for pair in bounds.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            if b <= a {
+                continue;
+            }
+            let mid = 0.5 * (a + b);
+            let stiffness = laws
+                .iter()
+                .zip(&two)
+                .map(|(law, c)| law.correction_stiffness_n_per_m(exact::value(c, mid)))
+                .collect();
+            segments.push(Segment {
+                duration_s: (b - a) / two_pi * period,
+                stiffness,
+                damping: vec![0.0; m],
+            });
+        }
+        Ok(PeriodicSystem {
+            base,
+            channels,
+            segments,
+        })
+    }
+
+    /// Floquet multipliers and verdict of a periodic solution (see [`Self::system`]).
+    pub fn analyse(
+        &self,
+        spin_rad_s: f64,
+        fundamental_rad_s: f64,
+        laws: &[MeshLaw],
+        coeffs: &[f64],
+        method: FloquetMethod,
+    ) -> Result<Floquet, StabilityError> {
+        let sys = self.system(spin_rad_s, fundamental_rad_s, laws, coeffs)?;
+        let multipliers = match method {
+            FloquetMethod::Monodromy => sys.multipliers_monodromy()?,
+            FloquetMethod::Hill(k) => sys.multipliers_hill(k)?,
+        };
+        Ok(Floquet::from_multipliers(multipliers))
+    }
+}

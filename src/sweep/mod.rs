@@ -1,0 +1,815 @@
+//! Speed sweep: the harmonic-balance solutions over the speed range, which of them a run-up
+//! and a run-down of the machine follow, their stability and period, and typed results per
+//! speed point.
+//!
+//! Two ways (the case's `[analysis.continuation]`):
+//! - traced (default, [`traced`]): arclength continuation of the solution curves through
+//!   their folds, Floquet stability of every point, bifurcations located, period-doubled
+//!   curves, and physical up and down sweeps that jump where the followed solution ends or
+//!   loses stability to what a time integration from there reaches (docs/continuation.md);
+//! - stepped (`enabled = false`): the condensed problems at every grid speed are computed in
+//!   parallel (rayon); the forward and backward sweeps follow one branch each, sequentially
+//!   from the neighbouring speed's solution (hb::branch); every converged point still gets its
+//!   Floquet verdict.
+//!
+//! `independent` solves every grid speed in parallel from its linear solution, with its
+//! verdict. A point that did not converge carries no values: its status says why.
+
+pub mod confirm;
+pub mod curves;
+pub mod traced;
+pub mod walk;
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::case::{Analysis, Continuation, Method, SweepDirection};
+use crate::error::ModelError;
+use crate::hb::condense::SpeedPoint;
+use crate::hb::fourier::{self, FourierWorkspace};
+use crate::hb::{
+    self, follow_branch, summarize_mesh, time_history, BranchOptions, ContactRegime,
+    DescribingOptions, NewtonOptions, PointSolver, Relaxation,
+};
+use crate::model::Model;
+use crate::stability::{FloquetMethod, StabilityModel};
+pub use curves::{Bifurcation, Curve, CurvePoint, PointKind};
+pub use walk::{Jump, TimeDomainSummary};
+
+/// Direction of a sweep branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Direction {
+    /// Increasing speed, following the branch.
+    Up,
+    /// Decreasing speed, following the branch.
+    Down,
+    /// Every point from its linear solution.
+    Independent,
+}
+
+impl Direction {
+    /// Lower-case name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Direction::Up => "up",
+            Direction::Down => "down",
+            Direction::Independent => "independent",
+        }
+    }
+}
+
+/// Mesh quantities at one converged speed point.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeshPoint {
+    /// max F / W.
+    pub dslr_max: f64,
+    /// min F / W (0: separation; negative: back-side contact).
+    pub dslr_min: f64,
+    pub max_force_n: f64,
+    pub min_force_n: f64,
+    /// Mean mesh force (N); equals W.
+    pub mean_force_n: f64,
+    /// Contact regime (thesis eqs. 2.18-2.20).
+    pub regime: ContactRegime,
+    /// Dynamic transmission error w.x: peak-to-peak and rms about its mean (m).
+    pub dte_peak_to_peak_m: f64,
+    pub dte_rms_m: f64,
+    /// Amplitudes |DTE_h| of the mesh-frequency harmonics h = 1..H (m).
+    pub dte_harmonics_m: Vec<f64>,
+}
+
+/// Bearing quantities at one converged speed point.
+#[derive(Debug, Clone, Serialize)]
+pub struct BearingPoint {
+    /// Magnitude of the static (mean) bearing force (N).
+    pub static_force_n: f64,
+    /// Largest magnitude over the period of the dynamic part F(t) - F_mean (N).
+    pub dynamic_force_n: f64,
+    /// Largest magnitude of the total force over the period (N).
+    pub max_force_n: f64,
+    /// Half peak-to-peak of the x and y force components (N).
+    pub fx_amplitude_n: f64,
+    pub fy_amplitude_n: f64,
+    /// Largest dynamic displacement magnitude at the bearing (m).
+    pub dynamic_displacement_m: f64,
+}
+
+/// Values at a converged point.
+#[derive(Debug, Clone, Serialize)]
+pub struct PointValues {
+    pub meshes: Vec<MeshPoint>,
+    pub bearings: Vec<BearingPoint>,
+}
+
+/// Floquet verdict of a point's periodic solution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PointStability {
+    /// Every multiplier inside the unit circle.
+    pub stable: bool,
+    /// Largest |Floquet multiplier|.
+    pub max_multiplier_modulus: f64,
+}
+
+/// One speed point of a branch.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpeedResult {
+    pub speed_rpm: f64,
+    /// Mesh frequency of the first mesh (Hz).
+    pub mesh_frequency_hz: f64,
+    /// A harmonic-balance solution converged here and `values` hold it.
+    pub converged: bool,
+    /// Iterations spent on this point (all attempts).
+    pub iterations: usize,
+    /// Final relative residual of the accepted attempt.
+    pub relative_residual: f64,
+    /// How the point was reached (linear start, predictor, sub-steps, the curve, failed).
+    pub start: String,
+    /// None when the point did not converge.
+    pub values: Option<PointValues>,
+    /// Harmonic coefficients of each mesh's p (mesh-major, `hb` layout, harmonics of the
+    /// fundamental divided by `period`) of the accepted attempt (also when it did not
+    /// converge, for diagnosis).
+    pub coefficients: Vec<f64>,
+    /// Floquet verdict (None: not analysed).
+    pub stability: Option<PointStability>,
+    /// Period of the solution in fundamental periods (None: no periodic solution).
+    pub period: Option<usize>,
+    /// Traced curve the solution lies on (traced sweeps).
+    pub curve: Option<usize>,
+    /// What the time integration found where the sweep has no stable periodic solution.
+    pub time_domain: Option<TimeDomainSummary>,
+}
+
+/// What a speed point is, for files and summaries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PointStatus {
+    /// A stable (or not analysed) periodic solution.
+    Converged,
+    /// A periodic solution that its Floquet multipliers say is unstable.
+    Unstable,
+    /// No stable periodic motion: the time integration says what happens instead.
+    NotPeriodic,
+    /// Nothing converged.
+    NotConverged,
+}
+
+impl PointStatus {
+    /// Lower-case name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            PointStatus::Converged => "converged",
+            PointStatus::Unstable => "unstable",
+            PointStatus::NotPeriodic => "not_periodic",
+            PointStatus::NotConverged => "not_converged",
+        }
+    }
+}
+
+impl SpeedResult {
+    /// A point with nothing in it yet.
+    pub(crate) fn empty(model: &Model, speed_rpm: f64, start: String) -> Self {
+        SpeedResult {
+            speed_rpm,
+            mesh_frequency_hz: model.meshes[0].mesh_frequency.value() * speed_rpm / 60.0,
+            converged: false,
+            iterations: 0,
+            relative_residual: f64::NAN,
+            start,
+            values: None,
+            coefficients: Vec::new(),
+            stability: None,
+            period: None,
+            curve: None,
+            time_domain: None,
+        }
+    }
+
+    /// The point's status.
+    pub fn status(&self) -> PointStatus {
+        if self.converged {
+            match self.stability {
+                Some(s) if !s.stable => PointStatus::Unstable,
+                _ => PointStatus::Converged,
+            }
+        } else if self.time_domain.is_some() {
+            PointStatus::NotPeriodic
+        } else {
+            PointStatus::NotConverged
+        }
+    }
+}
+
+/// A sweep branch.
+#[derive(Debug, Clone, Serialize)]
+pub struct Branch {
+    pub direction: Direction,
+    /// Points in ascending speed order (whatever the direction).
+    pub points: Vec<SpeedResult>,
+    /// Per mesh: the largest DSLR along the solution the sweep followed, between grid speeds
+    /// included (located peaks and fold points of the traced curves): (speed rpm, DSLR).
+    /// Empty for a stepped sweep.
+    pub peak_dslr: Vec<(f64, f64)>,
+}
+
+impl Branch {
+    /// Per mesh, the largest DSLR of the branch: the traced peak if known, else the largest
+    /// over its grid points (speed rpm, DSLR); None for a mesh without any value.
+    pub fn max_dslr(&self, mesh: usize) -> Option<(f64, f64)> {
+        let grid = self
+            .points
+            .iter()
+            .filter(|p| p.status() == PointStatus::Converged)
+            .filter_map(|p| {
+                p.values
+                    .as_ref()
+                    .map(|v| (p.speed_rpm, v.meshes[mesh].dslr_max))
+            })
+            .chain(self.points.iter().filter_map(|p| {
+                p.time_domain
+                    .as_ref()
+                    .map(|t| (p.speed_rpm, t.dslr_max[mesh]))
+            }))
+            .chain(self.peak_dslr.get(mesh).copied())
+            .fold(None, |best: Option<(f64, f64)>, x| match best {
+                Some(b) if b.1 >= x.1 => Some(b),
+                _ => Some(x),
+            });
+        grid
+    }
+}
+
+/// Time histories over one period at one speed.
+#[derive(Debug, Clone, Serialize)]
+pub struct TimeHistory {
+    pub speed_rpm: f64,
+    pub direction: Direction,
+    pub time_s: Vec<f64>,
+    /// Per mesh.
+    pub relative_displacement_m: Vec<Vec<f64>>,
+    pub mesh_force_n: Vec<Vec<f64>>,
+    pub dte_m: Vec<Vec<f64>>,
+}
+
+/// A jump of a physical sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct DirectedJump {
+    pub direction: Direction,
+    pub jump: Jump,
+}
+
+/// What the stability analysis used.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilitySummary {
+    /// "monodromy" or "hill".
+    pub method: String,
+    /// Elastic modes in the stability model, and their frequencies (Hz).
+    pub modes_kept: usize,
+    pub kept_frequencies_hz: Vec<f64>,
+    /// Modes below the cutoff left out for their small participation.
+    pub modes_left_out: usize,
+    /// Static-correction vectors.
+    pub attachments: usize,
+}
+
+impl StabilitySummary {
+    pub(crate) fn of(sm: &StabilityModel, method: FloquetMethod) -> Self {
+        let r = sm.reduced();
+        StabilitySummary {
+            method: match method {
+                FloquetMethod::Monodromy => "monodromy".into(),
+                FloquetMethod::Hill(k) => format!("hill ({k} harmonics)"),
+            },
+            modes_kept: r.kept.len(),
+            kept_frequencies_hz: r
+                .kept
+                .iter()
+                .map(|m| m.frequency_rad_s / (2.0 * std::f64::consts::PI))
+                .collect(),
+            modes_left_out: r.dropped.len(),
+            attachments: r.attachments,
+        }
+    }
+}
+
+/// Everything a sweep produces.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepResult {
+    pub title: String,
+    pub mesh_names: Vec<String>,
+    pub bearing_names: Vec<String>,
+    /// Harmonics of the fundamental balanced (period-1 solutions).
+    pub harmonics: usize,
+    /// Fundamental as a multiple of the driver speed.
+    pub fundamental_per_driver_rev: f64,
+    pub branches: Vec<Branch>,
+    pub time_histories: Vec<TimeHistory>,
+    /// Traced solution curves (empty for a stepped sweep).
+    pub curves: Vec<Curve>,
+    /// Located bifurcations on the curves.
+    pub bifurcations: Vec<Bifurcation>,
+    /// Jumps of the up and down sweeps.
+    pub jumps: Vec<DirectedJump>,
+    /// The stability model (None when stability is off).
+    pub stability_model: Option<StabilitySummary>,
+}
+
+/// Sweep settings (from the case's analysis table, or built by hand).
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    pub speeds_rpm: Vec<f64>,
+    pub directions: Vec<Direction>,
+    pub solver: PointSolver,
+    pub time_history_speeds_rpm: Vec<f64>,
+    /// AFT samples (0: automatic).
+    pub time_samples: usize,
+    /// Samples per period in the reported time histories and maxima.
+    pub output_samples: usize,
+    /// Continuation and stability settings (`[analysis.continuation]`).
+    pub continuation: Continuation,
+}
+
+impl Default for SweepOptions {
+    /// No speeds yet; up and down sweeps by arclength continuation with stability, Newton
+    /// with its defaults, no time histories, automatic sample counts.
+    fn default() -> Self {
+        SweepOptions {
+            speeds_rpm: Vec::new(),
+            directions: vec![Direction::Up, Direction::Down],
+            solver: PointSolver::default(),
+            time_history_speeds_rpm: Vec::new(),
+            time_samples: 0,
+            output_samples: 0,
+            continuation: Continuation::default(),
+        }
+    }
+}
+
+impl SweepOptions {
+    /// Settings from a case's analysis table.
+    pub fn from_analysis(a: &Analysis) -> Self {
+        let directions = match a.sweep {
+            SweepDirection::Forward => vec![Direction::Up],
+            SweepDirection::Backward => vec![Direction::Down],
+            SweepDirection::Both => vec![Direction::Up, Direction::Down],
+            SweepDirection::Independent => vec![Direction::Independent],
+        };
+        let solver = match a.method {
+            Method::Newton => PointSolver::Newton(NewtonOptions {
+                max_iterations: a.max_iterations,
+                relative_tolerance: a.tolerance,
+                ..NewtonOptions::default()
+            }),
+            Method::DescribingFunction => PointSolver::DescribingFunction(DescribingOptions {
+                relaxation: Relaxation::Adaptive {
+                    min: a.relaxation[0].min(a.relaxation[1]),
+                    max: a.relaxation[0].max(a.relaxation[1]),
+                },
+                rms_tolerance: a.tolerance,
+                max_iterations: a.max_iterations,
+                ..DescribingOptions::default()
+            }),
+        };
+        SweepOptions {
+            speeds_rpm: a.speeds_rpm(),
+            directions,
+            solver,
+            time_history_speeds_rpm: a.time_history_speeds_rpm.clone(),
+            time_samples: a.time_samples,
+            output_samples: 0,
+            continuation: a.continuation.clone(),
+        }
+    }
+}
+
+/// Errors of a sweep (model-level: bad data or failed linear algebra; non-convergence is not one).
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("harmonic balance: {0}")]
+    Hb(String),
+}
+
+/// The dof whose responses a sweep recovers: bearing nodes' ux, uy.
+fn observed_dofs(model: &Model) -> Vec<usize> {
+    model
+        .bearings
+        .iter()
+        .flat_map(|b| [b.dof_x, b.dof_y])
+        .collect()
+}
+
+/// Run a sweep. `progress` is called as work completes (from several threads).
+pub fn run(
+    model: &Model,
+    opts: &SweepOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SweepResult, SweepError> {
+    if opts.speeds_rpm.is_empty() {
+        return Err(ModelError::input("speeds_rpm", "no speed to sweep").into());
+    }
+    let ascending = opts.speeds_rpm.windows(2).all(|w| w[1] > w[0]);
+    if !ascending || !(opts.speeds_rpm[0] > 0.0) {
+        return Err(
+            ModelError::input("speeds_rpm", "speeds must be > 0 and strictly ascending").into(),
+        );
+    }
+    if opts.continuation.enabled && opts.speeds_rpm.len() >= 2 {
+        traced::run(model, opts, &opts.continuation, progress)
+    } else {
+        stepped(model, opts, progress)
+    }
+}
+
+/// Floquet verdict of a solution of `tracer`'s family `fi` (None when stability is off).
+fn point_stability(
+    tracer: &curves::Tracer<'_, '_>,
+    fi: usize,
+    speed_rpm: f64,
+    coeffs: &[f64],
+) -> Option<PointStability> {
+    tracer
+        .floquet(fi, speed_rpm, coeffs)
+        .map(|f| PointStability {
+            stable: f.stable,
+            max_multiplier_modulus: f.max_modulus,
+        })
+}
+
+/// Every grid speed solved from its linear solution, with its verdict.
+fn independent_branch(
+    model: &Model,
+    family: &curves::Family<'_>,
+    opts: &SweepOptions,
+    tracer: &curves::Tracer<'_, '_>,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Branch, SweepError> {
+    let points = opts
+        .speeds_rpm
+        .par_iter()
+        .map(|&speed| -> Result<SpeedResult, SweepError> {
+            let point = family.cond.at(speed)?;
+            let mut ws = hb::Workspace::new(&point.problem);
+            let sol = opts
+                .solver
+                .solve(&point.problem, None, &mut ws)
+                .map_err(|e| SweepError::Hb(e.to_string()))?;
+            let mut r = SpeedResult::empty(model, speed, "linear".into());
+            r.iterations = sol.status.iterations();
+            r.relative_residual = sol.status.relative_residual();
+            if sol.status.is_converged() {
+                r.values = Some(point_values(
+                    model,
+                    &point,
+                    &sol.coeffs,
+                    opts.output_samples,
+                )?);
+                r.converged = true;
+                r.period = Some(1);
+                r.stability = point_stability(tracer, 0, speed, &sol.coeffs);
+            }
+            r.coefficients = sol.coeffs;
+            progress();
+            Ok(r)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(Branch {
+        direction: Direction::Independent,
+        points,
+        peak_dslr: Vec::new(),
+    })
+}
+
+/// Time histories at the requested speeds: the nearest grid point of every branch that has a
+/// solution there (over the solution's period).
+fn time_histories(
+    model: &Model,
+    families: &[curves::Family<'_>],
+    branches: &[Branch],
+    opts: &SweepOptions,
+) -> Result<Vec<TimeHistory>, SweepError> {
+    let mut out = Vec::new();
+    let mut wanted: Vec<usize> = opts
+        .time_history_speeds_rpm
+        .iter()
+        .filter_map(|&want| {
+            opts.speeds_rpm
+                .iter()
+                .enumerate()
+                .min_by(|a, c| (a.1 - want).abs().total_cmp(&(c.1 - want).abs()))
+                .map(|(i, _)| i)
+        })
+        .collect();
+    wanted.dedup();
+    for i in wanted {
+        for b in branches {
+            let p = &b.points[i];
+            if !p.converged {
+                continue;
+            }
+            let period = p.period.unwrap_or(1);
+            let Some(family) = families.iter().find(|f| f.period == period) else {
+                continue;
+            };
+            let point = family.cond.at(p.speed_rpm)?;
+            out.push(point_time_history(
+                model,
+                &point,
+                &p.coefficients,
+                b.direction,
+                opts.output_samples,
+            )?);
+        }
+    }
+    Ok(out)
+}
+
+/// The stepped sweep (natural-parameter continuation on the grid), with the verdicts.
+fn stepped(
+    model: &Model,
+    opts: &SweepOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SweepResult, SweepError> {
+    let family = curves::Family::new(model, observed_dofs(model), opts.time_samples, 1)?;
+    let top = opts.speeds_rpm[opts.speeds_rpm.len() - 1];
+    let stability = traced::stability_model(model, &family, &opts.continuation, top)?;
+    let settings = curves::TraceSettings {
+        continuation: hb::continuation::ContinuationOptions::default(),
+        scales: hb::continuation::Scales {
+            coefficient: 1.0,
+            parameter: 1.0,
+        },
+        bounds: (opts.speeds_rpm[0], top),
+        max_period: 1,
+        floquet: stability.as_ref().map(|s| s.1),
+        windows: Vec::new(),
+        max_speed_step_rpm: f64::INFINITY,
+        newton: NewtonOptions::default(),
+    };
+    let families = [family];
+    let tracer = curves::Tracer {
+        families: &families,
+        stability: stability.as_ref().map(|s| &s.0),
+        settings: &settings,
+    };
+    let cond = &families[0].cond;
+    let points: Vec<SpeedPoint> = opts
+        .speeds_rpm
+        .par_iter()
+        .map(|&s| {
+            let p = cond.at(s);
+            progress();
+            p
+        })
+        .collect::<Result<_, _>>()?;
+    let lookup = |s: f64| -> Result<hb::HarmonicProblem, ModelError> {
+        match points.iter().find(|p| p.speed_rpm == s) {
+            Some(p) => Ok(p.problem.clone()),
+            None => cond.at(s).map(|p| p.problem),
+        }
+    };
+    let branch_opts = BranchOptions::default();
+    let solve_branch = |d: Direction| -> Result<Branch, SweepError> {
+        if d == Direction::Independent {
+            return independent_branch(model, &families[0], opts, &tracer, &|| {});
+        }
+        let mut order: Vec<usize> = (0..points.len()).collect();
+        if d == Direction::Down {
+            order.reverse();
+        }
+        let speeds: Vec<f64> = order.iter().map(|&i| points[i].speed_rpm).collect();
+        let branch = follow_branch(&speeds, lookup, &opts.solver, &branch_opts)
+            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        let mut results: Vec<(usize, SpeedResult)> = order
+            .into_iter()
+            .zip(branch)
+            .map(|(i, bp)| {
+                let sol = bp.solution;
+                let mut r =
+                    SpeedResult::empty(model, points[i].speed_rpm, format!("{:?}", bp.start));
+                r.iterations = bp.total_iterations;
+                r.relative_residual = sol.status.relative_residual();
+                if sol.status.is_converged() {
+                    r.values = Some(point_values(
+                        model,
+                        &points[i],
+                        &sol.coeffs,
+                        opts.output_samples,
+                    )?);
+                    r.converged = true;
+                    r.period = Some(1);
+                    r.stability = point_stability(&tracer, 0, points[i].speed_rpm, &sol.coeffs);
+                }
+                r.coefficients = sol.coeffs;
+                Ok((i, r))
+            })
+            .collect::<Result<_, SweepError>>()?;
+        results.sort_by_key(|r| r.0);
+        Ok(Branch {
+            direction: d,
+            points: results.into_iter().map(|r| r.1).collect(),
+            peak_dslr: Vec::new(),
+        })
+    };
+    let branches: Vec<Branch> = opts
+        .directions
+        .par_iter()
+        .map(|&d| solve_branch(d))
+        .collect::<Result<_, _>>()?;
+    let histories = time_histories(model, &families, &branches, opts)?;
+    Ok(SweepResult {
+        title: model.title.clone(),
+        mesh_names: model.meshes.iter().map(|m| m.name.clone()).collect(),
+        bearing_names: model.bearings.iter().map(|b| b.name.clone()).collect(),
+        harmonics: cond.harmonics(),
+        fundamental_per_driver_rev: cond.fundamental().value(),
+        branches,
+        time_histories: histories,
+        curves: Vec::new(),
+        bifurcations: Vec::new(),
+        jumps: Vec::new(),
+        stability_model: stability
+            .as_ref()
+            .map(|(sm, m)| StabilitySummary::of(sm, *m)),
+    })
+}
+
+/// Samples per period for outputs: enough to resolve the highest harmonic well.
+fn output_sample_count(harmonics: usize, asked: usize) -> usize {
+    if asked > 0 {
+        asked.max(2 * harmonics + 1)
+    } else {
+        (16 * (harmonics + 1)).next_power_of_two().max(64)
+    }
+}
+
+/// Complex harmonics of the DTE of mesh j: DTE = w.x = p - e (e: the kinematic excitation of p).
+fn dte_harmonics(point: &SpeedPoint, coeffs: &[f64], j: usize) -> Vec<Complex64> {
+    let h = point.problem.harmonics;
+    let nc = fourier::coefficient_count(h);
+    let mut p = vec![Complex64::new(0.0, 0.0); h + 1];
+    fourier::to_complex(&coeffs[j * nc..(j + 1) * nc], &mut p);
+    p.iter()
+        .zip(&point.excitation)
+        .map(|(p, e)| p - e[j])
+        .collect()
+}
+
+/// Real time samples of complex harmonics X_0..X_K.
+fn synthesize(harmonics: &[Complex64], ws: &mut FourierWorkspace, out: &mut [f64]) {
+    let mut c = vec![0.0; 2 * harmonics.len() - 1];
+    fourier::from_complex(harmonics, &mut c);
+    ws.synthesize(&c, out);
+}
+
+/// DSLR, DTE and bearing forces at a converged point.
+fn point_values(
+    model: &Model,
+    point: &SpeedPoint,
+    coeffs: &[f64],
+    asked_samples: usize,
+) -> Result<PointValues, SweepError> {
+    let h = point.problem.harmonics;
+    let samples = output_sample_count(h, asked_samples);
+    let hb_err = |e: hb::HbError| SweepError::Hb(e.to_string());
+    let mut meshes = Vec::new();
+    let mut ws = FourierWorkspace::new(h, samples);
+    let mut dte_t = vec![0.0; samples];
+    let g = point
+        .problem
+        .correction_harmonics(coeffs)
+        .map_err(|e| SweepError::Hb(e.to_string()))?;
+    let nc = fourier::coefficient_count(h);
+    for (j, mesh) in model.meshes.iter().enumerate() {
+        let history = time_history(&point.problem, coeffs, j, samples).map_err(hb_err)?;
+        let summary =
+            summarize_mesh(&history, &point.problem.laws[j], mesh.static_load_n).map_err(hb_err)?;
+        let dte = dte_harmonics(point, coeffs, j);
+        synthesize(&dte, &mut ws, &mut dte_t);
+        let order = (h / model.mesh_harmonics).max(1);
+        meshes.push(MeshPoint {
+            dslr_max: summary.dslr_max,
+            dslr_min: summary.dslr_min,
+            max_force_n: summary.max_force_n,
+            min_force_n: summary.min_force_n,
+            // Exact: mean(k f_b(p) + c p') = k P_0 + G_0 (sampled F would carry the aliasing
+            // of its kinks).
+            mean_force_n: point.problem.laws[j].stiffness_n_per_m() * coeffs[j * nc] + g[j][0].re,
+            regime: summary.regime,
+            dte_peak_to_peak_m: hb::peak_to_peak(&dte_t),
+            dte_rms_m: hb::rms_about_mean(&dte_t),
+            dte_harmonics_m: (1..=model.mesh_harmonics)
+                .map(|m| dte.get(m * order).map(|v| v.norm()).unwrap_or(0.0))
+                .collect(),
+        });
+    }
+    let m = model.meshes.len();
+    let w0 = point.problem.fundamental_rad_s;
+    // Observed dof response x_k = x_lin - X~_W G_k, at bearing ux, uy (pairs in bearing order).
+    let response = |o: usize, k: usize| -> Complex64 {
+        let rec = &point.recovery[k];
+        let mut x = rec.x_lin[o];
+        for (b, gj) in g.iter().enumerate().take(m) {
+            x -= rec.x_w[o * m + b] * gj[k];
+        }
+        x
+    };
+    let mut bearings = Vec::new();
+    let (mut fx_t, mut fy_t, mut ux_t, mut uy_t) = (
+        vec![0.0; samples],
+        vec![0.0; samples],
+        vec![0.0; samples],
+        vec![0.0; samples],
+    );
+    for (bi, b) in model.bearings.iter().enumerate() {
+        let (ox, oy) = (2 * bi, 2 * bi + 1);
+        let mut fx = vec![Complex64::new(0.0, 0.0); h + 1];
+        let mut fy = fx.clone();
+        let mut ux = fx.clone();
+        let mut uy = fx.clone();
+        for k in 0..=h {
+            let (x, y) = (response(ox, k), response(oy, k));
+            let iw = Complex64::new(0.0, k as f64 * w0);
+            let kk = &b.stiffness_n_per_m;
+            let cc = &b.damping_n_s_per_m;
+            // Force transmitted to the bearing: (K + i w C) u.
+            fx[k] = (kk[0][0] + iw * cc[0][0]) * x + (kk[0][1] + iw * cc[0][1]) * y;
+            fy[k] = (kk[1][0] + iw * cc[1][0]) * x + (kk[1][1] + iw * cc[1][1]) * y;
+            ux[k] = x;
+            uy[k] = y;
+        }
+        synthesize(&fx, &mut ws, &mut fx_t);
+        synthesize(&fy, &mut ws, &mut fy_t);
+        synthesize(&ux, &mut ws, &mut ux_t);
+        synthesize(&uy, &mut ws, &mut uy_t);
+        let (f0x, f0y) = (fx[0].re, fy[0].re);
+        let (u0x, u0y) = (ux[0].re, uy[0].re);
+        let mut dynamic: f64 = 0.0;
+        let mut total: f64 = 0.0;
+        let mut disp: f64 = 0.0;
+        for t in 0..samples {
+            dynamic = dynamic.max((fx_t[t] - f0x).hypot(fy_t[t] - f0y));
+            total = total.max(fx_t[t].hypot(fy_t[t]));
+            disp = disp.max((ux_t[t] - u0x).hypot(uy_t[t] - u0y));
+        }
+        bearings.push(BearingPoint {
+            static_force_n: f0x.hypot(f0y),
+            dynamic_force_n: dynamic,
+            max_force_n: total,
+            fx_amplitude_n: hb::peak_to_peak(&fx_t) / 2.0,
+            fy_amplitude_n: hb::peak_to_peak(&fy_t) / 2.0,
+            dynamic_displacement_m: disp,
+        });
+    }
+    let values = PointValues { meshes, bearings };
+    let finite = values.meshes.iter().all(|m| {
+        [m.dslr_max, m.dslr_min, m.dte_peak_to_peak_m, m.dte_rms_m]
+            .iter()
+            .all(|v| v.is_finite())
+    }) && values
+        .bearings
+        .iter()
+        .all(|b| b.dynamic_force_n.is_finite() && b.max_force_n.is_finite());
+    if !finite {
+        return Err(SweepError::Hb(format!(
+            "non-finite result at {} rpm",
+            point.speed_rpm
+        )));
+    }
+    Ok(values)
+}
+
+/// Time histories of p, F and DTE over one period at a converged point.
+fn point_time_history(
+    model: &Model,
+    point: &SpeedPoint,
+    coeffs: &[f64],
+    direction: Direction,
+    asked_samples: usize,
+) -> Result<TimeHistory, SweepError> {
+    let h = point.problem.harmonics;
+    let samples = output_sample_count(h, asked_samples);
+    let mut ws = FourierWorkspace::new(h, samples);
+    let mut th = TimeHistory {
+        speed_rpm: point.speed_rpm,
+        direction,
+        time_s: Vec::new(),
+        relative_displacement_m: Vec::new(),
+        mesh_force_n: Vec::new(),
+        dte_m: Vec::new(),
+    };
+    for j in 0..model.meshes.len() {
+        let hist = time_history(&point.problem, coeffs, j, samples)
+            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        let dte = dte_harmonics(point, coeffs, j);
+        let mut dte_t = vec![0.0; samples];
+        synthesize(&dte, &mut ws, &mut dte_t);
+        th.time_s = hist.time_s.clone();
+        th.relative_displacement_m
+            .push(hist.relative_displacement_m);
+        th.mesh_force_n.push(hist.mesh_force_n);
+        th.dte_m.push(dte_t);
+    }
+    Ok(th)
+}

@@ -1,0 +1,497 @@
+//! The sweep by arclength continuation (docs/continuation.md):
+//!
+//! 1. the period-1 curve is traced from the lowest speed to the highest through its folds
+//!    (restarted from the linear solution past a point where the trace fails); a solution
+//!    found from the linear start at the highest speed that lies on no traced curve starts
+//!    another curve, traced downwards;
+//! 2. every point gets its Floquet multipliers; folds, stability changes and DSLR peaks are
+//!    located between points; at each period doubling the period-2n curve is traced (up to
+//!    `max_period`);
+//! 3. the run-up and the run-down walk the curves (walk.rs), jumping where the followed
+//!    solution ends or loses stability to what a time integration from there reaches;
+//! 4. at every grid speed the followed solution is solved exactly (Newton from the
+//!    interpolated curve), with its values and its own Floquet verdict, in parallel.
+
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+use super::curves::{bifurcations, Curve, CurveOrigin, Family, TraceSettings, Tracer};
+use super::walk::{landing_options, GridMotion, WalkStart, Walker};
+use super::{
+    observed_dofs, point_stability, point_values, time_histories, Branch, DirectedJump, Direction,
+    SpeedResult, StabilitySummary, SweepError, SweepOptions, SweepResult,
+};
+use crate::case::{Continuation as Settings, StabilityMethod};
+use crate::hb::continuation::{ContinuationOptions, Scales};
+use crate::hb::{NewtonOptions, PointSolver};
+use crate::model::Model;
+use crate::reduced::{ReducedModel, ReductionOptions};
+use crate::stability::{FloquetMethod, StabilityModel};
+
+/// Relative coefficient distance under which a solution at the top speed lies on a curve
+/// already traced.
+const SAME_SOLUTION: f64 = 1e-4;
+
+/// The Newton options of the point solves (the sweep's solver, or its defaults).
+fn newton_options(solver: &PointSolver) -> NewtonOptions {
+    match solver {
+        PointSolver::Newton(o) => *o,
+        PointSolver::DescribingFunction(d) => NewtonOptions {
+            relative_tolerance: d.rms_tolerance.min(1e-8),
+            ..NewtonOptions::default()
+        },
+    }
+}
+
+/// The stability model of `model` for a sweep up to `top_rpm` (None if switched off).
+pub(super) fn stability_model(
+    model: &Model,
+    family: &Family<'_>,
+    settings: &Settings,
+    top_rpm: f64,
+) -> Result<Option<(StabilityModel, FloquetMethod)>, SweepError> {
+    let method = match settings.stability {
+        StabilityMethod::None => return Ok(None),
+        StabilityMethod::Monodromy => FloquetMethod::Monodromy,
+        StabilityMethod::Hill => FloquetMethod::Hill(if settings.hill_harmonics > 0 {
+            settings.hill_harmonics
+        } else {
+            2 * family.harmonics()
+        }),
+    };
+    let reduced = ReducedModel::new(
+        model,
+        &ReductionOptions::for_speeds(
+            model,
+            top_rpm,
+            settings.mode_cutoff_factor,
+            settings.participation_factor,
+        ),
+    )?;
+    let sm = StabilityModel::new(reduced).map_err(|e| SweepError::Hb(e.to_string()))?;
+    Ok(Some((sm, method)))
+}
+
+/// Windows of the narrow linear resonances the mesh excites: (centre, step, half width) in
+/// rpm, for every kept mode i and harmonic k of the fundamental whose resonance speed lies in
+/// the range, is narrower (half-power width 2 zeta_i n_ik) than five times the largest speed
+/// step, and at which the linear mesh response of harmonic k is at least 1 % of the static
+/// deflection.
+fn resonance_windows(
+    model: &Model,
+    family: &Family<'_>,
+    reduced: &ReducedModel,
+    bounds: (f64, f64),
+    max_speed_step: f64,
+    deflection_m: f64,
+) -> Vec<(f64, f64, f64)> {
+    let per_rpm = family.fundamental_rad_s(1.0);
+    let mut out = Vec::new();
+    for mode in &reduced.kept {
+        for k in 1..=family.harmonics() {
+            let centre = mode.frequency_rad_s / (k as f64 * per_rpm);
+            if centre < bounds.0 || centre > bounds.1 {
+                continue;
+            }
+            let width = 2.0 * mode.damping_ratio.max(1e-6) * centre;
+            if width > 5.0 * max_speed_step {
+                continue;
+            }
+            let Ok(point) = family.cond.at(centre) else {
+                continue;
+            };
+            let response = point.problem.linear_response[k]
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            if response >= 0.01 * deflection_m {
+                out.push((centre, 0.25 * width, 3.0 * width));
+            }
+        }
+    }
+    let _ = model;
+    out
+}
+
+/// Run the traced sweep.
+pub(super) fn run(
+    model: &Model,
+    opts: &SweepOptions,
+    settings: &Settings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SweepResult, SweepError> {
+    let grid = &opts.speeds_rpm;
+    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
+    let observed = observed_dofs(model);
+    let mut families = Vec::new();
+    let mut period = 1;
+    while period <= settings.max_period {
+        families.push(Family::new(
+            model,
+            observed.clone(),
+            opts.time_samples,
+            period,
+        )?);
+        period *= 2;
+    }
+    let stability = stability_model(model, &families[0], settings, hi)?;
+    let deflection = model
+        .meshes
+        .iter()
+        .map(|m| (m.static_load_n / m.stiffness_n_per_m).abs())
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let range = (hi - lo).max(1e-6 * hi);
+    let max_speed_step = settings.max_speed_step * range;
+    let windows = match (&stability, settings.resolve_narrow_resonances) {
+        (Some((sm, _)), true) => resonance_windows(
+            model,
+            &families[0],
+            sm.reduced(),
+            (lo, hi),
+            max_speed_step,
+            deflection,
+        ),
+        _ => Vec::new(),
+    };
+    let newton = newton_options(&opts.solver);
+    let trace_settings = TraceSettings {
+        continuation: ContinuationOptions {
+            initial_step: settings.initial_step,
+            min_step: settings.min_step,
+            max_step: settings.max_step,
+            max_turn_rad: settings.max_turn_deg.to_radians(),
+            predictor_error: settings.predictor_error,
+            tolerance: newton.relative_tolerance,
+            ..ContinuationOptions::default()
+        },
+        scales: Scales {
+            coefficient: deflection,
+            parameter: range,
+        },
+        bounds: (lo, hi),
+        max_period: settings.max_period,
+        floquet: stability.as_ref().map(|s| s.1),
+        windows,
+        max_speed_step_rpm: max_speed_step,
+        newton,
+    };
+    let tracer = Tracer {
+        families: &families,
+        stability: stability.as_ref().map(|s| &s.0),
+        settings: &trace_settings,
+    };
+
+    // 1. Period-1 curves over the range.
+    let mut curves: Vec<Curve> = Vec::new();
+    let mut from = lo;
+    while from <= hi {
+        let Some(x) = tracer.solve(0, from, None)? else {
+            // No solution from the linear start here: try the next grid speed.
+            match grid.iter().find(|&&s| s > from) {
+                Some(&s) => {
+                    from = s;
+                    continue;
+                }
+                None => break,
+            }
+        };
+        let id = curves.len();
+        let curve = tracer.trace(
+            id,
+            0,
+            CurveOrigin::Linear { speed_rpm: from },
+            from,
+            x,
+            1.0,
+            None,
+            None,
+        )?;
+        let last = curve
+            .points
+            .iter()
+            .map(|p| p.speed_rpm)
+            .fold(f64::NEG_INFINITY, f64::max);
+        curves.push(curve);
+        progress();
+        if last >= hi - 1e-9 * range {
+            break;
+        }
+        match grid.iter().find(|&&s| s > last) {
+            Some(&s) => from = s,
+            None => break,
+        }
+    }
+    if let Some(x) = tracer.solve(0, hi, None)? {
+        let on_curve = curves.iter().filter(|c| c.period == 1).any(|c| {
+            c.points.iter().any(|p| {
+                (p.speed_rpm - hi).abs() <= 1e-9 * range && {
+                    let d: f64 = p
+                        .coefficients()
+                        .iter()
+                        .zip(&x)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    let n: f64 = x.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+                    d / n <= SAME_SOLUTION
+                }
+            })
+        });
+        if !on_curve {
+            let id = curves.len();
+            curves.push(tracer.trace(
+                id,
+                0,
+                CurveOrigin::Linear { speed_rpm: hi },
+                hi,
+                x,
+                -1.0,
+                None,
+                None,
+            )?);
+        }
+    }
+    // 2. Period-doubled curves.
+    let mut next_id = curves.len();
+    let mut k = 0;
+    while k < curves.len() {
+        let children = tracer.branch_at_doublings(&curves[k], &mut next_id)?;
+        curves.extend(children);
+        k += 1;
+    }
+    for (i, c) in curves.iter_mut().enumerate() {
+        c.id = i;
+    }
+    progress();
+
+    // 3. The physical sweeps (nothing to walk on if no solution converged anywhere: every
+    // point is then reported as not converged).
+    if curves.is_empty() {
+        let points: Vec<SpeedResult> = grid
+            .iter()
+            .map(|&s| SpeedResult::empty(model, s, "failed".into()))
+            .collect();
+        let branches = opts
+            .directions
+            .iter()
+            .map(|&d| Branch {
+                direction: d,
+                points: points.clone(),
+                peak_dslr: Vec::new(),
+            })
+            .collect();
+        return Ok(assemble(
+            model,
+            &families,
+            branches,
+            Vec::new(),
+            curves,
+            Vec::new(),
+            &stability,
+        ));
+    }
+    // The landings integrate the reduced model of the stability analysis where there is one:
+    // on a finite-element model with stiff bearings the full model's explicit step is set by
+    // bearing modes far above anything the meshes excite (hundreds of steps per mesh period).
+    let mut sim = landing_options(families[0].harmonics(), settings.max_period);
+    sim.reduced = stability
+        .as_ref()
+        .map(|(sm, _)| std::sync::Arc::new(sm.reduced().clone()));
+    let walker = Walker {
+        model,
+        tracer: &tracer,
+        grid,
+        // Inside a region without periodic motion each speed starts on the attractor of the
+        // one before: a shorter transient settles a periodic response that reappears.
+        sim_step: crate::sim::analysis::SimOptions {
+            max_transient_periods: 120,
+            ..sim.clone()
+        },
+        sim,
+        max_period: settings.max_period,
+        always_integrate: settings.landing == crate::case::Landing::TimeIntegration,
+    };
+    let mut walks: Vec<(Direction, super::walk::Walk)> = Vec::new();
+    let wants = |d: Direction| opts.directions.contains(&d);
+    if wants(Direction::Up) || wants(Direction::Down) {
+        // The run-up starts on the first curve if it starts at the lowest speed, else from
+        // rest (the first speeds had no solution from the linear start).
+        let up_start = if (curves[0].points[0].speed_rpm - lo).abs() <= 1e-9 * range {
+            WalkStart::OnCurve(0, 0, 1)
+        } else {
+            WalkStart::State(crate::sim::model::GearedSystem::static_state(model)?)
+        };
+        let up = walker.walk(&mut curves, 1.0, up_start)?;
+        // The run-down starts on the solution the run-up has at the top speed: the end of the
+        // top grid speed's segment that lies at or above it.
+        let top_segment = match up.grid.last() {
+            Some(GridMotion::OnCurve { curve, segment }) => Some((*curve, *segment)),
+            _ => None,
+        };
+        let down_start = match (top_segment, &up.end_state) {
+            (Some((c, k)), _) => {
+                let curve = &curves[c];
+                let i = if curve.points[k].speed_rpm >= curve.points[k + 1].speed_rpm {
+                    k
+                } else {
+                    k + 1
+                };
+                let d = if i == k { 1 } else { -1 };
+                WalkStart::OnCurve(c, i, d)
+            }
+            // The run-up ended without periodic motion: the run-down goes on from its state.
+            (None, Some(y)) => WalkStart::State(y.clone()),
+            (None, None) => WalkStart::State(crate::sim::model::GearedSystem::static_state(model)?),
+        };
+        if wants(Direction::Down) {
+            let start = down_start;
+            let down = walker.walk(&mut curves, -1.0, start)?;
+            if wants(Direction::Up) {
+                walks.push((Direction::Up, up));
+            }
+            walks.push((Direction::Down, down));
+        } else {
+            walks.push((Direction::Up, up));
+        }
+    }
+    progress();
+
+    // 4. Grid solutions (shared between directions on the same curve segment).
+    let mut tasks: Vec<(usize, usize, usize)> = Vec::new();
+    for (_, w) in &walks {
+        for (g, m) in w.grid.iter().enumerate() {
+            if let GridMotion::OnCurve { curve, segment } = m {
+                tasks.push((*curve, *segment, g));
+            }
+        }
+    }
+    tasks.sort_unstable();
+    tasks.dedup();
+    let solved: HashMap<(usize, usize, usize), Result<SpeedResult, SweepError>> = tasks
+        .par_iter()
+        .map(|&(c, k, g)| {
+            let r = (|| {
+                let curve = &curves[c];
+                let fi = families
+                    .iter()
+                    .position(|f| f.period == curve.period)
+                    .unwrap_or(0);
+                let speed = grid[g];
+                let point = families[fi].cond.at(speed)?;
+                let mut r = SpeedResult::empty(model, speed, format!("curve {c}"));
+                let Some(sol) = walker.solve_on_segment_with_status(curve, k, speed)? else {
+                    return Ok(r);
+                };
+                r.iterations = sol.status.iterations();
+                r.relative_residual = sol.status.relative_residual();
+                if sol.status.is_converged() {
+                    let x = sol.coeffs;
+                    let values = point_values(model, &point, &x, opts.output_samples)?;
+                    r.stability = point_stability(&tracer, fi, speed, &x);
+                    r.converged = true;
+                    r.values = Some(values);
+                    r.period = Some(curve.period);
+                    r.curve = Some(c);
+                    r.coefficients = x;
+                }
+                Ok(r)
+            })();
+            progress();
+            ((c, k, g), r)
+        })
+        .collect();
+    let mut branches = Vec::new();
+    let mut jumps = Vec::new();
+    for (d, w) in &walks {
+        let mut points = Vec::with_capacity(grid.len());
+        for (g, m) in w.grid.iter().enumerate() {
+            let speed = grid[g];
+            points.push(match m {
+                GridMotion::OnCurve { curve, segment } => {
+                    match solved.get(&(*curve, *segment, g)) {
+                        Some(Ok(r)) => r.clone(),
+                        Some(Err(e)) => return Err(SweepError::Hb(e.to_string())),
+                        None => SpeedResult::empty(model, speed, "failed".into()),
+                    }
+                }
+                GridMotion::NotPeriodic(td) => {
+                    let mut r = SpeedResult::empty(model, speed, "time integration".into());
+                    r.time_domain = Some(td.clone());
+                    r
+                }
+                GridMotion::Failed => SpeedResult::empty(model, speed, "failed".into()),
+            });
+        }
+        jumps.extend(w.jumps.iter().map(|j| DirectedJump {
+            direction: *d,
+            jump: j.clone(),
+        }));
+        let peak_dslr = (0..model.meshes.len())
+            .map(|j| {
+                w.visited
+                    .iter()
+                    .filter_map(|&(c, k)| curves[c].points.get(k))
+                    .filter(|p| !p.is_unstable())
+                    .map(|p| (p.speed_rpm, p.meshes[j].dslr_max))
+                    .fold(
+                        (f64::NAN, f64::NEG_INFINITY),
+                        |a, x| if x.1 > a.1 { x } else { a },
+                    )
+            })
+            .filter(|p| p.1.is_finite())
+            .collect();
+        branches.push(Branch {
+            direction: *d,
+            points,
+            peak_dslr,
+        });
+    }
+    if wants(Direction::Independent) {
+        branches.push(super::independent_branch(
+            model,
+            &families[0],
+            opts,
+            &tracer,
+            progress,
+        )?);
+    }
+    let order = |d: Direction| {
+        opts.directions
+            .iter()
+            .position(|&x| x == d)
+            .unwrap_or(usize::MAX)
+    };
+    branches.sort_by_key(|b| order(b.direction));
+    let histories = time_histories(model, &families, &branches, opts)?;
+    Ok(assemble(
+        model, &families, branches, histories, curves, jumps, &stability,
+    ))
+}
+
+/// The sweep's result from its parts.
+fn assemble(
+    model: &Model,
+    families: &[Family<'_>],
+    branches: Vec<Branch>,
+    time_histories: Vec<super::TimeHistory>,
+    curves: Vec<Curve>,
+    jumps: Vec<DirectedJump>,
+    stability: &Option<(StabilityModel, FloquetMethod)>,
+) -> SweepResult {
+    SweepResult {
+        title: model.title.clone(),
+        mesh_names: model.meshes.iter().map(|m| m.name.clone()).collect(),
+        bearing_names: model.bearings.iter().map(|b| b.name.clone()).collect(),
+        harmonics: families[0].harmonics(),
+        fundamental_per_driver_rev: families[0].cond.fundamental().value(),
+        branches,
+        time_histories,
+        bifurcations: bifurcations(&curves),
+        curves,
+        jumps,
+        stability_model: stability
+            .as_ref()
+            .map(|(sm, m)| StabilitySummary::of(sm, *m)),
+    }
+}

@@ -1,0 +1,869 @@
+//! What a slow run-up and run-down of the machine does: the sweep walks along the traced
+//! curves in the direction of its speed change and stays on a stable solution while one
+//! goes on; where it ends (a fold) or loses stability (a period doubling, a Neimark-Sacker
+//! bifurcation, a fold of multiplier +1), it jumps, and where it lands is decided by a time
+//! integration of the same model from the state it had there.
+//!
+//! ```text
+//!   on curve c, point i, index direction d (speed increases along d for a run-up):
+//!     next point j = i + d
+//!     segment i-j stable (neither end unstable) and j ahead in speed:  grid speeds in
+//!         (speed_i, speed_j] lie on this segment; go to j
+//!     otherwise, at point i:
+//!       - a period doubling where a period-2n curve leaves stably in the sweep direction:
+//!         follow it (a supercritical doubling: no jump)
+//!       - the end of a period-2n curve back on its parent: continue on the parent
+//!       - else jump: integrate the model at the next grid speed from the state of point i
+//!         (harmonic-balance state, the per-mode equivalent viscous damping of the loss factor
+//!         as the stability analysis uses) until it settles; a period-n steady state is
+//!         matched against the stable solutions of the period-n curves at that speed (relative
+//!         distance of the mesh coefficients below 5 %); if none matches, the harmonic balance
+//!         is solved from the steady state's Fourier coefficients and a new curve is traced
+//!         from it both ways; a steady state that is not periodic marks the speed "not
+//!         periodic" and the integration steps on to the next speed from its final state.
+//! ```
+//!
+//! The run-down starts where the run-up ended (the machine is run up, then down).
+
+use num_complex::Complex64;
+use rustfft::FftPlanner;
+use serde::Serialize;
+
+use super::curves::{Curve, CurveEnd, CurveOrigin, PointKind, Tracer};
+use super::SweepError;
+use crate::hb::fourier;
+use crate::model::Model;
+use crate::sim::analysis::{steady_response, SimOptions, Start};
+use crate::sim::model::{initial_state_from_hb_period, Hysteresis};
+
+/// What the sweep is doing at one grid speed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum GridMotion {
+    /// On segment `segment` (between points `segment` and `segment + 1`) of `curve`.
+    OnCurve { curve: usize, segment: usize },
+    /// No stable periodic solution: what the time integration found there.
+    NotPeriodic(TimeDomainSummary),
+    /// Nothing could be computed (the integration failed too).
+    Failed,
+}
+
+/// A steady state of the time integration at a grid speed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimeDomainSummary {
+    /// `period_<n>` or `not_periodic`.
+    pub periodicity: String,
+    /// Per mesh max and min of F / W over the kept window.
+    pub dslr_max: Vec<f64>,
+    pub dslr_min: Vec<f64>,
+}
+
+/// A jump of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Jump {
+    /// Speed where the followed solution ended or lost stability (rpm).
+    pub from_speed_rpm: f64,
+    /// Grid speed where the sweep landed (rpm).
+    pub to_speed_rpm: f64,
+    /// Curve left (None: the start of a sweep from rest).
+    pub from_curve: Option<usize>,
+    /// Curve landed on (None: no stable periodic motion there).
+    pub to_curve: Option<usize>,
+    /// Why: fold, period_doubling, neimark_sacker, end.
+    pub cause: String,
+}
+
+/// One sweep direction over the grid.
+#[derive(Debug, Clone)]
+pub struct Walk {
+    /// Per grid speed (ascending grid order).
+    pub grid: Vec<GridMotion>,
+    pub jumps: Vec<Jump>,
+    /// Where the walk ended: (curve, point index, index direction) if on a curve.
+    pub end: Option<(usize, usize, isize)>,
+    /// Curve points the sweep passed (curve, point index), in order: the followed solution
+    /// between grid speeds, up to the point where it jumped.
+    pub visited: Vec<(usize, usize)>,
+    /// The time-domain state at the end if the walk ended without periodic motion.
+    pub end_state: Option<Vec<f64>>,
+}
+
+/// Relative coefficient distance below which a time-domain steady state is the harmonic
+/// balance solution of a curve (5 %: the integration and the balance differ by the equivalent
+/// viscous form of the loss factor and the truncation; distinct coexisting solutions differ
+/// by far more).
+const MATCH_TOLERANCE: f64 = 0.05;
+
+/// Relative coefficient distance under which two harmonic-balance solutions are the same.
+const SAME_SOLUTION: f64 = 1e-6;
+
+/// Cause of a walk's first landing (from a state, not from a curve): not recorded as a jump.
+const START: &str = "start";
+
+/// Cause of the jump that leaves a region without periodic motion onto a curve.
+const NOT_PERIODIC_END: &str = "not_periodic_end";
+
+/// Where a landing starts.
+#[derive(Clone)]
+struct Landing {
+    /// The curve left (None: a start from rest or from a time-domain state).
+    curve: Option<usize>,
+    speed_rpm: f64,
+    state: Option<Vec<f64>>,
+}
+
+/// How a landing ended.
+enum Outcome {
+    /// On (curve, point, index direction), the grid covered up to (excluding) the index.
+    OnCurve(usize, usize, isize, usize),
+    /// The grid ran out without periodic motion; the last state of the integration.
+    Exhausted(Option<Vec<f64>>),
+}
+
+/// Where a walk starts.
+#[derive(Debug, Clone)]
+pub enum WalkStart {
+    /// On a curve point (curve, point index, index direction).
+    OnCurve(usize, usize, isize),
+    /// From a state of the time-domain model ([x, v] at phase 0) at the first grid speed.
+    State(Vec<f64>),
+}
+
+/// Everything the walks need.
+pub struct Walker<'a, 'm> {
+    pub model: &'m Model,
+    pub tracer: &'a Tracer<'a, 'm>,
+    pub grid: &'a [f64],
+    /// Time-domain options of a landing from a lost solution, and of the following speeds
+    /// of a region without periodic motion.
+    pub sim: SimOptions,
+    pub sim_step: SimOptions,
+    /// Largest period followed.
+    pub max_period: usize,
+    /// Integrate every landing, also where a single stable solution is known there.
+    pub always_integrate: bool,
+}
+
+/// Share of the odd harmonics in the alternating part of mesh-major coefficients (2H+1 per
+/// mesh): 0 for a solution of half the period written in this layout.
+fn odd_fraction(x: &[f64], meshes: usize) -> f64 {
+    let nc = x.len() / meshes;
+    let (mut odd, mut all) = (0.0, 0.0);
+    for j in 0..meshes {
+        for k in 1..=(nc - 1) / 2 {
+            let e = x[j * nc + 2 * k - 1].powi(2) + x[j * nc + 2 * k].powi(2);
+            all += e;
+            if k % 2 == 1 {
+                odd += e;
+            }
+        }
+    }
+    if all > 0.0 {
+        (odd / all).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The coefficients of half the period: harmonic k of the result is harmonic 2k of `x`.
+fn halve(x: &[f64], meshes: usize) -> Vec<f64> {
+    let nc = x.len() / meshes;
+    let h = (nc - 1) / 2;
+    let h2 = h / 2;
+    let mut out = Vec::with_capacity(meshes * (2 * h2 + 1));
+    for j in 0..meshes {
+        out.push(x[j * nc]);
+        for k in 1..=h2 {
+            out.push(x[j * nc + 4 * k - 1]);
+            out.push(x[j * nc + 4 * k]);
+        }
+    }
+    out
+}
+
+fn coefficient_distance(a: &[f64], b: &[f64]) -> f64 {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let n: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt().max(1e-300);
+    d / n
+}
+
+/// Time-domain options of the landings: the stability model's damping form and enough
+/// samples for the harmonics of the longest period followed.
+pub fn landing_options(harmonics: usize, max_period: usize) -> SimOptions {
+    SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        start: Start::Rest,
+        max_transient_periods: 1000,
+        samples_per_period: (4 * (harmonics + 1)).next_power_of_two().max(128),
+        max_subharmonic: max_period.max(8),
+        ..SimOptions::default()
+    }
+}
+
+impl<'a, 'm> Walker<'a, 'm> {
+    fn family_index(&self, period: usize) -> Option<usize> {
+        self.tracer.families.iter().position(|f| f.period == period)
+    }
+
+    /// Index direction along which speed increases in sweep direction `sigma` at point i.
+    fn direction_at(curve: &Curve, i: usize, sigma: f64) -> isize {
+        let pts = &curve.points;
+        if i + 1 < pts.len() && sigma * (pts[i + 1].speed_rpm - pts[i].speed_rpm) > 0.0 {
+            1
+        } else if i > 0 && sigma * (pts[i - 1].speed_rpm - pts[i].speed_rpm) > 0.0 {
+            -1
+        } else {
+            1
+        }
+    }
+
+    /// Solves the curve's family at `speed_rpm` from the segment (k, k+1) interpolated there.
+    pub fn solve_on_segment(
+        &self,
+        curve: &Curve,
+        k: usize,
+        speed_rpm: f64,
+    ) -> Result<Option<Vec<f64>>, SweepError> {
+        Ok(self
+            .solve_on_segment_with_status(curve, k, speed_rpm)?
+            .and_then(|s| s.status.is_converged().then_some(s.coeffs)))
+    }
+
+    /// [`Self::solve_on_segment`] with the whole point solution (iterations, residual).
+    pub fn solve_on_segment_with_status(
+        &self,
+        curve: &Curve,
+        k: usize,
+        speed_rpm: f64,
+    ) -> Result<Option<crate::hb::PointSolution>, SweepError> {
+        let (a, b) = (&curve.points[k], &curve.points[k + 1]);
+        let span = b.speed_rpm - a.speed_rpm;
+        let t = if span != 0.0 {
+            ((speed_rpm - a.speed_rpm) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let guess: Vec<f64> = a
+            .coefficients()
+            .iter()
+            .zip(b.coefficients())
+            .map(|(x, y)| x + t * (y - x))
+            .collect();
+        let fi = self
+            .family_index(curve.period)
+            .ok_or_else(|| SweepError::Hb("curve of an unknown period".into()))?;
+        let p = self.tracer.families[fi].problem(speed_rpm)?;
+        let mut ws = crate::hb::Workspace::new(&p);
+        let local = crate::hb::NewtonOptions {
+            homotopy: None,
+            fixed_point: None,
+            ..self.tracer.settings.newton
+        };
+        let sol = crate::hb::solve_point(&p, Some(&guess), &local, &mut ws)
+            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        Ok(Some(sol))
+    }
+
+    /// Stable segments of period-`period` curves that contain `speed_rpm`, with the solution
+    /// there.
+    fn candidates(
+        &self,
+        curves: &[Curve],
+        period: usize,
+        speed_rpm: f64,
+    ) -> Result<Vec<(usize, usize, Vec<f64>)>, SweepError> {
+        let mut out = Vec::new();
+        for c in curves.iter().filter(|c| c.period == period) {
+            for k in 0..c.points.len().saturating_sub(1) {
+                let (a, b) = (&c.points[k], &c.points[k + 1]);
+                let (lo, hi) = (a.speed_rpm.min(b.speed_rpm), a.speed_rpm.max(b.speed_rpm));
+                if speed_rpm < lo || speed_rpm > hi || a.is_unstable() || b.is_unstable() {
+                    continue;
+                }
+                if let Some(x) = self.solve_on_segment(c, k, speed_rpm)? {
+                    out.push((c.id, k, x));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Fourier coefficients (period-n layout, harmonics n H) of the last n periods of every
+    /// mesh's p in a steady response.
+    fn steady_coefficients(
+        &self,
+        response: &crate::sim::analysis::SteadyResponse,
+        n: usize,
+        harmonics: usize,
+    ) -> Option<Vec<f64>> {
+        let spp = self.sim.samples_per_period;
+        let count = n * spp;
+        let nc = fourier::coefficient_count(harmonics);
+        if count < 2 * nc {
+            return None;
+        }
+        let mut planner = FftPlanner::<f64>::new();
+        let fft = planner.plan_fft_forward(count);
+        let mut out = Vec::new();
+        for mesh in &response.meshes {
+            let p = &mesh.relative_displacement_m;
+            if p.len() < count {
+                return None;
+            }
+            // The kept window starts at a period boundary, so its last n periods do too.
+            let start = p.len() - count;
+            let mut buf: Vec<Complex64> =
+                p[start..].iter().map(|&v| Complex64::new(v, 0.0)).collect();
+            fft.process(&mut buf);
+            let inv = 1.0 / count as f64;
+            out.push(buf[0].re * inv);
+            for k in 1..=harmonics {
+                let c = buf[k] * (2.0 * inv);
+                out.push(c.re);
+                out.push(c.im);
+            }
+        }
+        Some(out)
+    }
+
+    /// Lands a sweep that left curve `c` at point `i` onto whatever the time integration
+    /// reaches at the grid speeds from `gi` on (sweep order `order`). Returns the new position
+    /// on a curve and the first grid index it covers, after writing `NotPeriodic` / `Failed`
+    /// into `out` for the speeds passed without one.
+    #[allow(clippy::too_many_arguments)]
+    fn land(
+        &self,
+        curves: &mut Vec<Curve>,
+        from: Landing,
+        order: &[usize],
+        mut gi: usize,
+        sigma: f64,
+        out: &mut [GridMotion],
+        jumps: &mut Vec<Jump>,
+        cause: &str,
+    ) -> Result<Outcome, SweepError> {
+        let from_speed = from.speed_rpm;
+        let mut state = from.state.clone();
+        let mut first = true;
+        // After speeds without periodic motion, the landing on a curve leaves that region:
+        // a jump from its last speed.
+        let mut region_end: Option<Landing> = None;
+        while gi < order.len() {
+            let speed = self.grid[order[gi]];
+            let Some(y0) = state.take() else {
+                out[order[gi]] = GridMotion::Failed;
+                gi += 1;
+                continue;
+            };
+            // A single stable solution known at this speed (of any period followed) is where
+            // the jump lands, unless every landing is to be integrated: the time integration
+            // decides between several, or when there is none.
+            if first && !self.always_integrate && from.curve.is_some() {
+                let mut stable = Vec::new();
+                let mut period = 1;
+                while period <= self.max_period {
+                    for (cid, k, _) in self.candidates(curves, period, speed)? {
+                        stable.push((cid, k));
+                    }
+                    period *= 2;
+                }
+                if let [(cid, k)] = stable[..] {
+                    return Ok(self.land_on(
+                        curves,
+                        cid,
+                        k,
+                        sigma,
+                        &from,
+                        speed,
+                        cause,
+                        jumps,
+                        &mut out[order[gi]],
+                        gi + 1,
+                    ));
+                }
+            }
+            // The first integration starts from the lost solution (a long transient may be
+            // needed to leave it); inside a region without periodic motion each speed starts
+            // from the last one's final state, already on the attractor.
+            let sim = if first { &self.sim } else { &self.sim_step };
+            first = false;
+            let response = match steady_response(self.model, speed, sim, Some(y0)) {
+                Ok(r) => r,
+                Err(_) => {
+                    out[order[gi]] = GridMotion::Failed;
+                    gi += 1;
+                    continue;
+                }
+            };
+            let n = response.summary.periodicity.order();
+            let summary = TimeDomainSummary {
+                periodicity: response.summary.periodicity.name(),
+                dslr_max: response.summary.meshes.iter().map(|m| m.dslr_max).collect(),
+                dslr_min: response.summary.meshes.iter().map(|m| m.dslr_min).collect(),
+            };
+            // A response the classification calls periodic gives its period; one that did not
+            // settle may still be the slow decay (a lightly damped low mode ringing) onto a
+            // stable period-1 solution: polished, that solution must then lie within the
+            // match tolerance of the last period integrated.
+            let settled = (1..=self.max_period).contains(&n);
+            let n = if settled { n } else { 1 };
+            let (from, cause) = match &region_end {
+                Some(end) => (end, NOT_PERIODIC_END),
+                None => (&from, cause),
+            };
+            if let Some((n, fi, x_td, polished)) = self.periodic_solution(&response, n, speed)? {
+                // A known stable solution? Compared with the steady state itself, and with the
+                // harmonic balance solved from it (which removes what is left of the transient).
+                let mut best: Option<(f64, usize, usize)> = None;
+                for (cid, k, x) in &self.candidates(curves, n, speed)? {
+                    let same = settled
+                        && polished
+                            .as_ref()
+                            .is_some_and(|p| coefficient_distance(p, x) <= SAME_SOLUTION);
+                    let d = if same {
+                        0.0
+                    } else {
+                        coefficient_distance(&x_td, x)
+                    };
+                    if best.is_none_or(|b| d < b.0) {
+                        best = Some((d, *cid, *k));
+                    }
+                }
+                if let Some((d, cid, k)) = best.filter(|b| b.0 <= MATCH_TOLERANCE) {
+                    let _ = d;
+                    return Ok(self.land_on(
+                        curves,
+                        cid,
+                        k,
+                        sigma,
+                        &from,
+                        speed,
+                        cause,
+                        jumps,
+                        &mut out[order[gi]],
+                        gi + 1,
+                    ));
+                }
+                // A new stable solution: from the steady state, traced both ways.
+                if let Some(x) = polished
+                    .filter(|p| settled || coefficient_distance(&x_td, p) <= MATCH_TOLERANCE)
+                {
+                    if self.tracer.floquet(fi, speed, &x).is_none_or(|f| f.stable) {
+                        let id = curves.len();
+                        let curve = self.trace_both_ways(id, fi, speed, x)?;
+                        let k = curve
+                            .points
+                            .iter()
+                            .position(|p| p.speed_rpm == speed)
+                            .unwrap_or(0)
+                            .min(curve.points.len().saturating_sub(2));
+                        curves.push(curve);
+                        return Ok(self.land_on(
+                            curves,
+                            id,
+                            k,
+                            sigma,
+                            &from,
+                            speed,
+                            cause,
+                            jumps,
+                            &mut out[order[gi]],
+                            gi + 1,
+                        ));
+                    }
+                }
+            }
+            let entering = region_end.is_none()
+                && (gi == 0 || !matches!(out[order[gi - 1]], GridMotion::NotPeriodic(_)));
+            if entering && cause != START {
+                jumps.push(Jump {
+                    from_speed_rpm: from_speed,
+                    to_speed_rpm: speed,
+                    from_curve: from.curve,
+                    to_curve: None,
+                    cause: cause.to_string(),
+                });
+            }
+            out[order[gi]] = GridMotion::NotPeriodic(summary);
+            state = Some(response.final_state);
+            region_end = Some(Landing {
+                curve: None,
+                speed_rpm: speed,
+                state: None,
+            });
+            gi += 1;
+        }
+        Ok(Outcome::Exhausted(state))
+    }
+
+    /// Records a landing on segment k of curve `cid` at `speed_rpm` (the grid point `cell`)
+    /// and returns the walk's new position: the segment's end behind the landing in the sweep
+    /// direction, and the next grid index `next`.
+    #[allow(clippy::too_many_arguments)]
+    fn land_on(
+        &self,
+        curves: &[Curve],
+        cid: usize,
+        k: usize,
+        sigma: f64,
+        from: &Landing,
+        speed_rpm: f64,
+        cause: &str,
+        jumps: &mut Vec<Jump>,
+        cell: &mut GridMotion,
+        next: usize,
+    ) -> Outcome {
+        let dir = Self::direction_at(&curves[cid], k, sigma);
+        let at = if dir > 0 { k } else { k + 1 };
+        // A walk's own start is no jump.
+        if cause != START {
+            jumps.push(Jump {
+                from_speed_rpm: from.speed_rpm,
+                to_speed_rpm: speed_rpm,
+                from_curve: from.curve,
+                to_curve: Some(cid),
+                cause: cause.to_string(),
+            });
+        }
+        *cell = GridMotion::OnCurve {
+            curve: cid,
+            segment: k,
+        };
+        Outcome::OnCurve(cid, at, dir, next)
+    }
+
+    /// The landing that starts from point i of curve c (its harmonic-balance state).
+    fn landing_from(&self, curves: &[Curve], c: usize, i: usize) -> Landing {
+        let p = &curves[c].points[i];
+        Landing {
+            curve: Some(c),
+            speed_rpm: p.speed_rpm,
+            state: initial_state_from_hb_period(
+                self.model,
+                p.speed_rpm,
+                p.coefficients(),
+                curves[c].period as u64,
+            )
+            .ok(),
+        }
+    }
+
+    /// The periodic solution a steady response of period `n` settled on: its period (reduced
+    /// while the odd harmonics of the n-period coefficients are negligible: a slowly decaying
+    /// remnant of a transient can make a period-1 state look period-2), family, Fourier
+    /// coefficients, and the harmonic balance solved from them (None if it did not converge).
+    fn periodic_solution(
+        &self,
+        response: &crate::sim::analysis::SteadyResponse,
+        n: usize,
+        speed_rpm: f64,
+    ) -> Result<Option<(usize, usize, Vec<f64>, Option<Vec<f64>>)>, SweepError> {
+        if n == 0 || n > self.max_period {
+            return Ok(None);
+        }
+        let Some(fi) = self.family_index(n) else {
+            return Ok(None);
+        };
+        let h = self.tracer.families[fi].harmonics();
+        let Some(mut x) = self.steady_coefficients(response, n, h) else {
+            return Ok(None);
+        };
+        let mut n = n;
+        let meshes = self.model.meshes.len();
+        // A remnant of 0.1 % of the alternating part is noise of the steady state.
+        while n > 1 && odd_fraction(&x, meshes) < 1e-3 {
+            x = halve(&x, meshes);
+            n /= 2;
+        }
+        loop {
+            let Some(fi) = self.family_index(n) else {
+                return Ok(None);
+            };
+            let polished = self.tracer.solve(fi, speed_rpm, Some(&x))?;
+            match polished {
+                Some(p) if n > 1 && odd_fraction(&p, meshes) < 1e-6 => {
+                    x = halve(&x, meshes);
+                    n /= 2;
+                    let _ = p;
+                }
+                other => return Ok(Some((n, fi, x, other))),
+            }
+        }
+    }
+
+    /// A new curve through the solution `x` at `speed_rpm`, traced towards both bounds.
+    fn trace_both_ways(
+        &self,
+        id: usize,
+        fi: usize,
+        speed_rpm: f64,
+        x: Vec<f64>,
+    ) -> Result<Curve, SweepError> {
+        let origin = CurveOrigin::TimeIntegration { speed_rpm };
+        let down = self
+            .tracer
+            .trace(id, fi, origin, speed_rpm, x.clone(), -1.0, None, None)?;
+        let up = self
+            .tracer
+            .trace(id, fi, origin, speed_rpm, x, 1.0, None, None)?;
+        // Down trace reversed (arclength negated), then the up trace without its start.
+        let mut points: Vec<_> = down
+            .points
+            .into_iter()
+            .rev()
+            .map(|mut p| {
+                p.arclength = -p.arclength;
+                p
+            })
+            .collect();
+        points.extend(up.points.into_iter().skip(1));
+        Ok(Curve {
+            id,
+            period: self.tracer.families[fi].period,
+            origin,
+            end: up.end,
+            points,
+        })
+    }
+
+    /// The child curve leaving curve `c` at its period-doubling point `i`, stably and ahead
+    /// in speed, if there is one: (curve, index 0, direction +1).
+    fn supercritical_child(
+        &self,
+        curves: &[Curve],
+        c: usize,
+        i: usize,
+        sigma: f64,
+    ) -> Option<(usize, usize, isize)> {
+        let speed = curves[c].points[i].speed_rpm;
+        let tol = 1e-6 * self.tracer.settings.scales.parameter;
+        curves.iter().find_map(|child| {
+            let CurveOrigin::PeriodDoubling { parent, speed_rpm } = child.origin else {
+                return None;
+            };
+            if parent != c || (speed_rpm - speed).abs() > tol || child.points.len() < 2 {
+                return None;
+            }
+            let (a, b) = (&child.points[0], &child.points[1]);
+            (sigma * (b.speed_rpm - a.speed_rpm) > 0.0 && !b.is_unstable())
+                .then_some((child.id, 0, 1))
+        })
+    }
+
+    /// For a child curve that ended back on its parent: the parent's period-doubling point
+    /// there and the direction ahead in speed, if the parent is stable ahead.
+    fn parent_after_return(
+        &self,
+        curves: &[Curve],
+        c: usize,
+        i: usize,
+        sigma: f64,
+    ) -> Option<(usize, usize, isize)> {
+        let child = &curves[c];
+        let CurveOrigin::PeriodDoubling { parent, .. } = child.origin else {
+            return None;
+        };
+        if child.end != CurveEnd::Reconnected || i + 1 != child.points.len() {
+            return None;
+        }
+        let speed = child.points[i].speed_rpm;
+        let pc = &curves[parent];
+        let k = pc
+            .points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.kind == PointKind::PeriodDoubling)
+            .min_by(|a, b| {
+                (a.1.speed_rpm - speed)
+                    .abs()
+                    .total_cmp(&(b.1.speed_rpm - speed).abs())
+            })?
+            .0;
+        let dir = Self::direction_at(pc, k, sigma);
+        let j = k as isize + dir;
+        if j < 0 || j as usize >= pc.points.len() {
+            return None;
+        }
+        let next = &pc.points[j as usize];
+        (!next.is_unstable() && sigma * (next.speed_rpm - pc.points[k].speed_rpm) > 0.0)
+            .then_some((parent, k, dir))
+    }
+
+    /// One sweep over the grid in direction `sigma` (+1 up, -1 down) from `start` (curve,
+    /// point, index direction).
+    pub fn walk(
+        &self,
+        curves: &mut Vec<Curve>,
+        sigma: f64,
+        start: WalkStart,
+    ) -> Result<Walk, SweepError> {
+        let n = self.grid.len();
+        let order: Vec<usize> = if sigma > 0.0 {
+            (0..n).collect()
+        } else {
+            (0..n).rev().collect()
+        };
+        let key = |s: f64| sigma * s;
+        let eps = 1e-9 * self.tracer.settings.scales.parameter;
+        let mut out = vec![GridMotion::Failed; n];
+        let mut jumps = Vec::new();
+        let mut gi = 0;
+        let (mut c, mut i, mut d) = match start {
+            WalkStart::OnCurve(c, i, d) => (c, i, d),
+            WalkStart::State(y) => {
+                let from = Landing {
+                    curve: None,
+                    speed_rpm: self.grid[order[0]],
+                    state: Some(y),
+                };
+                match self.land(curves, from, &order, 0, sigma, &mut out, &mut jumps, START)? {
+                    Outcome::OnCurve(c, i, d, g) => {
+                        gi = g;
+                        (c, i, d)
+                    }
+                    Outcome::Exhausted(state) => {
+                        return Ok(Walk {
+                            grid: out,
+                            jumps,
+                            end: None,
+                            visited: Vec::new(),
+                            end_state: state,
+                        })
+                    }
+                }
+            }
+        };
+        // Grid speeds behind the start (none normally) stay Failed.
+        while gi < n && key(self.grid[order[gi]]) < key(curves[c].points[i].speed_rpm) - eps {
+            gi += 1;
+        }
+        let mut guard = 0usize;
+        let mut end = None;
+        let mut end_state = None;
+        let mut visited = vec![(c, i)];
+        if curves[c].points[i].is_unstable() {
+            // The sweep cannot start on an unstable solution: integrate from it.
+            let from = self.landing_from(curves, c, i);
+            match self.land(
+                curves, from, &order, gi, sigma, &mut out, &mut jumps, "unstable",
+            )? {
+                Outcome::OnCurve(nc, ni, nd, ngi) => {
+                    c = nc;
+                    i = ni;
+                    d = nd;
+                    gi = ngi;
+                }
+                Outcome::Exhausted(state) => {
+                    return Ok(Walk {
+                        grid: out,
+                        jumps,
+                        end: None,
+                        visited,
+                        end_state: state,
+                    })
+                }
+            }
+        }
+        while gi < n {
+            guard += 1;
+            if guard > 1_000_000 {
+                break;
+            }
+            let len = curves[c].points.len();
+            let j = i as isize + d;
+            let here = curves[c].points[i].speed_rpm;
+            // Grid speeds exactly at the current point.
+            while gi < n && (key(self.grid[order[gi]]) - key(here)).abs() <= eps {
+                let seg = if j >= 0 && (j as usize) < len {
+                    i.min(j as usize)
+                } else {
+                    i.saturating_sub(1)
+                };
+                if !curves[c].points[i].is_unstable() && len >= 2 {
+                    out[order[gi]] = GridMotion::OnCurve {
+                        curve: c,
+                        segment: seg.min(len - 2),
+                    };
+                }
+                gi += 1;
+            }
+            if gi >= n {
+                end = Some((c, i, d));
+                break;
+            }
+            let ahead = j >= 0 && (j as usize) < len && {
+                let next = &curves[c].points[j as usize];
+                key(next.speed_rpm) > key(here)
+                    && !next.is_unstable()
+                    && !curves[c].points[i].is_unstable()
+            };
+            if ahead {
+                let j = j as usize;
+                let there = curves[c].points[j].speed_rpm;
+                while gi < n && key(self.grid[order[gi]]) <= key(there) + eps {
+                    out[order[gi]] = GridMotion::OnCurve {
+                        curve: c,
+                        segment: i.min(j),
+                    };
+                    gi += 1;
+                }
+                i = j;
+                visited.push((c, i));
+                continue;
+            }
+            // An event at point i.
+            let kind = curves[c].points[i].kind;
+            if kind == PointKind::PeriodDoubling {
+                if let Some(s) = self.supercritical_child(curves, c, i, sigma) {
+                    (c, i, d) = s;
+                    visited.push((c, i));
+                    continue;
+                }
+            }
+            if let Some(s) = self.parent_after_return(curves, c, i, sigma) {
+                (c, i, d) = s;
+                visited.push((c, i));
+                continue;
+            }
+            let cause = if j < 0 || j as usize >= len {
+                "end".to_string()
+            } else if key(curves[c].points[j as usize].speed_rpm) <= key(here) {
+                "fold".to_string()
+            } else if kind == PointKind::Regular || kind == PointKind::Peak {
+                // Stability lost without a located bifurcation in between (a coarse step).
+                "unstable".to_string()
+            } else {
+                kind.name().to_string()
+            };
+            let from = self.landing_from(curves, c, i);
+            match self.land(
+                curves, from, &order, gi, sigma, &mut out, &mut jumps, &cause,
+            )? {
+                Outcome::OnCurve(nc, ni, nd, ngi) => {
+                    c = nc;
+                    i = ni;
+                    d = nd;
+                    gi = ngi;
+                }
+                Outcome::Exhausted(state) => {
+                    end_state = state;
+                    break;
+                }
+            }
+        }
+        if gi >= n && end.is_none() {
+            end = Some((c, i, d));
+        }
+        Ok(Walk {
+            grid: out,
+            jumps,
+            end,
+            visited,
+            end_state,
+        })
+    }
+}
