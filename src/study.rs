@@ -940,19 +940,18 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &Option<LdpCurves>) -> Varia
                     s.unstable_points += 1;
                     continue;
                 }
-                PointStatus::NotPeriodic => {
-                    s.not_periodic_points += 1;
-                    let Some(td) = &p.time_domain else { continue };
-                    let (Some(&hi), Some(&lo)) = (td.dslr_max.first(), td.dslr_min.first()) else {
+                status => {
+                    if status == PointStatus::NotPeriodic {
+                        s.not_periodic_points += 1;
+                    }
+                    let Some((hi, lo)) = p.motion_dslr(0) else {
                         continue;
                     };
-                    (hi, lo, None)
-                }
-                PointStatus::Converged => {
-                    let Some(m) = p.values.as_ref().and_then(|v| v.meshes.first()) else {
-                        continue;
-                    };
-                    (m.dslr_max, m.dslr_min, Some(m.regime))
+                    let regime = p
+                        .stable_values()
+                        .and_then(|v| v.meshes.first())
+                        .map(|m| m.regime);
+                    (hi, lo, regime)
                 }
             };
             if exceeds(dslr_max, s.max_dslr) {

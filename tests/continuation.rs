@@ -556,3 +556,88 @@ fn run_down_follows_the_branch_a_time_integrated_run_down_stays_on() {
         .iter()
         .any(|j| j.direction == Direction::Down && (j.jump.from_speed_rpm - 5931.7).abs() < 1.0));
 }
+
+/// Kubo's rig at module 2 with 0.1 mm backlash and zeta = 0.08 (the shipped tooth-separation
+/// study, its variant b = 0.1 mm, zeta = 0.08), over 12 400-14 800 rpm: a finite-element model
+/// on stiff bearings with a loss factor.
+fn tooth_separation_variant(start: f64, stop: f64, step: f64) -> (LoadedCase, Model) {
+    let study = gearsim::study::load(Path::new("cases/studies/tooth_separation.toml"))
+        .expect("shipped study");
+    let v = study
+        .variants
+        .iter()
+        .find(|v| v.parameter_values == [0.1, 0.08])
+        .expect("variant b = 0.1 mm, zeta = 0.08");
+    let mut loaded = v.case.clone();
+    loaded.case.analysis.speed_start_rpm = start;
+    loaded.case.analysis.speed_stop_rpm = stop;
+    loaded.case.analysis.speed_step_rpm = step;
+    loaded.case.validate().expect("valid case");
+    let model = Model::from_case(&loaded).expect("model");
+    (loaded, model)
+}
+
+#[test]
+fn no_stable_periodic_motion_is_reported_where_the_full_model_never_settles() {
+    // Past a fold and between two Neimark-Sacker points the period-1 solution is unstable and
+    // the teeth rattle onto the back flank. The sweep must say `not_periodic` there (with the
+    // DSLR of its own reduced-model integration) and period-1 where the motion is period-1;
+    // the full model (every dof, stiff bearings), integrated from the HB orbit, must agree.
+    let (loaded, model) = tooth_separation_variant(12400.0, 14800.0, 600.0);
+    let r = run(&loaded, &model);
+    assert!(
+        r.bifurcations
+            .iter()
+            .any(|b| b.kind == PointKind::NeimarkSacker && b.period == 1),
+        "a Neimark-Sacker point: {:?}",
+        r.bifurcations
+    );
+    let full = SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        start: Start::HarmonicBalance,
+        ..SimOptions::default()
+    };
+    // Period-1 side: the same DSLR (the loss factor enters the two as hysteretic and as its
+    // per-mode viscous equivalent: 1 %).
+    let p = point(&r, Direction::Up, 12400.0);
+    assert_eq!(p.status(), PointStatus::Converged);
+    assert_eq!(p.period, Some(1));
+    let hb = p.values.as_ref().unwrap().meshes[0].dslr_max;
+    let td = steady_response(&model, 12400.0, &full, None).expect("integrates");
+    assert_eq!(td.summary.periodicity, Periodicity::Period1);
+    let rel = (td.summary.meshes[0].dslr_max - hb).abs() / hb;
+    println!(
+        "12400 rpm: HB {hb:.4}, full-model TD {:.4} ({rel:.1e})",
+        td.summary.meshes[0].dslr_max
+    );
+    assert!(
+        rel < 1e-2,
+        "12400 rpm: HB {hb} vs TD {}",
+        td.summary.meshes[0].dslr_max
+    );
+    // Non-periodic side, on both sweeps.
+    for d in [Direction::Up, Direction::Down] {
+        let p = point(&r, d, 14200.0);
+        assert_eq!(p.status(), PointStatus::NotPeriodic, "{d:?} 14200 rpm");
+    }
+    let sweep_td = point(&r, Direction::Up, 14200.0)
+        .time_domain
+        .clone()
+        .unwrap();
+    let td = steady_response(&model, 14200.0, &full, None).expect("integrates");
+    println!(
+        "14200 rpm: sweep (reduced model) DSLR {:.3}, full model {:.3}, {:?}",
+        sweep_td.dslr_max[0], td.summary.meshes[0].dslr_max, td.summary.periodicity
+    );
+    assert_eq!(td.summary.periodicity, Periodicity::NotPeriodic);
+    assert!(!td.summary.settled);
+    // A non-periodic window's maximum is a statistic of the attractor, not a number to 1e-3:
+    // the two integrations agree on its level.
+    let rel = (td.summary.meshes[0].dslr_max - sweep_td.dslr_max[0]).abs() / sweep_td.dslr_max[0];
+    assert!(
+        rel < 0.1,
+        "14200 rpm: DSLR {} vs {}",
+        sweep_td.dslr_max[0],
+        td.summary.meshes[0].dslr_max
+    );
+}

@@ -217,14 +217,18 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     v.label.clone().into(),
                     p.speed_rpm.into(),
                     b.direction.name().into(),
-                    if p.converged {
-                        "converged"
-                    } else {
-                        "not_converged"
-                    }
-                    .into(),
+                    p.status().name().into(),
                 ];
+                // A non-periodic speed has the time integration's DSLR and nothing else.
+                let time_domain = (p.status() == crate::sweep::PointStatus::NotPeriodic)
+                    .then(|| p.motion_dslr(0))
+                    .flatten();
                 match (&p.values, p.converged) {
+                    _ if time_domain.is_some() => {
+                        let (hi, lo) = time_domain.unwrap_or_default();
+                        row.extend([Cell::from(hi), lo.into()]);
+                        row.extend((6..cols.len()).map(|_| Cell::Text(String::new())));
+                    }
                     (Some(val), true) if !val.meshes.is_empty() => {
                         let m = &val.meshes[0];
                         row.extend([
@@ -250,8 +254,10 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
     written.push(p);
 
     let all: Vec<&VariantResult> = result.variants.iter().collect();
+    // Unstable solutions are not drawn (the motion does not happen); where there is no stable
+    // periodic motion the DSLR is the time integration's.
     let mesh_value = |f: fn(&crate::sweep::MeshPoint) -> f64| {
-        move |p: &SpeedResult| p.values.as_ref().and_then(|v| v.meshes.first().map(f))
+        move |p: &SpeedResult| p.stable_values().and_then(|v| v.meshes.first().map(f))
     };
     type Value = Box<dyn Fn(&SpeedResult) -> Option<f64>>;
     let plots: Vec<(&str, String, &str, Value)> = vec![
@@ -259,13 +265,13 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
             "dslr_max.svg",
             format!("Max dynamic-to-static load ratio: {}", result.title),
             "max DSLR = max F / W (-)",
-            Box::new(mesh_value(|m| m.dslr_max)),
+            Box::new(|p: &SpeedResult| p.motion_dslr(0).map(|d| d.0)),
         ),
         (
             "dslr_min.svg",
             format!("Min dynamic-to-static load ratio: {}", result.title),
             "min DSLR = min F / W (-)",
-            Box::new(mesh_value(|m| m.dslr_min)),
+            Box::new(|p: &SpeedResult| p.motion_dslr(0).map(|d| d.1)),
         ),
         (
             "dte.svg",
@@ -283,8 +289,7 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
     }
     for (bi, b) in first.bearing_names.iter().enumerate() {
         let value = move |p: &SpeedResult| {
-            p.values
-                .as_ref()
+            p.stable_values()
                 .and_then(|v| v.bearings.get(bi).map(|b| b.dynamic_force_n))
         };
         if has_finite(&all, value) {

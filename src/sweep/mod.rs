@@ -185,6 +185,33 @@ impl SpeedResult {
         }
     }
 
+    /// Max and min DSLR of mesh `mesh` of the motion at this speed: the stable (or not
+    /// analysed) periodic solution's, or the time integration's where there is no stable
+    /// periodic motion; None for an unstable or failed point.
+    pub fn motion_dslr(&self, mesh: usize) -> Option<(f64, f64)> {
+        match self.status() {
+            PointStatus::Converged => self
+                .values
+                .as_ref()
+                .and_then(|v| v.meshes.get(mesh))
+                .map(|m| (m.dslr_max, m.dslr_min)),
+            PointStatus::NotPeriodic => self
+                .time_domain
+                .as_ref()
+                .and_then(|t| Some((*t.dslr_max.get(mesh)?, *t.dslr_min.get(mesh)?))),
+            PointStatus::Unstable | PointStatus::NotConverged => None,
+        }
+    }
+
+    /// The point's values where they describe the motion that happens: a stable (or not
+    /// analysed) periodic solution.
+    pub fn stable_values(&self) -> Option<&PointValues> {
+        match self.status() {
+            PointStatus::Converged => self.values.as_ref(),
+            _ => None,
+        }
+    }
+
     /// The point's status.
     pub fn status(&self) -> PointStatus {
         if self.converged {
