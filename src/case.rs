@@ -287,7 +287,8 @@ pub struct Mesh {
     /// Internal mesh (ring gear): both gears turn the same way.
     #[serde(default)]
     pub internal: bool,
-    /// Static transmission error source.
+    /// Static transmission error source (`ste = { kind = "...", ... }`).
+    #[serde(with = "ste_kind_table")]
     pub ste: SteSource,
     /// Gear geometry, material, modifications and settings for the load-distribution analysis
     /// of this pair (src/ldp; `gearsim ste`, and `ste.kind = "ldp"`). See docs/ldp.md.
@@ -301,8 +302,11 @@ fn default_line_of_action_deg() -> f64 {
 
 /// The static transmission error excitation of a mesh. Only its alternating part excites the
 /// model: the mean mesh deflection comes from the static load.
+///
+/// In a case file it is a table tagged by `kind` (`{ kind = "rectangular", peak_to_peak_m =
+/// ..., contact_ratio = ... }`); [`ste_kind_table`] reads it so that errors name the key.
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum SteSource {
     /// Rectangular wave (thesis eqs. 2.33-2.34, written out in src/mesh/ste.rs): high during
     /// single-tooth contact, low during double-tooth contact.
@@ -336,6 +340,79 @@ pub enum SteSource {
 
 fn default_ste_column() -> String {
     "ste_m".to_string()
+}
+
+/// The `kind`-tagged table form of [`SteSource`]. serde's internally tagged enums buffer
+/// their content and lose the path of a bad key (`meshes[0].ste: invalid type` without
+/// `peak_to_peak_m`); this reads the table, takes `kind` off and deserialises the rest as the
+/// variant with its key path tracked (passed on to [`crate::input::from_toml`] by the
+/// [`crate::input::SUB_FIELD`] marker).
+pub mod ste_kind_table {
+    use super::SteSource;
+    use serde::{
+        de::Error as _, ser::Error as _, Deserialize, Deserializer, Serialize, Serializer,
+    };
+    use toml::{Table, Value};
+
+    const KINDS: &str = "rectangular, fourier, table, ldp or none";
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<SteSource, D::Error> {
+        let mut table = Table::deserialize(d)?;
+        let kind = match table.remove("kind") {
+            Some(Value::String(k)) => k,
+            Some(other) => {
+                return Err(D::Error::custom(format!(
+                    "{}kind: must be a string naming the STE source ({KINDS}), got {other}",
+                    crate::input::SUB_FIELD
+                )))
+            }
+            None => return Err(D::Error::custom(format!("missing field `kind` ({KINDS})"))),
+        };
+        let value = if table.is_empty() {
+            Value::String(kind)
+        } else {
+            let mut outer = Table::new();
+            outer.insert(kind, Value::Table(table));
+            Value::Table(outer)
+        };
+        serde_path_to_error::deserialize::<_, SteSource>(value).map_err(|e| {
+            // The path starts with the variant (`rectangular.peak_to_peak_m`): the key is
+            // what follows it.
+            let path = e.path().to_string();
+            let key = path.split_once('.').map(|(_, k)| k.to_string());
+            let message = e.into_inner().to_string();
+            match key {
+                Some(k) if !k.is_empty() => {
+                    D::Error::custom(format!("{}{k}: {message}", crate::input::SUB_FIELD))
+                }
+                _ => D::Error::custom(message.replace("variant", "STE kind")),
+            }
+        })
+    }
+
+    pub fn serialize<S: Serializer>(ste: &SteSource, s: S) -> Result<S::Ok, S::Error> {
+        let tagged = match Value::try_from(ste).map_err(S::Error::custom)? {
+            Value::String(kind) => {
+                let mut t = Table::new();
+                t.insert("kind".into(), Value::String(kind));
+                t
+            }
+            Value::Table(outer) => {
+                let (kind, inner) = outer
+                    .into_iter()
+                    .next()
+                    .ok_or_else(|| S::Error::custom("empty STE source"))?;
+                let mut t = match inner {
+                    Value::Table(t) => t,
+                    _ => Table::new(),
+                };
+                t.insert("kind".into(), Value::String(kind));
+                t
+            }
+            _ => return Err(S::Error::custom("STE source is neither a kind nor a table")),
+        };
+        tagged.serialize(s)
+    }
 }
 
 /// Where the static torques enter and leave the drive train.
@@ -669,11 +746,31 @@ fn default_mode_count() -> usize {
     12
 }
 
+/// Largest number of speed points of a sweep (per direction).
+pub const MAX_SPEED_POINTS: usize = 100_000;
+
+/// Largest time_samples (the FFT size of the time grid per period): 2^16, far above the
+/// 4 (H + 1) that H <= 200 harmonics need.
+pub const MAX_TIME_SAMPLES: usize = 1 << 16;
+
+/// Largest number of time-history speeds (each writes files).
+pub const MAX_TIME_HISTORY_SPEEDS: usize = 100;
+
+/// Largest backlash (m): 10 mm, five times that of the coarsest industrial gears (module 50,
+/// about 2 mm); above it the mesh is not a gear mesh and the sweep cannot converge.
+pub const MAX_BACKLASH_M: f64 = 0.01;
+
 impl Analysis {
-    /// The speed points (rpm), start to stop inclusive.
-    pub fn speeds_rpm(&self) -> Vec<f64> {
+    /// Number of speed points of the grid, computed without building it (infinite or huge
+    /// for a range the step cannot cover).
+    pub fn speed_count(&self) -> f64 {
         let span = self.speed_stop_rpm - self.speed_start_rpm;
-        let count = (span / self.speed_step_rpm + 1e-9).floor() as usize + 1;
+        (span / self.speed_step_rpm + 1e-9).floor() + 1.0
+    }
+
+    /// The speed points (rpm), start to stop inclusive (at most [`MAX_SPEED_POINTS`]).
+    pub fn speeds_rpm(&self) -> Vec<f64> {
+        let count = self.speed_count().min(MAX_SPEED_POINTS as f64) as usize;
         (0..count)
             .map(|i| self.speed_start_rpm + i as f64 * self.speed_step_rpm)
             .collect()
@@ -711,23 +808,20 @@ impl LoadedCase {
 
 /// Read, parse and validate a case file.
 pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
+    let text = crate::input::read_text(path).map_err(|message| CaseError::Io {
         file: path.to_path_buf(),
-        message: e.to_string(),
+        message,
     })?;
     parse(&text, path)
 }
 
 /// Parse and validate case text; `path` is used in messages and for relative paths.
 pub fn parse(text: &str, path: &Path) -> Result<LoadedCase, CaseError> {
-    let case: Case = toml::from_str(text).map_err(|e| {
-        let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
-        CaseError::Syntax {
-            file: path.to_path_buf(),
-            line,
-            column,
-            message: e.message().to_string(),
-        }
+    let case: Case = crate::input::from_toml(text).map_err(|e| CaseError::Syntax {
+        file: path.to_path_buf(),
+        line: e.line,
+        column: e.column,
+        message: e.to_string(),
     })?;
     let loaded = LoadedCase {
         case,
@@ -744,14 +838,6 @@ pub fn parse(text: &str, path: &Path) -> Result<LoadedCase, CaseError> {
         }
     })?;
     Ok(loaded)
-}
-
-/// 1-based line and column of a byte offset.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
-    (line, column)
 }
 
 /// Best-effort line of a field path such as `meshes[1].driver` or `shafts[0].segments[2].length_m`:
@@ -814,25 +900,60 @@ fn locate(text: &str, field: &str) -> Option<usize> {
 
 type Invalid = (String, String);
 
+/// Plausible magnitudes of a gear-system quantity, by the unit suffix of its field name:
+/// (smallest positive value, largest magnitude, what it is). Far outside these the model is
+/// not a gearbox (a 1e300 N/m bearing, a 1e-300 m shaft) and the solvers fail without saying
+/// why; a value in the wrong unit (mm for m) is the usual cause. Checked longest suffix first.
+const PLAUSIBLE: [(&str, f64, f64, &str); 12] = [
+    ("_n_m_per_rad", 1e-6, 1e16, "N m/rad"),
+    ("_n_s_per_m", 0.0, 1e12, "N s/m"),
+    ("_kg_per_m3", 1.0, 1e6, "kg/m^3"),
+    ("_n_per_m", 1e-6, 1e16, "N/m"),
+    ("_kg_m2", 1e-15, 1e8, "kg m^2"),
+    ("_n_m", 0.0, 1e12, "N m"),
+    ("_kg", 1e-9, 1e8, "kg"),
+    ("_pa", 1e3, 1e13, "Pa"),
+    ("_rpm", 1e-3, 1e7, "rpm"),
+    ("_n", 0.0, 1e12, "N"),
+    ("_m", 1e-9, 1e3, "m"),
+    ("_s", 0.0, 1.0, "s"),
+];
+
+/// `v` within the plausible magnitudes of its unit (see [`PLAUSIBLE`]); a zero passes.
+fn plausible(field: &str, v: f64) -> Result<(), String> {
+    let key = field.rsplit('.').next().unwrap_or(field);
+    let key = key.split('[').next().unwrap_or(key);
+    let Some(&(_, lo, hi, unit)) = PLAUSIBLE.iter().find(|(suffix, ..)| key.ends_with(suffix))
+    else {
+        return Ok(());
+    };
+    if v.abs() > hi || (v != 0.0 && v.abs() < lo) {
+        return Err(format!(
+            "{v} {unit} is outside the range of a gear system ({lo:e} to {hi:e} {unit} in magnitude): SI units are expected (metres, not millimetres)"
+        ));
+    }
+    Ok(())
+}
+
 fn positive(field: String, v: f64) -> Result<(), Invalid> {
     if !(v.is_finite() && v > 0.0) {
         return Err((field, format!("must be a positive number, got {v}")));
     }
-    Ok(())
+    plausible(&field, v).map_err(|m| (field, m))
 }
 
 fn non_negative(field: String, v: f64) -> Result<(), Invalid> {
     if !(v.is_finite() && v >= 0.0) {
         return Err((field, format!("must be zero or positive, got {v}")));
     }
-    Ok(())
+    plausible(&field, v).map_err(|m| (field, m))
 }
 
 fn finite(field: String, v: f64) -> Result<(), Invalid> {
     if !v.is_finite() {
         return Err((field, format!("must be a finite number, got {v}")));
     }
-    Ok(())
+    plausible(&field, v).map_err(|m| (field, m))
 }
 
 fn unique<'a>(what: &str, names: impl Iterator<Item = &'a String>) -> Result<(), Invalid> {
@@ -940,11 +1061,31 @@ impl Case {
                     ));
                 }
                 finite(f("axial_load_n"), seg.axial_load_n)?;
-                if !self.materials.iter().any(|m| m.name == seg.material) {
+                let Some(material) = self.materials.iter().find(|m| m.name == seg.material) else {
                     return Err((
                         f("material"),
                         format!("material \"{}\" is not defined", seg.material),
                     ));
+                };
+                // A compression above the Euler load of the whole shaft, pinned at both ends,
+                // pi^2 E I / L^2 with this segment's E I, buckles it: the geometric stiffness
+                // then makes the stiffness indefinite (modes at 0 Hz, negative energies).
+                if seg.axial_load_n < 0.0 {
+                    let shaft_length: f64 = s.segments.iter().map(|g| g.length_m).sum();
+                    let second_moment = std::f64::consts::PI / 64.0
+                        * (seg.outer_diameter_m.powi(4) - seg.inner_diameter_m.powi(4));
+                    let euler =
+                        std::f64::consts::PI.powi(2) * material.youngs_modulus_pa * second_moment
+                            / shaft_length.powi(2);
+                    if -seg.axial_load_n >= euler {
+                        return Err((
+                            f("axial_load_n"),
+                            format!(
+                                "a compression of {} N is above the Euler buckling load pi^2 E I / L^2 = {euler:.4e} N of the shaft (length {shaft_length} m, pinned at both ends, this segment's E I): the shaft buckles",
+                                -seg.axial_load_n
+                            ),
+                        ));
+                    }
                 }
             }
         }
@@ -1148,7 +1289,25 @@ impl Case {
                 crate::ldp::LoadDistributionModel::new(l).map_err(|e| (f("ldp"), e.to_string()))?;
             }
             non_negative(f("damping_ratio"), m.damping_ratio)?;
+            if m.damping_ratio > 2.0 {
+                return Err((
+                    f("damping_ratio"),
+                    format!(
+                        "{} is above 2: gear meshes have 0.03-0.17 (a ratio, not a percentage)",
+                        m.damping_ratio
+                    ),
+                ));
+            }
             non_negative(f("backlash_m"), m.backlash_m)?;
+            if m.backlash_m > MAX_BACKLASH_M {
+                return Err((
+                    f("backlash_m"),
+                    format!(
+                        "{} m is above {MAX_BACKLASH_M} m (10 mm; gears of module 50 have about 2 mm): give the backlash in metres",
+                        m.backlash_m
+                    ),
+                ));
+            }
             positive(f("static_load_n"), m.static_load_n)?;
             finite(f("line_of_action_deg"), m.line_of_action_deg)?;
             match &m.ste {
@@ -1219,10 +1378,14 @@ impl Case {
                 ),
             ));
         }
-        if a.speeds_rpm().len() > 100_000 {
+        let count = a.speed_count();
+        if !(count.is_finite() && count <= MAX_SPEED_POINTS as f64) {
             return Err((
                 "analysis.speed_step_rpm".into(),
-                "gives more than 100000 speed points".into(),
+                format!(
+                    "gives {count:.3e} speed points from {:.6e} to {:.6e} rpm, above the limit of {MAX_SPEED_POINTS}: use a larger step or a narrower range",
+                    a.speed_start_rpm, a.speed_stop_rpm
+                ),
             ));
         }
         if a.harmonics == 0 || a.harmonics > 200 {
@@ -1255,8 +1418,32 @@ impl Case {
                 ),
             ));
         }
+        if a.time_samples > MAX_TIME_SAMPLES {
+            return Err((
+                "analysis.time_samples".into(),
+                format!(
+                    "{} is above the limit of {MAX_TIME_SAMPLES} (200 harmonics need 1024; the memory grows with it): use 0 (automatic) or a smaller power of two",
+                    a.time_samples
+                ),
+            ));
+        }
+        if a.time_history_speeds_rpm.len() > MAX_TIME_HISTORY_SPEEDS {
+            return Err((
+                "analysis.time_history_speeds_rpm".into(),
+                format!(
+                    "has {} speeds, above the limit of {MAX_TIME_HISTORY_SPEEDS} (each writes its own files)",
+                    a.time_history_speeds_rpm.len()
+                ),
+            ));
+        }
         for (k, s) in a.time_history_speeds_rpm.iter().enumerate() {
             positive(format!("analysis.time_history_speeds_rpm[{k}]"), *s)?;
+            if a.time_history_speeds_rpm[..k].contains(s) {
+                return Err((
+                    format!("analysis.time_history_speeds_rpm[{k}]"),
+                    format!("{s} rpm is listed twice"),
+                ));
+            }
         }
         a.continuation.validate()?;
         Ok(())

@@ -36,6 +36,7 @@ pub mod case;
 pub mod elements;
 pub mod error;
 pub mod hb;
+pub mod input;
 pub mod ldp;
 pub mod linalg;
 pub mod mesh;

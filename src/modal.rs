@@ -326,6 +326,22 @@ impl ElasticModes {
                 keep.push(idx);
             }
         }
+        // A negative w^2 (beyond round-off) is a buckled shaft: compressive axial loads whose
+        // geometric stiffness outweighs the bending stiffness (the case check compares each
+        // segment with the pinned-pinned Euler load; an overhung shaft buckles sooner).
+        let scale = values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if let Some(&lambda) = keep
+            .iter()
+            .map(|&i| &values[i])
+            .find(|&&v| v < -1e-9 * scale)
+        {
+            return Err(ModelError::input(
+                "shafts[].segments[].axial_load_n",
+                format!(
+                    "the stiffness with the axial loads' geometric stiffness is not positive (an elastic mode has w^2 = {lambda:.4e} rad^2/s^2): a compressive axial load is above the buckling load of its shaft; reduce it"
+                ),
+            ));
+        }
         Ok(ElasticModes {
             eigenvalues: keep.iter().map(|&i| values[i]).collect(),
             shapes: Mat::from_fn(n, keep.len(), |r, c| vectors[(r, keep[c])]),

@@ -314,12 +314,15 @@ fn short_text(v: &toml::Value) -> String {
 
 /// Read a study file and build (and validate) every variant's case.
 pub fn load(path: &Path) -> Result<Study, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError::Io {
+    let text = crate::input::read_text(path).map_err(|message| StudyError::Io {
         file: path.to_path_buf(),
-        message: e.to_string(),
+        message,
     })?;
     parse(&text, path)
 }
+
+/// Largest number of variants of one study (each is a whole sweep).
+pub const MAX_VARIANTS: usize = 10_000;
 
 /// Parse study text; `path` names it in messages and anchors the relative base path.
 pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
@@ -329,25 +332,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
         field: field.to_string(),
         message,
     };
-    let spec: StudyFile = toml::from_str(text).map_err(|e| {
-        let at = e
-            .span()
-            .map(|s| {
-                let before = &text[..s.start.min(text.len())];
-                format!("line {}: ", before.matches('\n').count() + 1)
-            })
-            .unwrap_or_default();
-        StudyError::Syntax {
-            file: file.clone(),
-            message: format!("{at}{}", e.message()),
-        }
+    let spec: StudyFile = crate::input::from_toml(text).map_err(|e| StudyError::Syntax {
+        file: file.clone(),
+        message: format!("line {}: {e}", e.line),
     })?;
     let base_path = if spec.base.is_absolute() {
         spec.base.clone()
     } else {
         path.parent().unwrap_or(Path::new(".")).join(&spec.base)
     };
-    let base_text = std::fs::read_to_string(&base_path)
+    let base_text = crate::input::read_text(&base_path)
         .map_err(|e| invalid("base", format!("{}: cannot read: {e}", base_path.display())))?;
     let mut base: toml::Value = toml::from_str::<toml::Table>(&base_text)
         .map(toml::Value::Table)
@@ -446,7 +440,15 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             }
         }
         let shown = match &v.label_values {
-            Some(s) if s.len() == values.len() => s.clone(),
+            Some(s) if s.len() == values.len() => {
+                if let Some(k) = s.iter().position(|v| !v.is_finite()) {
+                    return Err(invalid(
+                        &f(&format!("label_values[{k}]")),
+                        format!("must be a finite number, got {}", s[k]),
+                    ));
+                }
+                s.clone()
+            }
             Some(s) => {
                 return Err(invalid(
                     &f("label_values"),
@@ -478,7 +480,14 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             text,
         });
     }
-    // Cartesian product, first entry slowest.
+    // Cartesian product, first entry slowest; counted before it is built.
+    let count = entries.iter().fold(1f64, |n, e| n * e.values.len() as f64);
+    if count > MAX_VARIANTS as f64 {
+        return Err(invalid(
+            "vary",
+            format!("the product of the vary entries gives {count:.0} variants, above the limit of {MAX_VARIANTS}: vary fewer values at once, or split the study"),
+        ));
+    }
     let mut combos: Vec<Vec<usize>> = vec![vec![]];
     for e in &entries {
         combos = combos
@@ -545,11 +554,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
                 message,
             }
         };
-        let case: Case = tree.clone().try_into().map_err(|e: toml::de::Error| {
-            let message = e.message().to_string();
+        let case: Case = crate::input::from_toml_value(tree.clone()).map_err(|e| {
             variant_err(
-                &message,
-                format!("{message} (base {})", base_path.display()),
+                &e.to_string(),
+                format!("{e} (base {})", base_path.display()),
             )
         })?;
         case.validate()

@@ -162,3 +162,125 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/case.toml"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Exit codes (docs/cli.md): 0 complete, 1 input or run error, 2 ran but results incomplete.
+#[test]
+fn a_run_with_points_that_did_not_converge_exits_2_and_says_what_to_try() {
+    let dir = temp_dir("incomplete");
+    std::fs::create_dir_all(&dir).unwrap();
+    // A relative tolerance of 1e-300 is below round-off: no point can converge.
+    let text = std::fs::read_to_string("cases/lin.toml").unwrap();
+    let case = dir.join("unreachable_tolerance.toml");
+    let edited = text
+        .replace("tolerance = 1e-9", "tolerance = 1e-300")
+        .replace("speed_start_rpm = 1000.0", "speed_start_rpm = 9000.0")
+        .replace("speed_stop_rpm = 16000.0", "speed_stop_rpm = 10000.0")
+        .replace("speed_step_rpm = 50.0", "speed_step_rpm = 500.0");
+    assert_ne!(edited, text);
+    std::fs::write(&case, edited).unwrap();
+    let out_dir = dir.join("out");
+    let out = gearsim(&[
+        "sweep",
+        case.to_str().unwrap(),
+        "--stepped",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("did not converge") || stderr.contains("no speed point converged"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("max_iterations"),
+        "says what to try: {stderr}"
+    );
+    // The results are written, and the manifest says they are incomplete.
+    let manifest = std::fs::read_to_string(out_dir.join("manifest_sweep.toml")).unwrap();
+    assert!(manifest.contains("status = \"incomplete\""), "{manifest}");
+    let dslr = std::fs::read_to_string(out_dir.join("dslr.csv")).unwrap();
+    assert!(dslr.contains("not_converged"));
+    assert!(!dslr.contains("NaN") && !dslr.contains("inf"));
+}
+
+#[test]
+fn outputs_are_whole_or_untouched_and_one_folder_takes_one_run() {
+    let dir = temp_dir("atomic");
+    let d = dir.to_str().unwrap();
+    let out = gearsim(&["sweep", "cases/lin.toml", "--out", d]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let before = std::fs::read_to_string(dir.join("dslr.csv")).unwrap();
+    let manifest = std::fs::read_to_string(dir.join("manifest_sweep.toml")).unwrap();
+    assert!(manifest.contains("status = \"complete\"") && manifest.contains("dslr.csv"));
+    // A run that fails (an invalid override) leaves the previous results, no staging folder
+    // and no lock.
+    let out = gearsim(&["sweep", "cases/lin.toml", "--harmonics", "0", "--out", d]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("dslr.csv")).unwrap(),
+        before
+    );
+    let hidden: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "left behind: {hidden:?}");
+    // A folder held by a live run (pid 1 stands in for it) is refused in words.
+    std::fs::write(dir.join(".gearsim.lock"), "1").unwrap();
+    let out = gearsim(&["modes", "cases/lin.toml", "--out", d]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("another gearsim run"), "{stderr}");
+    std::fs::remove_file(dir.join(".gearsim.lock")).unwrap();
+    // --out naming a file.
+    let file = dir.join("dslr.csv");
+    let out = gearsim(&["modes", "cases/lin.toml", "--out", file.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("is a file, not a folder"), "{stderr}");
+    // Another command's results in the same folder stay.
+    let out = gearsim(&["modes", "cases/lin.toml", "--out", d]);
+    assert!(out.status.success());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("dslr.csv")).unwrap(),
+        before
+    );
+    assert!(dir.join("manifest_modes.toml").exists());
+}
+
+#[test]
+fn unreadable_inputs_and_type_errors_are_named() {
+    for path in ["/dev/zero", "cases"] {
+        let out = gearsim(&["sweep", path]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{path}: {stderr}");
+        assert!(
+            stderr.contains(path) && stderr.contains("cannot read"),
+            "{stderr}"
+        );
+    }
+    let dir = temp_dir("types");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string("cases/kubo.toml").unwrap();
+    for (from, to, field) in [
+        ("teeth = 25", "teeth = 25.5", "gears[0].teeth"),
+        (
+            "length_m = 0.05",
+            "length_m = \"abc\"",
+            "shafts[0].segments[0].length_m",
+        ),
+    ] {
+        assert!(text.contains(from), "cases/kubo.toml has no {from:?}");
+        let case = dir.join("typed.toml");
+        std::fs::write(&case, text.replacen(from, to, 1)).unwrap();
+        let out = gearsim(&["sweep", case.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1));
+        assert!(stderr.contains(field), "{to}: {stderr}");
+    }
+}

@@ -42,7 +42,7 @@ fn linear_kubo() -> String {
 /// Linear Kubo with excitations at the shaft frequency and its orders beside the STE: pinion
 /// eccentricity and mass unbalance, gear eccentricity, a second-order motor torque
 /// fluctuation. The common period is then one revolution (25/25 teeth: the fundamental is the
-/// shaft frequency and the mesh harmonics are its multiples 25, 50, ... 250).
+/// shaft frequency and the 8 mesh harmonics are its multiples 25, 50, ... 200).
 fn linear_kubo_with_shaft_orders() -> String {
     let text = linear_kubo();
     let pinion = "polar_inertia_kg_m2 = 1.152e-3   # Table 5.3 I_p";
@@ -56,6 +56,13 @@ fn linear_kubo_with_shaft_orders() -> String {
             ),
         )
         .replace(gear, &format!("{gear}\neccentricity_m = 3.0e-6"));
+    // 8 mesh harmonics: 200 harmonics of the shaft frequency, the cap of the balanced ones.
+    let analysis = "speed_step_rpm = 50.0            # 301 points\nharmonics = 10";
+    assert!(
+        text.contains(analysis),
+        "cases/kubo.toml: [analysis] harmonics line moved"
+    );
+    let text = text.replace(analysis, "speed_step_rpm = 50.0\nharmonics = 8");
     format!(
         "{text}\n[[torque_fluctuations]]\nshaft = \"pinion_shaft\"\nnode = 0\namplitude_n_m = 5.0\norder = 2\nreference = \"shaft\"\nphase_deg = 10.0\n"
     )
@@ -340,7 +347,7 @@ fn the_comparison_sees_a_missing_term() {
 
 #[test]
 fn linear_mesh_with_shaft_order_excitations_is_the_superposition() {
-    // 250 harmonics of the shaft frequency: at least 2 x 250 + 1 samples; 2048 is the next
+    // 200 harmonics of the shaft frequency: at least 2 x 200 + 1 samples; 2048 is the next
     // power of two above 4 x that.
     check_case(
         &linear_kubo_with_shaft_orders(),

@@ -263,7 +263,7 @@ fn harmonic_balance_matches_time_integration_where_teeth_separate() {
 /// The time-domain model and the harmonic balance see the same excitations with the same
 /// conventions: with b = 0 (linear mesh) and, beside the STE, a pinion eccentricity, a mass
 /// unbalance and a second-order torque fluctuation (so the fundamental is the shaft frequency
-/// and the response has 250 harmonics of it), the time integration started from the HB state
+/// and the response has 200 harmonics of it, the cap: 8 mesh harmonics), the time integration started from the HB state
 /// stays on it: F(t) over the last kept revolution equals the HB time history at the same
 /// phases.
 #[test]
@@ -271,7 +271,7 @@ fn linear_time_response_with_shaft_orders_equals_the_harmonic_balance() {
     let extra = "eccentricity_m = 5.0e-6\neccentricity_phase_deg = 30.0\nunbalance_kg_m = 2.0e-4\nunbalance_phase_deg = 45.0\n";
     let text = format!(
         "{}\n[[torque_fluctuations]]\nshaft = \"pinion_shaft\"\nnode = 0\namplitude_n_m = 5.0\norder = 2\nreference = \"shaft\"\nphase_deg = 10.0\n",
-        case_text_with("backlash_m = 0.0", "harmonics = 10", extra)
+        case_text_with("backlash_m = 0.0", "harmonics = 8", extra)
     );
     let loaded = case::parse(&text, Path::new("two_rigid_gears_linear.toml")).unwrap();
     let model = Model::from_case(&loaded).unwrap();

@@ -73,6 +73,9 @@ pub struct Args {
 }
 
 /// Parse `start:stop:step` (rpm).
+/// Largest number of speeds of a time-domain sweep or bifurcation diagram.
+const MAX_SIMULATED_SPEEDS: usize = 10_000;
+
 fn parse_speeds(text: &str) -> Result<Vec<f64>> {
     let parts: Vec<&str> = text.split(':').collect();
     if parts.len() != 3 {
@@ -89,8 +92,14 @@ fn parse_speeds(text: &str) -> Result<Vec<f64>> {
     if !(a > 0.0 && b >= a && s > 0.0 && a.is_finite() && b.is_finite()) {
         bail!("--speeds {text:?}: need 0 < start <= stop and step > 0");
     }
-    let n = ((b - a) / s + 1e-9).floor() as usize + 1;
-    Ok((0..n).map(|i| a + i as f64 * s).collect())
+    // Counted before anything is allocated: a tiny step would ask for billions of speeds.
+    let n = ((b - a) / s + 1e-9).floor() + 1.0;
+    if !(n <= MAX_SIMULATED_SPEEDS as f64) {
+        bail!(
+            "--speeds {text:?}: gives {n:.3e} speeds, above the limit of {MAX_SIMULATED_SPEEDS} (each is a time integration): use a larger step"
+        );
+    }
+    Ok((0..n as usize).map(|i| a + i as f64 * s).collect())
 }
 
 fn has_loss_factor(model: &Model) -> bool {
@@ -114,6 +123,7 @@ pub fn run(args: Args) -> Result<()> {
         .clone()
         .or_else(|| loaded.case.analysis.output_dir.clone())
         .unwrap_or_else(|| Path::new("out").join(loaded.name()));
+    let folder = crate::begin_output(&dir)?;
     let mut opts = SimOptions {
         relative_tolerance: args.rtol,
         max_transient_periods: args.max_transient,
@@ -169,8 +179,9 @@ pub fn run(args: Args) -> Result<()> {
         let r = analysis::steady_response(&model, speed, &opts, None)
             .with_context(|| format!("{}: simulation at {speed} rpm", path.display()))?;
         let elapsed = start.elapsed().as_secs_f64();
-        let files = output::simulate::write_steady(&dir, &model.title, &mesh_names, &r)
+        let files = output::simulate::write_steady(folder.path(), &model.title, &mesh_names, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
+        let files = crate::commit_output(folder, "simulate", path, true, &files)?;
         let s = &r.summary;
         println!(
             "{speed:.0} rpm ({:.1} Hz mesh): {}, transient {} periods ({}), {} periods kept; {} steps ({:.0} per period), {elapsed:.2} s",
@@ -205,8 +216,9 @@ pub fn run(args: Args) -> Result<()> {
         let r = analysis::speed_ramp(&model, from, to, args.duration, &opts)
             .with_context(|| format!("{}: run from {from} to {to} rpm", path.display()))?;
         let elapsed = start.elapsed().as_secs_f64();
-        let files = output::simulate::write_ramp(&dir, &model.title, &r)
+        let files = output::simulate::write_ramp(folder.path(), &model.title, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
+        let files = crate::commit_output(folder, "simulate", path, true, &files)?;
         println!(
             "ramp {from:.0} -> {to:.0} rpm in {} s: {} periods, {} steps, {elapsed:.2} s",
             args.duration,
@@ -256,8 +268,9 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         None
     };
-    let files = output::simulate::write_stepped_sweep(&dir, &td, hb.as_ref())
+    let files = output::simulate::write_stepped_sweep(folder.path(), &td, hb.as_ref())
         .with_context(|| format!("{}: writing the outputs", path.display()))?;
+    let files = crate::commit_output(folder, "simulate", path, true, &files)?;
     summarize(&td, elapsed);
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())

@@ -30,12 +30,19 @@ fn fmt(v: f64, digits: usize) -> String {
 fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
     let start = std::time::Instant::now();
     let s = study::load(path)?;
+    let folder = crate::begin_output(&dir)?;
     let bar = crate::progress_bar(study::total_speed_points(&s) as u64, "speed points");
     let result = study::run(&s, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
-    let files = output::study::write_study(&dir, &result)
+    let files = output::study::write_study(folder.path(), &result)
         .with_context(|| format!("{}: writing the outputs", path.display()))?;
+    let failed: usize = result
+        .variants
+        .iter()
+        .map(|v| v.summary.not_converged_points)
+        .sum();
+    let files = crate::commit_output(folder, "study", path, failed == 0, &files)?;
     println!("{}", result.title);
     println!(
         "{} variant(s), {} speed points, run in {elapsed:.2} s",
@@ -78,6 +85,13 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
         );
     }
     println!("wrote {} files to {}", files.len(), dir.display());
+    if failed > 0 {
+        return Err(crate::Incomplete(format!(
+            "{}: {failed} speed point(s) of the variants did not converge (status not_converged in sweeps.csv)",
+            path.display()
+        ))
+        .into());
+    }
     Ok(())
 }
 

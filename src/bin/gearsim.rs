@@ -71,9 +71,9 @@ enum Command {
         /// Output folder (default: the case's analysis.output_dir, else out/<case-name>).
         #[arg(short, long)]
         out: Option<PathBuf>,
-        /// Number of speeds in the Campbell diagram over the case's speed range.
-        #[arg(long, default_value_t = 31)]
-        campbell_points: usize,
+        /// Number of speeds in the Campbell diagram over the case's speed range (2 to 2000).
+        #[arg(long, default_value_t = 31, value_parser = clap::value_parser!(u16).range(2..=2000))]
+        campbell_points: u16,
     },
     /// Time-domain simulation of the same model: steady state at a speed (time histories,
     /// phase plane, Poincare section, spectrum), stepped sweeps, run-up/run-down, bifurcation
@@ -89,11 +89,58 @@ fn output_dir(loaded: &LoadedCase, out: Option<PathBuf>) -> PathBuf {
         .unwrap_or_else(|| Path::new("out").join(loaded.name()))
 }
 
+/// A run that finished and wrote its results, but with points that have no result (not
+/// converged): exit code 2, so that scripts can tell it from success (0) and from an input or
+/// run error (1). docs/cli.md lists the codes.
+#[derive(Debug)]
+pub(crate) struct Incomplete(pub String);
+
+impl std::fmt::Display for Incomplete {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Incomplete {}
+
 fn main() {
     if let Err(e) = run() {
+        if let Some(i) = e.downcast_ref::<Incomplete>() {
+            eprintln!("incomplete: {i}");
+            std::process::exit(2);
+        }
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
+}
+
+/// Take the output folder for a run (before computing: a second run into it is refused
+/// at once).
+pub(crate) fn begin_output(dir: &Path) -> Result<output::folder::OutputFolder> {
+    Ok(output::folder::OutputFolder::begin(dir)?)
+}
+
+/// Move a run's staged files into its folder with the manifest; the final paths.
+pub(crate) fn commit_output(
+    folder: output::folder::OutputFolder,
+    command: &str,
+    input: &Path,
+    complete: bool,
+    staged: &[PathBuf],
+) -> Result<Vec<PathBuf>> {
+    use output::folder::{RunRecord, RunStatus};
+    let record = RunRecord {
+        command: command.to_string(),
+        arguments: std::env::args().collect(),
+        input_file: input.to_path_buf(),
+        input_text: gearsim::input::read_text(input).unwrap_or_default(),
+    };
+    let status = if complete {
+        RunStatus::Complete
+    } else {
+        RunStatus::Incomplete
+    };
+    Ok(folder.commit(&record, status, staged)?)
 }
 
 fn run() -> Result<()> {
@@ -138,19 +185,21 @@ fn load_with(
     Ok((loaded, model))
 }
 
-fn modes(path: &Path, out: Option<PathBuf>, campbell_points: usize) -> Result<()> {
+fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16) -> Result<()> {
     let (loaded, model) = load(path)?;
     let a = &loaded.case.analysis;
     let result = modal::analyse(&model, a.modes)?;
-    let n = campbell_points.max(2);
+    let n = usize::from(campbell_points.max(2));
     let speeds: Vec<f64> = (0..n)
         .map(|i| {
             a.speed_start_rpm + (a.speed_stop_rpm - a.speed_start_rpm) * i as f64 / (n - 1) as f64
         })
         .collect();
-    let campbell = modal::campbell(&model, &speeds, a.modes)?;
     let dir = output_dir(&loaded, out);
-    let files = output::modes::write_modes(&dir, &model, &result, &campbell)?;
+    let folder = begin_output(&dir)?;
+    let campbell = modal::campbell(&model, &speeds, a.modes)?;
+    let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
+    let files = commit_output(folder, "modes", path, true, &files)?;
     println!("{}", model.title);
     println!(
         "{} dof, {} rigid-body mode(s):",
@@ -211,14 +260,15 @@ fn run_sweep(
         }
     })?;
     let opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case.analysis);
+    let dir = output_dir(&loaded, out);
+    let folder = begin_output(&dir)?;
     let bar = progress_bar(opts.speeds_rpm.len() as u64, "speed points");
     let start = std::time::Instant::now();
     let result = gearsim::sweep::run(&model, &opts, &|| bar.inc(1))
         .with_context(|| format!("{}: sweep failed", path.display()))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed();
-    let dir = output_dir(&loaded, out);
-    let files = output::sweep::write_sweep(&dir, &result)?;
+    let files = output::sweep::write_sweep(folder.path(), &result)?;
     println!("{}", model.title);
     println!(
         "{} speed points x {} branch(es), {} harmonics of the fundamental, solved in {:.3} s",
@@ -258,10 +308,38 @@ fn run_sweep(
                 c.dslr_max
             );
         }
-        files.push(output::sweep::write_confirmation(&dir, &found)?);
+        files.push(output::sweep::write_confirmation(folder.path(), &found)?);
     }
+    let failed = sweep_failures(&result);
+    let files = commit_output(folder, "sweep", path, failed.is_none(), &files)?;
     println!("wrote {} files to {}", files.len(), dir.display());
-    Ok(())
+    match failed {
+        Some(why) => Err(Incomplete(format!("{}: {why}", path.display())).into()),
+        None => Ok(()),
+    }
+}
+
+/// What a sweep left without a result, and what to try (None: every point has one).
+fn sweep_failures(result: &gearsim::sweep::SweepResult) -> Option<String> {
+    use gearsim::sweep::PointStatus;
+    let all: usize = result.branches.iter().map(|b| b.points.len()).sum();
+    let failed: usize = result
+        .branches
+        .iter()
+        .flat_map(|b| &b.points)
+        .filter(|p| p.status() == PointStatus::NotConverged)
+        .count();
+    if failed == 0 {
+        return None;
+    }
+    let hint = "try a smaller analysis.speed_step_rpm, more analysis.max_iterations, a looser \
+        analysis.tolerance, or check the mesh (backlash, stiffness, STE) against the static \
+        deflection W / k";
+    Some(if failed == all {
+        format!("no speed point converged ({all} tried); {hint}")
+    } else {
+        format!("{failed} of {all} speed points did not converge (status not_converged in dslr.csv); {hint}")
+    })
 }
 
 /// Speeds as compact ranges of consecutive grid points: "1300-1450, 2000 rpm".
@@ -444,13 +522,15 @@ fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
 fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let loaded = case::load(path)?;
     let dir = output_dir(&loaded, out);
+    let folder = begin_output(&dir)?;
+    let mut staged = Vec::new();
     let mut any = false;
     for (i, mesh) in loaded.case.meshes.iter().enumerate() {
         let Some(input) = &mesh.ldp else { continue };
         any = true;
         let result = gearsim::ldp::analyze(input)
             .with_context(|| format!("{}: meshes[{i}].ldp", path.display()))?;
-        let files = output::ste::write_ste(&dir, &mesh.name, &result)?;
+        let files = output::ste::write_ste(folder.path(), &mesh.name, &result)?;
         println!("mesh {}:", mesh.name);
         println!("  load_n  ste_p-p_m    mean_stiffness_n_per_m  contact_ratio  operating_pressure_angle_deg");
         for lc in &result.load_cases {
@@ -464,7 +544,7 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
                 s.operating_pressure_angle_rad.to_degrees()
             );
         }
-        println!("  wrote {} files to {}", files.len(), dir.display());
+        staged.extend(files);
     }
     if !any {
         anyhow::bail!(
@@ -472,5 +552,7 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
             path.display()
         );
     }
+    let files = commit_output(folder, "ste", path, true, &staged)?;
+    println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())
 }

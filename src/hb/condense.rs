@@ -45,6 +45,10 @@ pub struct SpeedPoint {
     pub excitation: Vec<Vec<Complex64>>,
 }
 
+/// Largest number of harmonics of the common fundamental balanced (period-1 motion; a
+/// period-n family balances n times as many of its own fundamental).
+pub const MAX_BALANCED_HARMONICS: usize = 200;
+
 /// The condensation of a model, with what is independent of speed computed once.
 pub struct Condensation<'m> {
     model: &'m Model,
@@ -167,11 +171,23 @@ impl<'m> Condensation<'m> {
             .iter()
             .map(|m| m.mesh_frequency.divide_exact(fundamental).unwrap_or(1))
             .collect();
-        let harmonics = model.mesh_harmonics * *mesh_order.iter().max().unwrap_or(&1) as usize;
-        if harmonics > 4000 {
+        let max_order = *mesh_order.iter().max().unwrap_or(&1) as usize;
+        let harmonics = model.mesh_harmonics * max_order;
+        // The documented cap of analysis.harmonics (200) holds for the harmonics balanced over
+        // one period of the excitations: a shaft-order excitation makes the fundamental the
+        // shaft frequency and multiplies them by the mesh order (10 mesh harmonics of a
+        // 25-tooth pinion: 250), at a cost that grows like their square.
+        let per_period = harmonics / period as usize;
+        if per_period > MAX_BALANCED_HARMONICS {
+            let mesh_order_1 = max_order / period as usize;
             return Err(ModelError::input(
                 "analysis.harmonics",
-                format!("the excitations need {harmonics} harmonics of their common fundamental (shaft and mesh frequencies share little): too many"),
+                format!(
+                    "the excitations need {per_period} harmonics of their common fundamental ({} mesh harmonics x mesh order {mesh_order_1}: the shaft-order excitations make the fundamental {:.4} x the driver speed), above the cap of {MAX_BALANCED_HARMONICS}; use at most {} mesh harmonics, or drop or change the shaft-order excitations (eccentricities, unbalances, torque fluctuations) so that their orders share more with the mesh frequency",
+                    model.mesh_harmonics,
+                    common.value(),
+                    (MAX_BALANCED_HARMONICS / mesh_order_1.max(1)).max(1)
+                ),
             ));
         }
         for f in &freqs {

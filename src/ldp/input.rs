@@ -239,9 +239,13 @@ pub struct AnalysisSettings {
 impl LdpInput {
     /// Parse an input from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, crate::ldp::LdpError> {
-        toml::from_str(text).map_err(|e| crate::ldp::LdpError::InvalidInput {
-            field: "input".into(),
-            message: format!("is not valid TOML for an LDP analysis: {e}"),
+        crate::input::from_toml(text).map_err(|e| crate::ldp::LdpError::InvalidInput {
+            field: if e.field.is_empty() {
+                "input".into()
+            } else {
+                e.field.clone()
+            },
+            message: format!("line {}: {}", e.line, e.message),
         })
     }
 }

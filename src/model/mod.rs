@@ -271,7 +271,7 @@ impl Model {
 }
 
 fn read_ste_table(path: &std::path::Path) -> Result<Vec<(String, Vec<f64>)>, String> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::input::read_text(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
     let header: Vec<String> = lines

@@ -20,6 +20,7 @@
 //! column and row; a plot treats them as gaps ("do not connect"), which is how non-converged
 //! speed points are shown.
 
+pub mod folder;
 pub mod modes;
 pub mod plot;
 pub mod simulate;
@@ -42,6 +43,14 @@ use std::path::{Path, PathBuf};
 /// failed.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
+    /// The output folder cannot be used (a file in its place, another run writing into it).
+    #[error("{}: {reason}", path.display())]
+    Folder {
+        /// The output folder.
+        path: PathBuf,
+        /// Why it cannot be used.
+        reason: String,
+    },
     /// The operating system refused to create or read a file.
     #[error("{}: {source}", path.display())]
     Io {

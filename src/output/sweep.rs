@@ -129,6 +129,23 @@ fn series_for(
         .collect()
 }
 
+/// Write a sweep plot unless it has nothing to draw (every point of the sweep failed): it is
+/// left out, and the tables say why.
+fn write_plot(
+    plot: &LinePlot,
+    path: PathBuf,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), OutputError> {
+    match plot.write_svg(&path, 1000, 650) {
+        Ok(()) => {
+            written.push(path);
+            Ok(())
+        }
+        Err(OutputError::NoData { .. }) => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
 /// Write all sweep outputs into `dir`; returns the files written.
 pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, OutputError> {
     let mut written = Vec::new();
@@ -289,8 +306,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             plot = plot.series(s);
         }
         let p = dir.join(format!("dslr_{m}.svg"));
-        plot.write_svg(&p, 1000, 650)?;
-        written.push(p);
+        write_plot(&plot, p, &mut written)?;
         if !result.curves.is_empty() {
             let mut plot = LinePlot::new(
                 format!("Solution curves, mesh {m}: {}", result.title),
@@ -301,8 +317,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
                 plot = plot.series(s);
             }
             let p = dir.join(format!("branches_{m}.svg"));
-            plot.write_svg(&p, 1000, 650)?;
-            written.push(p);
+            write_plot(&plot, p, &mut written)?;
         }
 
         let mut plot = LinePlot::new(
@@ -316,8 +331,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             plot = plot.series(s);
         }
         let p = dir.join(format!("dte_{m}.svg"));
-        plot.write_svg(&p, 1000, 650)?;
-        written.push(p);
+        write_plot(&plot, p, &mut written)?;
     }
     let mut plot = LinePlot::new(
         format!("Dynamic bearing forces: {}", result.title),
@@ -333,8 +347,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
     }
     if !result.bearing_names.is_empty() {
         let p = dir.join("bearing_forces.svg");
-        plot.write_svg(&p, 1000, 650)?;
-        written.push(p);
+        write_plot(&plot, p, &mut written)?;
     }
 
     if !result.curves.is_empty() {
