@@ -129,6 +129,35 @@ fn period_doubling_range_and_period_two_branch_match_time_integration() {
         assert_eq!(td.summary.periodicity, expected, "at {speed} rpm");
         // 2e-3: the maxima of 40-harmonic HB and integrated orbits (measured 1e-5 .. 6e-4).
         assert!(rel < 2e-3, "at {speed} rpm: HB {hb}, TD {td_max}");
+        // The elastic force k f_b(p) alone (issue 10, item 3): the same agreement, and while
+        // the teeth only separate (no back-flank contact) it never goes below zero, where the
+        // total force with the damper's c p' does.
+        let m = &p.values.as_ref().unwrap().meshes[0];
+        let tm = &td.summary.meshes[0];
+        let rel_e = (tm.elastic_dslr_max - m.elastic_dslr_max).abs() / m.elastic_dslr_max;
+        println!(
+            "  elastic: HB {:.6} / {:.6}, TD {:.6} / {:.6} ({rel_e:.1e}); total min HB {:.4}",
+            m.elastic_dslr_max,
+            m.elastic_dslr_min,
+            tm.elastic_dslr_max,
+            tm.elastic_dslr_min,
+            m.dslr_min
+        );
+        assert!(
+            rel_e < 2e-3,
+            "at {speed} rpm: elastic HB {} TD {}",
+            m.elastic_dslr_max,
+            tm.elastic_dslr_max
+        );
+        assert!((tm.elastic_dslr_min - m.elastic_dslr_min).abs() < 2e-3 * m.elastic_dslr_max);
+        if m.regime != gearsim::hb::ContactRegime::DoubleSided {
+            assert!(
+                m.elastic_dslr_min >= 0.0,
+                "at {speed} rpm: {}",
+                m.elastic_dslr_min
+            );
+            assert!(m.elastic_dslr_min >= m.dslr_min - 1e-12);
+        }
     }
 }
 

@@ -72,6 +72,11 @@ pub struct MeshSummary {
     pub dslr_max: f64,
     /// min F / W.
     pub dslr_min: f64,
+    /// max and min of the elastic force k_h f_b(p) over W: the DSLR without the mesh
+    /// damper's force (which acts also while the teeth are apart, so F can be negative
+    /// without a back-flank contact; the elastic force cannot).
+    pub elastic_dslr_max: f64,
+    pub elastic_dslr_min: f64,
     /// Contact regime from the displacement history.
     pub regime: ContactRegime,
     /// Minimum and maximum of p over the period (m).
@@ -237,7 +242,11 @@ pub fn summarize_mesh(
     let mean_f = f.iter().sum::<f64>() / f.len() as f64;
     let min_p = p.iter().fold(f64::INFINITY, |a, &v| a.min(v));
     let max_p = p.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v));
+    // The elastic force is monotonic in p: its extremes are those of p.
+    let (elastic_lo, elastic_hi) = (law.elastic_force_n(min_p), law.elastic_force_n(max_p));
     Ok(MeshSummary {
+        elastic_dslr_max: elastic_hi / static_load_n,
+        elastic_dslr_min: elastic_lo / static_load_n,
         max_force_n: max_f,
         min_force_n: min_f,
         mean_force_n: mean_f,

@@ -129,6 +129,8 @@ pub fn write_steady(
         for c in [
             "dslr_max",
             "dslr_min",
+            "elastic_dslr_max",
+            "elastic_dslr_min",
             "mean_force_n",
             "dte_peak_to_peak_m",
             "dte_rms_m",
@@ -151,6 +153,8 @@ pub fn write_steady(
         row.extend([
             Cell::from(x.dslr_max),
             x.dslr_min.into(),
+            x.elastic_dslr_max.into(),
+            x.elastic_dslr_min.into(),
             x.mean_force_n.into(),
             x.dte_peak_to_peak_m.into(),
             x.dte_rms_m.into(),

@@ -166,6 +166,8 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             "max_force_n",
             "min_force_n",
             "mean_force_n",
+            "elastic_dslr_max",
+            "elastic_dslr_min",
         ] {
             cols.push(format!("{m}_{c}"));
         }
@@ -185,6 +187,8 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
                         m.max_force_n.into(),
                         m.min_force_n.into(),
                         m.mean_force_n.into(),
+                        m.elastic_dslr_max.into(),
+                        m.elastic_dslr_min.into(),
                     ]
                 })
                 .collect()
@@ -203,6 +207,8 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
                             empty(),
                             empty(),
                             empty(),
+                            td.elastic_dslr_max[j].into(),
+                            td.elastic_dslr_min[j].into(),
                         ]
                     })
                     .collect(),

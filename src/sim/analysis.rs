@@ -203,6 +203,9 @@ pub struct MeshSummary {
     /// max F / W and min F / W.
     pub dslr_max: f64,
     pub dslr_min: f64,
+    /// max and min of the elastic force k_h f_b(p) over W, from the uniform samples of p.
+    pub elastic_dslr_max: f64,
+    pub elastic_dslr_min: f64,
     pub max_force_n: f64,
     pub min_force_n: f64,
     /// Mean of the uniformly sampled F (N): W for a settled response.
@@ -584,9 +587,21 @@ fn run_point(
                 });
             let rms =
                 (d.iter().map(|v| (v - dmean) * (v - dmean)).sum::<f64>() / d.len() as f64).sqrt();
+            let mesh = &model.meshes[j];
+            let law = crate::hb::MeshLaw::DeadZone {
+                stiffness_n_per_m: mesh.stiffness_n_per_m,
+                half_backlash_m: mesh.half_backlash_m,
+            };
+            let (p_lo, p_hi) = rec.p[j]
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
             MeshSummary {
                 dslr_max: max_f[j] / loads[j],
                 dslr_min: min_f[j] / loads[j],
+                elastic_dslr_max: law.elastic_force_n(p_hi) / loads[j],
+                elastic_dslr_min: law.elastic_force_n(p_lo) / loads[j],
                 max_force_n: max_f[j],
                 min_force_n: min_f[j],
                 mean_force_n,

@@ -64,8 +64,13 @@ impl Direction {
 pub struct MeshPoint {
     /// max F / W.
     pub dslr_max: f64,
-    /// min F / W (0: separation; negative: back-side contact).
+    /// min F / W (F = k_h f_b(p) + c p': negative when the teeth separate fast, since the
+    /// damper acts while they are apart, or on back-side contact).
     pub dslr_min: f64,
+    /// max and min of the elastic force k_h f_b(p) over W (0 while the teeth are apart,
+    /// negative only on back-side contact).
+    pub elastic_dslr_max: f64,
+    pub elastic_dslr_min: f64,
     pub max_force_n: f64,
     pub min_force_n: f64,
     /// Mean mesh force (N); equals W.
@@ -718,6 +723,8 @@ fn point_values(
         meshes.push(MeshPoint {
             dslr_max: summary.dslr_max,
             dslr_min: summary.dslr_min,
+            elastic_dslr_max: summary.elastic_dslr_max,
+            elastic_dslr_min: summary.elastic_dslr_min,
             max_force_n: summary.max_force_n,
             min_force_n: summary.min_force_n,
             // Exact: mean(k f_b(p) + c p') = k P_0 + G_0 (sampled F would carry the aliasing

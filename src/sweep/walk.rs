@@ -55,6 +55,9 @@ pub struct TimeDomainSummary {
     /// Per mesh max and min of F / W over the kept window.
     pub dslr_max: Vec<f64>,
     pub dslr_min: Vec<f64>,
+    /// Per mesh max and min of the elastic force k_h f_b(p) over W.
+    pub elastic_dslr_max: Vec<f64>,
+    pub elastic_dslr_min: Vec<f64>,
 }
 
 /// A jump of a sweep.
@@ -404,6 +407,18 @@ impl<'a, 'm> Walker<'a, 'm> {
                 periodicity: response.summary.periodicity.name(),
                 dslr_max: response.summary.meshes.iter().map(|m| m.dslr_max).collect(),
                 dslr_min: response.summary.meshes.iter().map(|m| m.dslr_min).collect(),
+                elastic_dslr_max: response
+                    .summary
+                    .meshes
+                    .iter()
+                    .map(|m| m.elastic_dslr_max)
+                    .collect(),
+                elastic_dslr_min: response
+                    .summary
+                    .meshes
+                    .iter()
+                    .map(|m| m.elastic_dslr_min)
+                    .collect(),
             };
             // A response the classification calls periodic gives its period; one that did not
             // settle may still be the slow decay (a lightly damped low mode ringing) onto a
