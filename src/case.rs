@@ -276,6 +276,11 @@ pub struct Mesh {
     pub mesh_stiffness_n_per_m: Option<f64>,
     /// Mesh damping ratio zeta (-): c_m = 2 zeta m_e w_n (thesis eq. 2.48).
     pub damping_ratio: f64,
+    /// When the mesh damper acts: `always` (F = k f_b(p) + c p', the thesis's model, the
+    /// default) or `contact_only` (F = k f_b(p) + c p' only while the teeth touch, zero
+    /// inside the backlash).
+    #[serde(default)]
+    pub damping_law: DampingLaw,
     /// Total backlash 2b (m) along the line of action; 0 for a linear mesh.
     #[serde(default)]
     pub backlash_m: f64,
@@ -298,6 +303,17 @@ pub struct Mesh {
 
 fn default_line_of_action_deg() -> f64 {
     90.0
+}
+
+/// When a mesh's viscous damper acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingLaw {
+    /// Always: F = k f_b(p) + c p' (thesis eq. 2.47 and NLGRD; Kahraman & Singh 1990).
+    #[default]
+    Always,
+    /// Only while the teeth are in contact (|p| > b): no force at all inside the backlash.
+    ContactOnly,
 }
 
 /// The static transmission error excitation of a mesh. Only its alternating part excites the

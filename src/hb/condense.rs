@@ -517,6 +517,11 @@ impl<'m> Condensation<'m> {
             linear_response,
         )
         .map_err(|e| ModelError::numerics("harmonic problem", e.to_string()))?;
+        problem.gap_damping_n_s_per_m = model
+            .meshes
+            .iter()
+            .map(|mesh| mesh.gap_damping_n_s_per_m())
+            .collect();
         if self.time_samples > 0 {
             problem = problem
                 .with_time_samples(self.time_samples)

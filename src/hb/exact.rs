@@ -219,6 +219,108 @@ pub fn harmonics(
     }
 }
 
+/// Adds the exact harmonics of the damper force switched off inside the backlash,
+/// D(theta) = -c_w chi(theta) dp/dtheta with chi = 1 where |p| < `half_backlash` and
+/// c_w = c w (N s/m times the fundamental, rad/s), to `g_two` (two-sided, n = 0..H), and, if
+/// `block` is given, writes its real Jacobian d(G one-sided)/d(coeffs) (nh x nh, row-major,
+/// rows and columns in the fourier layout) into it. Call right after [`harmonics`] for the
+/// same coefficients and a dead zone of this half backlash: its crossings (of +-b) are reused.
+///
+/// ```text
+///   D_n = -c_w sum_I sum_m (i m c_m) E_I(n - m)
+///   dD_n/dx = -c_w sum_I sum_m (i m dc_m/dx) E_I(n - m)                      (interior)
+///           + (c_w / 2pi) sum_I ( e^{-i n b_I} phi_x(b_I) - e^{-i n a_I} phi_x(a_I) )   (ends)
+/// ```
+///
+/// phi_x = dp/dx (1, cos l theta, -sin l theta). The end terms come from the crossings moving
+/// with x: the integrand jumps there by c_w dp/dtheta, and d theta_c / dx = -phi_x / p_theta,
+/// so p_theta cancels. (The artificial ends at 0 and 2 pi cancel in pairs.)
+pub fn add_gap_damping(
+    coeffs: &[f64],
+    half_backlash: f64,
+    c_w: f64,
+    g_two: &mut [Complex64],
+    mut block: Option<&mut [f64]>,
+    scratch: &mut ExactScratch,
+) {
+    let nh = coeffs.len();
+    let h = (nh - 1) / 2;
+    if let Some(b) = block.as_deref_mut() {
+        b.iter_mut().for_each(|v| *v = 0.0);
+    }
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let inv_two_pi = 1.0 / two_pi;
+    let i = Complex64::new(0.0, 1.0);
+    // Two-sided dp/dtheta coefficients i m c_m.
+    let dc: Vec<Complex64> = (0..=2 * h)
+        .map(|idx| scratch.c[idx] * i * (idx as f64 - h as f64))
+        .collect();
+    let crossings = scratch.crossings.clone();
+    for w in 1..crossings.len() {
+        let (a, b) = (crossings[w - 1], crossings[w]);
+        if b <= a {
+            continue;
+        }
+        let mid = evaluate(&scratch.c, h, 0.5 * (a + b)).0;
+        if mid.abs() >= half_backlash {
+            continue;
+        }
+        exponentials(a, h, &mut scratch.ea);
+        exponentials(b, h, &mut scratch.eb);
+        let table: Vec<Complex64> = (0..=3 * h)
+            .map(|idx| {
+                let j = idx as f64 - h as f64;
+                if idx == h {
+                    Complex64::new((b - a) * inv_two_pi, 0.0)
+                } else {
+                    let d = scratch.ea[idx] - scratch.eb[idx];
+                    Complex64::new(d.im, -d.re) / (two_pi * j)
+                }
+            })
+            .collect();
+        // E(j) at index j + H.
+        let e = |j: isize| table[(j + h as isize) as usize];
+        for (nn, g) in g_two.iter_mut().enumerate() {
+            let mut sum = Complex64::new(0.0, 0.0);
+            for (m, dcm) in dc.iter().enumerate() {
+                sum += dcm * e(nn as isize - (m as isize - h as isize));
+            }
+            *g -= sum * c_w;
+        }
+        let Some(blk) = block.as_deref_mut() else {
+            continue;
+        };
+        // e^{-i n theta} at the ends: ea/eb hold e^{-i j theta} at index j + H.
+        for nn in 0..=h {
+            let (ean, ebn) = (scratch.ea[nn + h], scratch.eb[nn + h]);
+            // Column 0 (a0): only the ends.
+            let mut cols: Vec<(usize, Complex64)> = Vec::with_capacity(nh);
+            cols.push((0, (ebn - ean) * (c_w * inv_two_pi)));
+            for l in 1..=h {
+                let lf = l as f64;
+                let (el_minus, el_plus) =
+                    (e(nn as isize - l as isize), e(nn as isize + l as isize));
+                let (ca, sa) = ((lf * a).cos(), (lf * a).sin());
+                let (cb, sb) = ((lf * b).cos(), (lf * b).sin());
+                let interior_a = -(i * (0.5 * lf) * (el_minus - el_plus)) * c_w;
+                let ends_a = (ebn * cb - ean * ca) * (c_w * inv_two_pi);
+                let interior_b = (el_minus + el_plus) * (0.5 * lf * c_w);
+                let ends_b = (ean * sa - ebn * sb) * (c_w * inv_two_pi);
+                cols.push((2 * l - 1, interior_a + ends_a));
+                cols.push((2 * l, interior_b + ends_b));
+            }
+            for (col, d) in cols {
+                if nn == 0 {
+                    blk[col] += d.re;
+                } else {
+                    blk[(2 * nn - 1) * nh + col] += 2.0 * d.re;
+                    blk[2 * nn * nh + col] += 2.0 * d.im;
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,6 +328,53 @@ mod tests {
 
     fn dead_zone(k: f64, b: f64) -> Pieces {
         Pieces::new(&[-b, b], &[k * b, 0.0, -k * b], &[0.0, -k, 0.0])
+    }
+
+    /// The damper switched off in the gap: exact harmonics of -c_w chi(|p| < b) dp/dtheta
+    /// against a brute-force sampled transform.
+    #[test]
+    fn gap_damping_matches_a_fine_sampled_transform() {
+        let h = 5;
+        let coeffs = [
+            0.3, 0.5, -0.2, 0.1, 0.15, -0.05, 0.02, 0.03, 0.01, -0.02, 0.005,
+        ];
+        let (b, c_w) = (0.4, 2.5);
+        let pieces = dead_zone(3.0, b);
+        let coarse = 64;
+        let mut ws = FourierWorkspace::new(h, coarse);
+        let mut p = vec![0.0; coarse];
+        ws.synthesize(&coeffs, &mut p);
+        let zero = Complex64::new(0.0, 0.0);
+        let mut g = vec![zero; h + 1];
+        let mut scratch = ExactScratch::default();
+        harmonics(&coeffs, &p, &pieces, &mut g, None, &mut scratch);
+        let mut d = vec![zero; h + 1];
+        add_gap_damping(&coeffs, b, c_w, &mut d, None, &mut scratch);
+        let fine = 1 << 20;
+        let mut wf = FourierWorkspace::new(h, fine);
+        let (mut pf, mut vf) = (vec![0.0; fine], vec![0.0; fine]);
+        wf.synthesize(&coeffs, &mut pf);
+        let mut dcoeffs = vec![0.0; coeffs.len()];
+        crate::hb::fourier::derivative(&coeffs, 1.0, &mut dcoeffs);
+        wf.synthesize(&dcoeffs, &mut vf);
+        for nn in 0..=h {
+            let mut ds = zero;
+            for s in 0..fine {
+                if pf[s].abs() < b {
+                    let e = Complex64::from_polar(
+                        1.0,
+                        -(nn as f64) * 2.0 * std::f64::consts::PI * s as f64 / fine as f64,
+                    );
+                    ds -= e * (c_w * vf[s]);
+                }
+            }
+            ds /= fine as f64;
+            assert!((ds - d[nn]).norm() < 1e-5, "D_{nn}: {} vs {}", d[nn], ds);
+        }
+        assert!(
+            d.iter().any(|z| z.norm() > 1e-2),
+            "the gap is crossed: {d:?}"
+        );
     }
 
     /// The exact coefficients against a brute-force sampled transform with very many samples.

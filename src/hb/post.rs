@@ -124,6 +124,7 @@ pub fn time_history(
     mesh_time_history(
         &problem.laws[mesh],
         problem.damping_n_s_per_m[mesh],
+        problem.gap_damping(mesh),
         problem.fundamental_rad_s,
         &coeffs[mesh * nh..(mesh + 1) * nh],
         samples,
@@ -131,12 +132,14 @@ pub fn time_history(
 }
 
 /// Time history of one mesh from its own coefficients `coeffs` (2H+1, `hb` layout, m) at
-/// fundamental `fundamental_rad_s` with force law `law` and mesh damping `damping_n_s_per_m`:
-/// what [`time_history`] computes, without a whole problem (the continuation summarises
-/// points this way). `samples` >= 2H+1 is the caller's to guarantee.
+/// fundamental `fundamental_rad_s` with force law `law`, mesh damping `damping_n_s_per_m` and
+/// the part of it switched off inside the backlash `gap_damping_n_s_per_m` (N s/m; 0: the
+/// damper always acts): what [`time_history`] computes, without a whole problem (the
+/// continuation summarises points this way). `samples` >= 2H+1 is the caller's to guarantee.
 pub fn mesh_time_history(
     law: &MeshLaw,
     damping_n_s_per_m: f64,
+    gap_damping_n_s_per_m: f64,
     fundamental_rad_s: f64,
     coeffs: &[f64],
     samples: usize,
@@ -155,7 +158,14 @@ pub fn mesh_time_history(
     let force: Vec<f64> = p
         .iter()
         .zip(v.iter())
-        .map(|(&pi, &vi)| law.elastic_force_n(pi) + damping_n_s_per_m * vi)
+        .map(|(&pi, &vi)| {
+            let c = if pi.abs() < law.half_backlash_m() {
+                damping_n_s_per_m - gap_damping_n_s_per_m
+            } else {
+                damping_n_s_per_m
+            };
+            law.elastic_force_n(pi) + c * vi
+        })
         .collect();
     let period = 2.0 * std::f64::consts::PI / w;
     let time_s = (0..samples)

@@ -45,6 +45,11 @@ pub struct HarmonicProblem {
     /// Mesh damping c_j (N s/m) of each mesh; enters only the reported force
     /// F = k f_b(p) + c dp/dt (the linear model already contains it).
     pub damping_n_s_per_m: Vec<f64>,
+    /// Mesh damping switched off inside the backlash (N s/m) of each mesh: c_j for a mesh
+    /// whose damper acts only in contact (`damping_law = "contact_only"`), 0 for one whose
+    /// damper always acts; empty: 0 for every mesh. The correction force then carries
+    /// -c_j p' while |p| < b_j.
+    pub gap_damping_n_s_per_m: Vec<f64>,
     /// Fundamental w (rad/s) of the periodic response.
     pub fundamental_rad_s: f64,
     /// Condensed receptance alpha_k (m/N), one m x m row-major matrix per harmonic 0..H.
@@ -70,6 +75,7 @@ impl HarmonicProblem {
             harmonics,
             laws,
             damping_n_s_per_m,
+            gap_damping_n_s_per_m: Vec::new(),
             fundamental_rad_s,
             receptance,
             linear_response,
@@ -108,6 +114,20 @@ impl HarmonicProblem {
             law.validate(j)?;
         }
         check_len("damping_n_s_per_m", m, self.damping_n_s_per_m.len())?;
+        if !self.gap_damping_n_s_per_m.is_empty() {
+            check_len("gap_damping_n_s_per_m", m, self.gap_damping_n_s_per_m.len())?;
+            if let Some(j) = self
+                .gap_damping_n_s_per_m
+                .iter()
+                .position(|c| !(c.is_finite() && *c >= 0.0))
+            {
+                return Err(HbError::OutOfRange {
+                    what: format!("gap_damping_n_s_per_m[{j}]"),
+                    value: self.gap_damping_n_s_per_m[j],
+                    reason: "must be finite and >= 0".into(),
+                });
+            }
+        }
         for (j, &c) in self.damping_n_s_per_m.iter().enumerate() {
             if !(c.is_finite() && c >= 0.0) {
                 return Err(HbError::OutOfRange {
@@ -364,6 +384,18 @@ impl HarmonicProblem {
                     with_gamma.then_some(gam),
                     &mut ws.exact,
                 );
+                let gap = self.gap_damping(j);
+                if gap > 0.0 && law.half_backlash_m() > 0.0 {
+                    let block = &mut ws.gap_block[j * nh * nh..(j + 1) * nh * nh];
+                    exact::add_gap_damping(
+                        &coeffs[j * nh..(j + 1) * nh],
+                        law.half_backlash_m(),
+                        gap * self.fundamental_rad_s,
+                        g_two,
+                        with_gamma.then_some(block),
+                        &mut ws.exact,
+                    );
+                }
                 let gh = &mut ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)];
                 gh[0] = Complex64::new(g_two[0].re, 0.0);
                 for k in 1..=h {
@@ -390,6 +422,12 @@ impl HarmonicProblem {
                 gh[k] = g_two[k] * 2.0;
             }
         }
+    }
+
+    /// Damping switched off inside the backlash of mesh j (N s/m; 0 when the damper always
+    /// acts).
+    pub fn gap_damping(&self, j: usize) -> f64 {
+        self.gap_damping_n_s_per_m.get(j).copied().unwrap_or(0.0)
     }
 
     fn assemble_residual(&self, coeffs: &[f64], ws: &Workspace, r: &mut [f64]) {
@@ -452,6 +490,19 @@ impl HarmonicProblem {
                 }
             }
         }
+        // The damper switched off in the gap: its own block (not Toeplitz-plus-Hankel in
+        // Gamma: it depends on p' and on where the gap begins and ends).
+        for j in 0..m {
+            if self.gap_damping(j) > 0.0 && self.laws[j].half_backlash_m() > 0.0 {
+                let (blocks, gaps) = (&mut ws.dg_block, &ws.gap_block);
+                for (d, g) in blocks[j * nh * nh..(j + 1) * nh * nh]
+                    .iter_mut()
+                    .zip(&gaps[j * nh * nh..(j + 1) * nh * nh])
+                {
+                    *d += g;
+                }
+            }
+        }
         // J = I + A_k (x) B_j, A_k the real 2x2 form of alpha_k[i, j].
         for i in 0..m {
             for j in 0..m {
@@ -495,6 +546,8 @@ pub struct Workspace {
     /// Two-sided Gamma_n per mesh: `gamma[j * (2H+1) + n]`, n = 0..2H.
     pub(crate) gamma: Vec<Complex64>,
     pub(crate) dg_block: Vec<f64>,
+    /// Jacobian block of the damping switched off in the gap, per mesh (nh x nh).
+    pub(crate) gap_block: Vec<f64>,
     // Newton buffers (n = m (2H+1)).
     pub(crate) x: Vec<f64>,
     pub(crate) r: Vec<f64>,
@@ -544,6 +597,7 @@ impl Workspace {
             g_harm: vec![zc; meshes * (h + 1)],
             gamma: vec![zc; meshes * (2 * h + 1)],
             dg_block: vec![0.0; meshes * nh * nh],
+            gap_block: vec![0.0; meshes * nh * nh],
             x: vec![0.0; n],
             r: vec![0.0; n],
             jac: vec![0.0; n * n],
@@ -625,6 +679,17 @@ mod tests {
     /// (continuously differentiable: the piecewise-linear harmonics are exact integrals).
     #[test]
     fn jacobian_equals_central_differences_of_the_residual() {
+        check_jacobian(Vec::new(), 1.0);
+    }
+
+    /// The same with the damper switched off inside the backlash (damping_law =
+    /// "contact_only"): its block, end terms included, against central differences.
+    #[test]
+    fn jacobian_with_contact_only_damping_equals_central_differences() {
+        check_jacobian(vec![0.7], 1.3);
+    }
+
+    fn check_jacobian(gap_damping_n_s_per_m: Vec<f64>, fundamental_rad_s: f64) {
         let h = 4;
         let n = 64;
         let law = MeshLaw::DeadZone {
@@ -636,10 +701,11 @@ mod tests {
             harmonics: h,
             laws: vec![law],
             damping_n_s_per_m: vec![0.0],
-            fundamental_rad_s: 1.0,
+            fundamental_rad_s,
             // alpha = 1 at every harmonic makes J = I + dG/dP.
             receptance: vec![vec![Complex64::new(1.0, 0.0)]; h + 1],
             linear_response: vec![vec![c]; h + 1],
+            gap_damping_n_s_per_m,
             time_samples: n,
         };
         problem.validate().unwrap();

@@ -45,6 +45,8 @@ pub struct MeshModel {
     pub stiffness_n_per_m: f64,
     /// Mesh viscous damping c_m (N s/m).
     pub damping_n_s_per_m: f64,
+    /// Whether the damper acts inside the backlash too (`Always`) or only in contact.
+    pub damping_law: crate::case::DampingLaw,
     /// Half of the total backlash, b (m).
     pub half_backlash_m: f64,
     /// Static transmitted load W (N).
@@ -67,6 +69,17 @@ pub struct MeshModel {
 }
 
 impl MeshModel {
+    /// The damping switched off inside the backlash (N s/m): c_m for a mesh whose damper
+    /// acts only in contact, 0 when it always acts or there is no backlash.
+    pub fn gap_damping_n_s_per_m(&self) -> f64 {
+        match self.damping_law {
+            crate::case::DampingLaw::ContactOnly if self.half_backlash_m > 0.0 => {
+                self.damping_n_s_per_m
+            }
+            _ => 0.0,
+        }
+    }
+
     /// DTE = w.x for a (complex) response vector.
     pub fn dte(&self, x: &[Complex64]) -> Complex64 {
         self.coupling.iter().map(|&(i, c)| x[i] * c).sum()

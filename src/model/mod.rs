@@ -635,6 +635,7 @@ pub fn build(
             coupling,
             stiffness_n_per_m: k,
             damping_n_s_per_m,
+            damping_law: m.damping_law,
             half_backlash_m: m.backlash_m / 2.0,
             static_load_n: m.static_load_n,
             driver_base_radius_m: rp,

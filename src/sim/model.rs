@@ -107,6 +107,8 @@ struct TimeMesh {
     law: MeshLaw,
     stiffness_n_per_m: f64,
     damping_n_s_per_m: f64,
+    /// Damping switched off inside the backlash (N s/m; 0: the damper always acts).
+    gap_damping_n_s_per_m: f64,
     /// Mesh frequency (rad/s) at this speed.
     mesh_rad_s: f64,
     /// STE harmonics E_1..E_H (m).
@@ -333,6 +335,7 @@ impl GearedSystem {
                 },
                 stiffness_n_per_m: m.stiffness_n_per_m,
                 damping_n_s_per_m: m.damping_n_s_per_m,
+                gap_damping_n_s_per_m: m.gap_damping_n_s_per_m(),
                 mesh_rad_s: m.mesh_frequency.value() * spin,
                 ste_m: m.ste_harmonics_m.clone(),
                 eccentricities: m
@@ -517,7 +520,12 @@ impl GearedSystem {
         for (j, o) in out.iter_mut().enumerate() {
             let (p, dp) = self.mesh_p(j, y, t);
             let m = &self.meshes[j];
-            *o = m.law.elastic_force_n(p) + m.damping_n_s_per_m * dp;
+            let c = if p.abs() < m.law.half_backlash_m() {
+                m.damping_n_s_per_m - m.gap_damping_n_s_per_m
+            } else {
+                m.damping_n_s_per_m
+            };
+            *o = m.law.elastic_force_n(p) + c * dp;
         }
     }
 
@@ -623,8 +631,17 @@ impl OdeSystem for GearedSystem {
             }
             // Generalised mesh force beyond the linear k w w^T x + c w w^T v:
             // w (g(p) + k e + c e').
-            let q =
+            let mut q =
                 m.law.correction_force_n(p) + m.stiffness_n_per_m * e + m.damping_n_s_per_m * de;
+            // A damper that acts only in contact: inside the backlash its whole force
+            // c p' = c (w.v + e') is taken back out (the events at +-b stop the steps there).
+            if m.gap_damping_n_s_per_m > 0.0 && p.abs() < m.law.half_backlash_m() {
+                let mut dp = de;
+                for &(i, c) in &m.coupling {
+                    dp += c * v[i];
+                }
+                q -= m.gap_damping_n_s_per_m * dp;
+            }
             if q != 0.0 {
                 for (d, mw) in dv.iter_mut().zip(&m.minv_w) {
                     *d -= mw * q;

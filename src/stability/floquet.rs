@@ -133,17 +133,55 @@ impl PeriodicSystem {
         self.check()?;
         let d = self.dimension();
         let mut phi = Mat::<f64>::identity(d, d);
+        let mut previous: Option<&Segment> = None;
+        let mut first: Option<&Segment> = None;
         for seg in &self.segments {
             if seg.duration_s == 0.0 {
                 continue;
+            }
+            if let Some(before) = previous {
+                self.apply_saltation(before, seg, &mut phi);
             }
             let a = self.segment_matrix(seg) * faer::Scale(seg.duration_s);
             let e = expm(&a).ok_or(StabilityError::Numerics(
                 "matrix exponential of a segment failed",
             ))?;
             phi = &e * &phi;
+            previous = Some(seg);
+            first.get_or_insert(seg);
+        }
+        // A jump at t = 0 = T (conjugating the monodromy leaves its eigenvalues).
+        if let (Some(last), Some(first)) = (previous, first) {
+            self.apply_saltation(last, first, &mut phi);
         }
         Ok(phi)
+    }
+
+    /// Saltation at a boundary where a channel's damping jumps from `before` to `after`:
+    /// the state derivative jumps by input (c_after - c_before) p' on the surface p = const,
+    /// and the saltation matrix I + (f+ - f-) grad(p)^T / p' = I + (c_after - c_before) input
+    /// displacement^T (p' cancels). Stiffness changes need none: the force is continuous.
+    fn apply_saltation(&self, before: &Segment, after: &Segment, phi: &mut Mat<f64>) {
+        for (j, ch) in self.channels.iter().enumerate() {
+            let jump = after.damping[j] - before.damping[j];
+            if jump == 0.0 {
+                continue;
+            }
+            // phi <- (I + jump input displacement^T) phi.
+            let d = self.dimension();
+            let row: Vec<f64> = (0..d)
+                .map(|col| (0..d).map(|k| ch.displacement[k] * phi[(k, col)]).sum())
+                .collect();
+            for r in 0..d {
+                let b = ch.input[r] * jump;
+                if b == 0.0 {
+                    continue;
+                }
+                for col in 0..d {
+                    phi[(r, col)] += b * row[col];
+                }
+            }
+        }
     }
 
     /// Floquet multipliers from the eigenvalues of the monodromy matrix.

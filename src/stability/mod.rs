@@ -297,10 +297,25 @@ impl StabilityModel {
                 .zip(&two)
                 .map(|(law, c)| law.correction_stiffness_n_per_m(exact::value(c, mid)))
                 .collect();
+            // A damper acting only in contact is taken out inside the backlash; the jumps of
+            // the vector field at the gap edges enter the monodromy as saltation matrices.
+            let damping = laws
+                .iter()
+                .zip(&two)
+                .enumerate()
+                .map(|(j, (law, c))| {
+                    let gap = red.gap_damping_n_s_per_m.get(j).copied().unwrap_or(0.0);
+                    if gap > 0.0 && exact::value(c, mid).abs() < law.half_backlash_m() {
+                        -gap
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
             segments.push(Segment {
                 duration_s: (b - a) / two_pi * period,
                 stiffness,
-                damping: vec![0.0; m],
+                damping,
             });
         }
         Ok(PeriodicSystem {

@@ -45,6 +45,7 @@ pub struct Family<'m> {
     pub cond: Condensation<'m>,
     laws: Vec<MeshLaw>,
     damping: Vec<f64>,
+    gap_damping: Vec<f64>,
     static_loads: Vec<f64>,
 }
 
@@ -79,6 +80,11 @@ impl<'m> Family<'m> {
                 })
                 .collect(),
             damping: model.meshes.iter().map(|m| m.damping_n_s_per_m).collect(),
+            gap_damping: model
+                .meshes
+                .iter()
+                .map(|m| m.gap_damping_n_s_per_m())
+                .collect(),
             static_loads: model.meshes.iter().map(|m| m.static_load_n).collect(),
         })
     }
@@ -113,6 +119,7 @@ impl<'m> Family<'m> {
                 let h = hb::mesh_time_history(
                     &self.laws[j],
                     self.damping[j],
+                    self.gap_damping[j],
                     w,
                     &coeffs[j * nc..(j + 1) * nc],
                     samples,
