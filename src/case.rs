@@ -920,8 +920,9 @@ type Invalid = (String, String);
 /// (smallest positive value, largest magnitude, what it is). Far outside these the model is
 /// not a gearbox (a 1e300 N/m bearing, a 1e-300 m shaft) and the solvers fail without saying
 /// why; a value in the wrong unit (mm for m) is the usual cause. Checked longest suffix first.
-const PLAUSIBLE: [(&str, f64, f64, &str); 12] = [
+const PLAUSIBLE: [(&str, f64, f64, &str); 13] = [
     ("_n_m_per_rad", 1e-6, 1e16, "N m/rad"),
+    ("_kg_m", 0.0, 1e3, "kg m"),
     ("_n_s_per_m", 0.0, 1e12, "N s/m"),
     ("_kg_per_m3", 1.0, 1e6, "kg/m^3"),
     ("_n_per_m", 1e-6, 1e16, "N/m"),
@@ -931,7 +932,8 @@ const PLAUSIBLE: [(&str, f64, f64, &str); 12] = [
     ("_pa", 1e3, 1e13, "Pa"),
     ("_rpm", 1e-3, 1e7, "rpm"),
     ("_n", 0.0, 1e12, "N"),
-    ("_m", 1e-9, 1e3, "m"),
+    // Down to 1e-12 m: STE harmonics and eccentricities are small, a 1e-300 m shaft is not.
+    ("_m", 1e-12, 1e3, "m"),
     ("_s", 0.0, 1.0, "s"),
 ];
 

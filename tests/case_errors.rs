@@ -820,3 +820,58 @@ fn degenerate_texts_never_panic() {
         assert!(panics(text, FILE, true).is_none(), "panicked on {text:?}");
     }
 }
+
+/// Issue 12: magnitudes no gear system has are named input errors, not solver failures later;
+/// small but real values (an STE of 1e-10 m) pass.
+#[test]
+fn implausible_magnitudes_are_named_and_small_real_values_pass() {
+    let text = edit("outer_diameter_m = 0.03", 0, "outer_diameter_m = 1e-300");
+    assert_invalid(
+        &text,
+        "shafts[0].segments[0].outer_diameter_m",
+        line_of(&text, "outer_diameter_m = 1e-300", 0),
+        "outside the range of a gear system",
+    );
+    let text = edit(
+        "mesh_stiffness_n_per_m = 2e8",
+        0,
+        "mesh_stiffness_n_per_m = 1e300",
+    );
+    assert_invalid(
+        &text,
+        "meshes[0].mesh_stiffness_n_per_m",
+        line_of(&text, "mesh_stiffness_n_per_m = 1e300", 0),
+        "outside the range of a gear system",
+    );
+    let text = edit("backlash_m = 1e-4", 0, "backlash_m = 0.5");
+    assert_invalid(
+        &text,
+        "meshes[0].backlash_m",
+        line_of(&text, "backlash_m = 0.5", 0),
+        "above 0.01 m",
+    );
+    let text = edit("peak_to_peak_m = 1e-6", 0, "peak_to_peak_m = 1e-10");
+    parse(&text).expect("an STE of 1e-10 m is small, not wrong");
+}
+
+/// Issue 12: a compression above the shaft's Euler load buckles it.
+#[test]
+fn axial_load_above_the_euler_load_is_refused() {
+    let text = edit(
+        "outer_diameter_m = 0.03",
+        0,
+        "outer_diameter_m = 0.03\naxial_load_n = -1e9",
+    );
+    assert_invalid(
+        &text,
+        "shafts[0].segments[0].axial_load_n",
+        line_of(&text, "axial_load_n = -1e9", 0),
+        "Euler buckling load",
+    );
+    let text = edit(
+        "outer_diameter_m = 0.03",
+        0,
+        "outer_diameter_m = 0.03\naxial_load_n = -1000.0",
+    );
+    parse(&text).expect("1 kN compression on a 30 mm shaft is fine");
+}
