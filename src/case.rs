@@ -844,7 +844,7 @@ pub fn parse(text: &str, path: &Path) -> Result<LoadedCase, CaseError> {
         path: path.to_path_buf(),
         text: text.to_string(),
     };
-    loaded.case.validate().map_err(|(field, message)| {
+    loaded.case.check().map_err(|(field, message)| {
         let line = locate(text, &field);
         CaseError::Invalid {
             file: path.to_path_buf(),
@@ -1021,8 +1021,13 @@ impl Case {
         Ok(())
     }
 
-    /// Physical and referential checks. Returns (field path, message) of the first problem.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Physical and referential checks: the first problem found, with its field path.
+    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
+        self.check().map_err(crate::error::FieldError::from)
+    }
+
+    /// [`Self::validate`] as (field path, message) pairs, the form the checks build.
+    fn check(&self) -> Result<(), Invalid> {
         if self.materials.is_empty() {
             return Err(("materials".into(), "at least one material is needed".into()));
         }

@@ -24,6 +24,24 @@ pub enum CaseError {
     },
 }
 
+/// A case field that is wrong: its path (`shafts[0].segments[2].length_m`) and what is wrong
+/// with it. What [`crate::case::Case::validate`] returns; [`CaseError::Invalid`] adds the
+/// file and line.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("{path}: {problem}")]
+pub struct FieldError {
+    /// Field path in the case file.
+    pub path: String,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+impl From<(String, String)> for FieldError {
+    fn from((path, problem): (String, String)) -> Self {
+        FieldError { path, problem }
+    }
+}
+
 /// A model that cannot be assembled or solved from a valid case.
 #[derive(Debug, Error)]
 pub enum ModelError {

@@ -561,7 +561,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             )
         })?;
         case.validate()
-            .map_err(|(field, message)| variant_err(&field, format!("{field}: {message}")))?;
+            .map_err(|e| variant_err(&e.path, e.to_string()))?;
         let text = toml::to_string(&tree).unwrap_or_default();
         variants.push(Variant {
             parameter_values: entries

@@ -179,7 +179,7 @@ fn load_with(
     loaded
         .case
         .validate()
-        .map_err(|(field, message)| anyhow::anyhow!("{}: {field}: {message}", path.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let model = Model::from_case(&loaded)
         .with_context(|| format!("{}: cannot build the model", path.display()))?;
     Ok((loaded, model))
