@@ -139,6 +139,8 @@ fn default_y() -> String {
 #[derive(Debug, Clone)]
 pub struct Study {
     pub file: PathBuf,
+    /// Text of the study file (hashed into the output manifest).
+    pub text: String,
     pub name: String,
     pub spec: StudyFile,
     /// Names of the varied parameters (one per vary entry).
@@ -611,6 +613,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "study".into()),
         file,
+        text: text.to_string(),
         parameters: entries.iter().map(|e| e.label.clone()).collect(),
         spec,
         variants,

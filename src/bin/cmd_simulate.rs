@@ -181,7 +181,7 @@ pub fn run(args: Args) -> Result<()> {
         let elapsed = start.elapsed().as_secs_f64();
         let files = output::simulate::write_steady(folder.path(), &model.title, &mesh_names, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
-        let files = crate::commit_output(folder, "simulate", path, true, &files)?;
+        let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
         let s = &r.summary;
         println!(
             "{speed:.0} rpm ({:.1} Hz mesh): {}, transient {} periods ({}), {} periods kept; {} steps ({:.0} per period), {elapsed:.2} s",
@@ -218,7 +218,7 @@ pub fn run(args: Args) -> Result<()> {
         let elapsed = start.elapsed().as_secs_f64();
         let files = output::simulate::write_ramp(folder.path(), &model.title, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
-        let files = crate::commit_output(folder, "simulate", path, true, &files)?;
+        let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
         println!(
             "ramp {from:.0} -> {to:.0} rpm in {} s: {} periods, {} steps, {elapsed:.2} s",
             args.duration,
@@ -270,7 +270,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let files = output::simulate::write_stepped_sweep(folder.path(), &td, hb.as_ref())
         .with_context(|| format!("{}: writing the outputs", path.display()))?;
-    let files = crate::commit_output(folder, "simulate", path, true, &files)?;
+    let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
     summarize(&td, elapsed);
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())

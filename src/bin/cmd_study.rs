@@ -42,7 +42,7 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
         .iter()
         .map(|v| v.summary.not_converged_points)
         .sum();
-    let files = crate::commit_output(folder, "study", path, failed == 0, &files)?;
+    let files = crate::commit_output(folder, "study", (path, &s.text), failed == 0, &files)?;
     println!("{}", result.title);
     println!(
         "{} variant(s), {} speed points, run in {elapsed:.2} s",

@@ -124,7 +124,7 @@ pub(crate) fn begin_output(dir: &Path) -> Result<output::folder::OutputFolder> {
 pub(crate) fn commit_output(
     folder: output::folder::OutputFolder,
     command: &str,
-    input: &Path,
+    (input, input_text): (&Path, &str),
     complete: bool,
     staged: &[PathBuf],
 ) -> Result<Vec<PathBuf>> {
@@ -133,7 +133,7 @@ pub(crate) fn commit_output(
         command: command.to_string(),
         arguments: std::env::args().collect(),
         input_file: input.to_path_buf(),
-        input_text: gearsim::input::read_text(input).unwrap_or_default(),
+        input_text: input_text.to_string(),
     };
     let status = if complete {
         RunStatus::Complete
@@ -199,7 +199,7 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16) -> Result<()> 
     let folder = begin_output(&dir)?;
     let campbell = modal::campbell(&model, &speeds, a.modes)?;
     let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
-    let files = commit_output(folder, "modes", path, true, &files)?;
+    let files = commit_output(folder, "modes", (path, &loaded.text), true, &files)?;
     println!("{}", model.title);
     println!(
         "{} dof, {} rigid-body mode(s):",
@@ -311,7 +311,13 @@ fn run_sweep(
         files.push(output::sweep::write_confirmation(folder.path(), &found)?);
     }
     let failed = sweep_failures(&result);
-    let files = commit_output(folder, "sweep", path, failed.is_none(), &files)?;
+    let files = commit_output(
+        folder,
+        "sweep",
+        (path, &loaded.text),
+        failed.is_none(),
+        &files,
+    )?;
     println!("wrote {} files to {}", files.len(), dir.display());
     match failed {
         Some(why) => Err(Incomplete(format!("{}: {why}", path.display())).into()),
@@ -552,7 +558,7 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
             path.display()
         );
     }
-    let files = commit_output(folder, "ste", path, true, &staged)?;
+    let files = commit_output(folder, "ste", (path, &loaded.text), true, &staged)?;
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())
 }

@@ -38,6 +38,8 @@ pub struct ExactScratch {
     ea: Vec<Complex64>,
     eb: Vec<Complex64>,
     table: Vec<Complex64>,
+    /// Two-sided dp/dtheta coefficients i m c_m (gap damping).
+    dc: Vec<Complex64>,
 }
 
 /// p(theta) and dp/dtheta of the two-sided coefficients c (index m + H).
@@ -171,7 +173,6 @@ pub fn harmonics(
     }
     cr.push(two_pi);
     cr.sort_by(f64::total_cmp);
-    let inv_two_pi = 1.0 / two_pi;
     for w in 1..cr.len() {
         let (a, b) = (cr[w - 1], cr[w]);
         if b <= a {
@@ -185,18 +186,8 @@ pub fn harmonics(
         exponentials(a, h, &mut scratch.ea);
         exponentials(b, h, &mut scratch.eb);
         // E_I(j) for j = -H..2H (index j + H), once per interval.
-        let table = &mut scratch.table;
-        table.clear();
-        for idx in 0..=3 * h {
-            let j = idx as f64 - h as f64;
-            table.push(if idx == h {
-                Complex64::new((b - a) * inv_two_pi, 0.0)
-            } else {
-                // (e^{-ija} - e^{-ijb}) / (2 pi i j) = -i (e^{-ija} - e^{-ijb}) / (2 pi j)
-                let d = scratch.ea[idx] - scratch.eb[idx];
-                Complex64::new(d.im, -d.re) / (two_pi * j)
-            });
-        }
+        interval_table(a, b, h, &scratch.ea, &scratch.eb, &mut scratch.table);
+        let table = &scratch.table;
         for (nn, g) in g_two.iter_mut().enumerate() {
             // E(n) sits at index n + H; E(n - m) for m = -H..H at n + H - m = n + 2H - (m + H).
             let mut v = table[nn + h] * offset;
@@ -248,36 +239,31 @@ pub fn add_gap_damping(
     if let Some(b) = block.as_deref_mut() {
         b.iter_mut().for_each(|v| *v = 0.0);
     }
-    let two_pi = 2.0 * std::f64::consts::PI;
-    let inv_two_pi = 1.0 / two_pi;
+    let inv_two_pi = 0.5 / std::f64::consts::PI;
     let i = Complex64::new(0.0, 1.0);
     // Two-sided dp/dtheta coefficients i m c_m.
-    let dc: Vec<Complex64> = (0..=2 * h)
-        .map(|idx| scratch.c[idx] * i * (idx as f64 - h as f64))
-        .collect();
-    let crossings = scratch.crossings.clone();
+    scratch.dc.clear();
+    for idx in 0..=2 * h {
+        let m = idx as f64 - h as f64;
+        scratch.dc.push(scratch.c[idx] * i * m);
+    }
+    let ExactScratch {
+        crossings,
+        c,
+        ea,
+        eb,
+        table,
+        dc,
+    } = scratch;
+    let ends = c_w * inv_two_pi;
     for w in 1..crossings.len() {
         let (a, b) = (crossings[w - 1], crossings[w]);
-        if b <= a {
+        if b <= a || evaluate(c, h, 0.5 * (a + b)).0.abs() >= half_backlash {
             continue;
         }
-        let mid = evaluate(&scratch.c, h, 0.5 * (a + b)).0;
-        if mid.abs() >= half_backlash {
-            continue;
-        }
-        exponentials(a, h, &mut scratch.ea);
-        exponentials(b, h, &mut scratch.eb);
-        let table: Vec<Complex64> = (0..=3 * h)
-            .map(|idx| {
-                let j = idx as f64 - h as f64;
-                if idx == h {
-                    Complex64::new((b - a) * inv_two_pi, 0.0)
-                } else {
-                    let d = scratch.ea[idx] - scratch.eb[idx];
-                    Complex64::new(d.im, -d.re) / (two_pi * j)
-                }
-            })
-            .collect();
+        exponentials(a, h, ea);
+        exponentials(b, h, eb);
+        interval_table(a, b, h, ea, eb, table);
         // E(j) at index j + H.
         let e = |j: isize| table[(j + h as isize) as usize];
         for (nn, g) in g_two.iter_mut().enumerate() {
@@ -290,12 +276,20 @@ pub fn add_gap_damping(
         let Some(blk) = block.as_deref_mut() else {
             continue;
         };
-        // e^{-i n theta} at the ends: ea/eb hold e^{-i j theta} at index j + H.
+        // Adds d(two-sided D_n)/d(coefficient col) into the one-sided rows of harmonic n.
+        let mut add = |nn: usize, col: usize, d: Complex64| {
+            if nn == 0 {
+                blk[col] += d.re;
+            } else {
+                blk[(2 * nn - 1) * nh + col] += 2.0 * d.re;
+                blk[2 * nn * nh + col] += 2.0 * d.im;
+            }
+        };
         for nn in 0..=h {
-            let (ean, ebn) = (scratch.ea[nn + h], scratch.eb[nn + h]);
+            // e^{-i n theta} at the ends: ea/eb hold e^{-i j theta} at index j + H.
+            let (ean, ebn) = (ea[nn + h], eb[nn + h]);
             // Column 0 (a0): only the ends.
-            let mut cols: Vec<(usize, Complex64)> = Vec::with_capacity(nh);
-            cols.push((0, (ebn - ean) * (c_w * inv_two_pi)));
+            add(nn, 0, (ebn - ean) * ends);
             for l in 1..=h {
                 let lf = l as f64;
                 let (el_minus, el_plus) =
@@ -303,21 +297,35 @@ pub fn add_gap_damping(
                 let (ca, sa) = ((lf * a).cos(), (lf * a).sin());
                 let (cb, sb) = ((lf * b).cos(), (lf * b).sin());
                 let interior_a = -(i * (0.5 * lf) * (el_minus - el_plus)) * c_w;
-                let ends_a = (ebn * cb - ean * ca) * (c_w * inv_two_pi);
                 let interior_b = (el_minus + el_plus) * (0.5 * lf * c_w);
-                let ends_b = (ean * sa - ebn * sb) * (c_w * inv_two_pi);
-                cols.push((2 * l - 1, interior_a + ends_a));
-                cols.push((2 * l, interior_b + ends_b));
-            }
-            for (col, d) in cols {
-                if nn == 0 {
-                    blk[col] += d.re;
-                } else {
-                    blk[(2 * nn - 1) * nh + col] += 2.0 * d.re;
-                    blk[2 * nn * nh + col] += 2.0 * d.im;
-                }
+                add(nn, 2 * l - 1, interior_a + (ebn * cb - ean * ca) * ends);
+                add(nn, 2 * l, interior_b + (ean * sa - ebn * sb) * ends);
             }
         }
+    }
+}
+
+/// E_I(j) = (1/2pi) int_a^b e^{-i j theta} for j = -H..2H (index j + H) from the end
+/// exponentials `ea`, `eb` (see [`exponentials`]) into `out`.
+fn interval_table(
+    a: f64,
+    b: f64,
+    h: usize,
+    ea: &[Complex64],
+    eb: &[Complex64],
+    out: &mut Vec<Complex64>,
+) {
+    let two_pi = 2.0 * std::f64::consts::PI;
+    out.clear();
+    for idx in 0..=3 * h {
+        let j = idx as f64 - h as f64;
+        out.push(if idx == h {
+            Complex64::new((b - a) / two_pi, 0.0)
+        } else {
+            // (e^{-ija} - e^{-ijb}) / (2 pi i j) = -i (e^{-ija} - e^{-ijb}) / (2 pi j)
+            let d = ea[idx] - eb[idx];
+            Complex64::new(d.im, -d.re) / (two_pi * j)
+        });
     }
 }
 

@@ -223,13 +223,12 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                 let time_domain = (p.status() == crate::sweep::PointStatus::NotPeriodic)
                     .then(|| p.motion_dslr(0))
                     .flatten();
-                match (&p.values, p.converged) {
-                    _ if time_domain.is_some() => {
-                        let (hi, lo) = time_domain.unwrap_or_default();
+                match (time_domain, &p.values) {
+                    (Some((hi, lo)), _) => {
                         row.extend([Cell::from(hi), lo.into()]);
                         row.extend((6..cols.len()).map(|_| Cell::Text(String::new())));
                     }
-                    (Some(val), true) if !val.meshes.is_empty() => {
+                    (None, Some(val)) if p.converged && !val.meshes.is_empty() => {
                         let m = &val.meshes[0];
                         row.extend([
                             Cell::from(m.dslr_max),

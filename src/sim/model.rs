@@ -162,6 +162,20 @@ fn fundamental_ratio(model: &Model) -> Ratio {
     freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b))
 }
 
+/// What every time-domain model needs: a finite speed > 0 and at least one mesh.
+fn check_speed_and_meshes(model: &Model, speed_rpm: f64) -> Result<(), ModelError> {
+    if !(speed_rpm.is_finite() && speed_rpm > 0.0) {
+        return Err(ModelError::input(
+            "speed_rpm",
+            format!("the time-domain model needs a finite speed > 0 rpm, got {speed_rpm}"),
+        ));
+    }
+    if model.meshes.is_empty() {
+        return Err(ModelError::input("meshes", "the model has no gear mesh"));
+    }
+    Ok(())
+}
+
 fn mat_to_row_major(a: &Mat<f64>) -> Vec<f64> {
     let (r, c) = (a.nrows(), a.ncols());
     let mut out = Vec::with_capacity(r * c);
@@ -186,15 +200,7 @@ impl GearedSystem {
         speed_rpm: f64,
         opts: &TimeModelOptions,
     ) -> Result<Self, ModelError> {
-        if !(speed_rpm.is_finite() && speed_rpm > 0.0) {
-            return Err(ModelError::input(
-                "speed_rpm",
-                format!("the time-domain model needs a finite speed > 0 rpm, got {speed_rpm}"),
-            ));
-        }
-        if model.meshes.is_empty() {
-            return Err(ModelError::input("meshes", "the model has no gear mesh"));
-        }
+        check_speed_and_meshes(model, speed_rpm)?;
         if let Some(red) = &opts.reduced {
             return Self::reduced(model, red.clone(), speed_rpm);
         }
@@ -268,15 +274,7 @@ impl GearedSystem {
         red: Arc<ReducedModel>,
         speed_rpm: f64,
     ) -> Result<Self, ModelError> {
-        if !(speed_rpm.is_finite() && speed_rpm > 0.0) {
-            return Err(ModelError::input(
-                "speed_rpm",
-                format!("the time-domain model needs a finite speed > 0 rpm, got {speed_rpm}"),
-            ));
-        }
-        if model.meshes.is_empty() {
-            return Err(ModelError::input("meshes", "the model has no gear mesh"));
-        }
+        check_speed_and_meshes(model, speed_rpm)?;
         let spin = Model::reference_speed_rad_s(speed_rpm);
         let minv = RealLu::new(&red.mass, "reduced mass matrix (time-domain model)")?.inverse();
         let stiffness_acc = mat_to_row_major(&(&minv * &red.stiffness));

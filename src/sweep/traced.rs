@@ -78,7 +78,6 @@ pub(super) fn stability_model(
 /// step, and at which the linear mesh response of harmonic k is at least 1 % of the static
 /// deflection.
 fn resonance_windows(
-    model: &Model,
     family: &Family<'_>,
     reduced: &ReducedModel,
     bounds: (f64, f64),
@@ -109,7 +108,6 @@ fn resonance_windows(
             }
         }
     }
-    let _ = model;
     out
 }
 
@@ -145,7 +143,6 @@ pub(super) fn run(
     let max_speed_step = settings.max_speed_step * range;
     let windows = match (&stability, settings.resolve_narrow_resonances) {
         (Some((sm, _)), true) => resonance_windows(
-            model,
             &families[0],
             sm.reduced(),
             (lo, hi),

@@ -60,6 +60,22 @@ pub struct TimeDomainSummary {
     pub elastic_dslr_min: Vec<f64>,
 }
 
+impl TimeDomainSummary {
+    /// The summary of a steady response's kept window.
+    pub fn of(summary: &crate::sim::analysis::PointSummary) -> Self {
+        let per_mesh = |f: fn(&crate::sim::analysis::MeshSummary) -> f64| {
+            summary.meshes.iter().map(f).collect()
+        };
+        TimeDomainSummary {
+            periodicity: summary.periodicity.name(),
+            dslr_max: per_mesh(|m| m.dslr_max),
+            dslr_min: per_mesh(|m| m.dslr_min),
+            elastic_dslr_max: per_mesh(|m| m.elastic_dslr_max),
+            elastic_dslr_min: per_mesh(|m| m.elastic_dslr_min),
+        }
+    }
+}
+
 /// A jump of a sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Jump {
@@ -403,23 +419,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                 }
             };
             let n = response.summary.periodicity.order();
-            let summary = TimeDomainSummary {
-                periodicity: response.summary.periodicity.name(),
-                dslr_max: response.summary.meshes.iter().map(|m| m.dslr_max).collect(),
-                dslr_min: response.summary.meshes.iter().map(|m| m.dslr_min).collect(),
-                elastic_dslr_max: response
-                    .summary
-                    .meshes
-                    .iter()
-                    .map(|m| m.elastic_dslr_max)
-                    .collect(),
-                elastic_dslr_min: response
-                    .summary
-                    .meshes
-                    .iter()
-                    .map(|m| m.elastic_dslr_min)
-                    .collect(),
-            };
+            let summary = TimeDomainSummary::of(&response.summary);
             // A response the classification calls periodic gives its period; one that did not
             // settle may still be the slow decay (a lightly damped low mode ringing) onto a
             // stable period-1 solution: polished, that solution must then lie within the
@@ -448,8 +448,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                         best = Some((d, *cid, *k));
                     }
                 }
-                if let Some((d, cid, k)) = best.filter(|b| b.0 <= MATCH_TOLERANCE) {
-                    let _ = d;
+                if let Some((_, cid, k)) = best.filter(|b| b.0 <= MATCH_TOLERANCE) {
                     return Ok(self.land_on(
                         curves,
                         cid,
@@ -603,7 +602,6 @@ impl<'a, 'm> Walker<'a, 'm> {
                 Some(p) if n > 1 && odd_fraction(&p, meshes) < 1e-6 => {
                     x = halve(&x, meshes);
                     n /= 2;
-                    let _ = p;
                 }
                 other => return Ok(Some((n, fi, x, other))),
             }
