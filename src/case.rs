@@ -295,6 +295,10 @@ pub struct Mesh {
     /// Static transmission error source (`ste = { kind = "...", ... }`).
     #[serde(with = "ste_kind_table")]
     pub ste: SteSource,
+    /// Variation of the mesh stiffness over the mesh cycle (`mesh_stiffness_variation = {
+    /// kind = "...", ... }`); default constant.
+    #[serde(default, with = "stiffness_kind_table")]
+    pub mesh_stiffness_variation: MeshStiffnessVariation,
     /// Gear geometry, material, modifications and settings for the load-distribution analysis
     /// of this pair (src/ldp; `gearsim ste`, and `ste.kind = "ldp"`). See docs/ldp.md.
     #[serde(default)]
@@ -354,6 +358,46 @@ pub enum SteSource {
     None,
 }
 
+/// How a mesh's stiffness varies over the mesh cycle (parametric excitation). With a
+/// varying stiffness the mesh force is F = k(t) f_b(p) + c p' with p measured from the
+/// UNLOADED (kinematic) transmission error: the STE given in `ste` must then be the unloaded
+/// TE (profile modifications and errors), the loaded STE e_u + W / k(t) being the static
+/// solution (docs/case-format.md, "Time-varying mesh stiffness").
+///
+/// In a case file: `mesh_stiffness_variation = { kind = "...", ... }`, default constant.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum MeshStiffnessVariation {
+    /// k(t) = k_h (the thesis's model).
+    #[default]
+    Constant,
+    /// k(t) = k_h + sum a_m cos(m w t) + b_m sin(m w t), m = 1..n at the mesh frequency w, in
+    /// the phase of the STE (its t = 0).
+    Fourier {
+        /// Cosine coefficients a_1..a_n (N/m).
+        cos_n_per_m: Vec<f64>,
+        /// Sine coefficients b_1..b_n (N/m).
+        sin_n_per_m: Vec<f64>,
+    },
+    /// k over one mesh cycle from a CSV table (uniform samples from the STE's t = 0, the last
+    /// not repeating the first), reduced to its first harmonics by FFT; its mean is k_h.
+    Table {
+        /// Path of the CSV file, relative to the case file.
+        file: PathBuf,
+        /// Column holding the stiffness (N/m); default "mesh_stiffness_n_per_m".
+        #[serde(default = "default_stiffness_column")]
+        column: String,
+    },
+    /// The secant stiffness W / (loaded STE - unloaded TE) at each position of the
+    /// load-distribution analysis at the static load (needs `ste.kind = "ldp"`, whose
+    /// excitation then becomes the unloaded TE of the same analysis).
+    Ldp,
+}
+
+fn default_stiffness_column() -> String {
+    "mesh_stiffness_n_per_m".to_string()
+}
+
 fn default_ste_column() -> String {
     "ste_m".to_string()
 }
@@ -365,24 +409,62 @@ fn default_ste_column() -> String {
 /// [`crate::input::SUB_FIELD`] marker).
 pub mod ste_kind_table {
     use super::SteSource;
+    use serde::{Deserializer, Serializer};
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<SteSource, D::Error> {
+        super::kind_table::deserialize(d, "rectangular, fourier, table, ldp or none", "STE")
+    }
+
+    pub fn serialize<S: Serializer>(ste: &SteSource, s: S) -> Result<S::Ok, S::Error> {
+        super::kind_table::serialize(ste, s)
+    }
+}
+
+/// The `kind`-tagged table form of [`MeshStiffnessVariation`] (see [`ste_kind_table`]).
+pub mod stiffness_kind_table {
+    use super::MeshStiffnessVariation;
+    use serde::{Deserializer, Serializer};
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<MeshStiffnessVariation, D::Error> {
+        super::kind_table::deserialize(
+            d,
+            "constant, fourier, table or ldp",
+            "mesh stiffness variation",
+        )
+    }
+
+    pub fn serialize<S: Serializer>(v: &MeshStiffnessVariation, s: S) -> Result<S::Ok, S::Error> {
+        super::kind_table::serialize(v, s)
+    }
+}
+
+/// Reading and writing an enum as a table tagged by `kind` with the key path of a bad key
+/// kept (shared by [`ste_kind_table`] and [`stiffness_kind_table`]).
+mod kind_table {
     use serde::{
-        de::Error as _, ser::Error as _, Deserialize, Deserializer, Serialize, Serializer,
+        de::DeserializeOwned, de::Error as _, ser::Error as _, Deserialize, Deserializer,
+        Serialize, Serializer,
     };
     use toml::{Table, Value};
 
-    const KINDS: &str = "rectangular, fourier, table, ldp or none";
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<SteSource, D::Error> {
+    /// `kinds` lists the accepted kinds for the messages, `what` names the quantity.
+    pub fn deserialize<'de, D: Deserializer<'de>, T: DeserializeOwned>(
+        d: D,
+        kinds: &str,
+        what: &str,
+    ) -> Result<T, D::Error> {
         let mut table = Table::deserialize(d)?;
         let kind = match table.remove("kind") {
             Some(Value::String(k)) => k,
             Some(other) => {
                 return Err(D::Error::custom(format!(
-                    "{}kind: must be a string naming the STE source ({KINDS}), got {other}",
+                    "{}kind: must be a string naming the {what} source ({kinds}), got {other}",
                     crate::input::SUB_FIELD
                 )))
             }
-            None => return Err(D::Error::custom(format!("missing field `kind` ({KINDS})"))),
+            None => return Err(D::Error::custom(format!("missing field `kind` ({kinds})"))),
         };
         let value = if table.is_empty() {
             Value::String(kind)
@@ -391,7 +473,7 @@ pub mod ste_kind_table {
             outer.insert(kind, Value::Table(table));
             Value::Table(outer)
         };
-        serde_path_to_error::deserialize::<_, SteSource>(value).map_err(|e| {
+        serde_path_to_error::deserialize::<_, T>(value).map_err(|e| {
             // The path starts with the variant (`rectangular.peak_to_peak_m`): the key is
             // what follows it.
             let path = e.path().to_string();
@@ -401,13 +483,13 @@ pub mod ste_kind_table {
                 Some(k) if !k.is_empty() => {
                     D::Error::custom(format!("{}{k}: {message}", crate::input::SUB_FIELD))
                 }
-                _ => D::Error::custom(message.replace("variant", "STE kind")),
+                _ => D::Error::custom(message.replace("variant", &format!("{what} kind"))),
             }
         })
     }
 
-    pub fn serialize<S: Serializer>(ste: &SteSource, s: S) -> Result<S::Ok, S::Error> {
-        let tagged = match Value::try_from(ste).map_err(S::Error::custom)? {
+    pub fn serialize<S: Serializer, T: Serialize>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+        let tagged = match Value::try_from(v).map_err(S::Error::custom)? {
             Value::String(kind) => {
                 let mut t = Table::new();
                 t.insert("kind".into(), Value::String(kind));
@@ -417,7 +499,7 @@ pub mod ste_kind_table {
                 let (kind, inner) = outer
                     .into_iter()
                     .next()
-                    .ok_or_else(|| S::Error::custom("empty STE source"))?;
+                    .ok_or_else(|| S::Error::custom("empty kind table"))?;
                 let mut t = match inner {
                     Value::Table(t) => t,
                     _ => Table::new(),
@@ -425,7 +507,7 @@ pub mod ste_kind_table {
                 t.insert("kind".into(), Value::String(kind));
                 t
             }
-            _ => return Err(S::Error::custom("STE source is neither a kind nor a table")),
+            _ => return Err(S::Error::custom("neither a kind nor a table")),
         };
         tagged.serialize(s)
     }
@@ -771,6 +853,9 @@ pub const MAX_TIME_SAMPLES: usize = 1 << 16;
 
 /// Largest number of time-history speeds (each writes files).
 pub const MAX_TIME_HISTORY_SPEEDS: usize = 100;
+
+/// Largest relative residual `analysis.tolerance` may accept.
+pub const MAX_TOLERANCE: f64 = 0.01;
 
 /// Largest backlash (m): 10 mm, five times that of the coarsest industrial gears (module 50,
 /// about 2 mm); above it the mesh is not a gear mesh and the sweep cannot converge.
@@ -1295,21 +1380,75 @@ impl Case {
                     ),
                 ));
             }
-            match (m.mesh_stiffness_n_per_m, matches!(m.ste, SteSource::Ldp)) {
-                (Some(k), false) => positive(f("mesh_stiffness_n_per_m"), k)?,
-                (None, false) => {
+            // Where the mean stiffness k_h comes from when the field does not give it.
+            let mean_from = match (&m.mesh_stiffness_variation, &m.ste) {
+                (MeshStiffnessVariation::Ldp, SteSource::Ldp) => {
+                    Some("mesh_stiffness_variation.kind = \"ldp\"")
+                }
+                (MeshStiffnessVariation::Ldp, _) => {
+                    return Err((f("mesh_stiffness_variation.kind"), "\"ldp\" needs ste.kind = \"ldp\": the secant stiffness and the unloaded transmission error that goes with it come from the same load-distribution analysis".into()))
+                }
+                (MeshStiffnessVariation::Table { .. }, SteSource::Ldp) => {
+                    return Err((f("mesh_stiffness_variation.kind"), "a stiffness table with ste.kind = \"ldp\" mixes two stiffness sources; use mesh_stiffness_variation.kind = \"ldp\" for the analysis's own secant stiffness".into()))
+                }
+                (MeshStiffnessVariation::Table { .. }, _) => {
+                    Some("the mesh stiffness table (its mean)")
+                }
+                (_, SteSource::Ldp) => Some("ste.kind = \"ldp\""),
+                _ => None,
+            };
+            match (m.mesh_stiffness_n_per_m, mean_from) {
+                (Some(k), None) => positive(f("mesh_stiffness_n_per_m"), k)?,
+                (None, None) => {
                     return Err((f("mesh_stiffness_n_per_m"), "is required (or take it from the load-distribution analysis with ste.kind = \"ldp\")".into()))
                 }
-                (Some(_), true) => {
-                    return Err((f("mesh_stiffness_n_per_m"), "is given twice: ste.kind = \"ldp\" computes the mean mesh stiffness; remove this field".into()))
+                (Some(_), Some(source)) => {
+                    return Err((f("mesh_stiffness_n_per_m"), format!("is given twice: {source} computes the mean mesh stiffness; remove this field")))
                 }
-                (None, true) => {}
+                (None, Some(_)) => {}
+            }
+            if let MeshStiffnessVariation::Fourier {
+                cos_n_per_m,
+                sin_n_per_m,
+            } = &m.mesh_stiffness_variation
+            {
+                if cos_n_per_m.len() != sin_n_per_m.len() {
+                    return Err((
+                        f("mesh_stiffness_variation.sin_n_per_m"),
+                        format!(
+                            "has {} entries but cos_n_per_m has {}: give one cosine and one sine coefficient per mesh harmonic",
+                            sin_n_per_m.len(),
+                            cos_n_per_m.len()
+                        ),
+                    ));
+                }
+                if cos_n_per_m.is_empty() {
+                    return Err((
+                        f("mesh_stiffness_variation.cos_n_per_m"),
+                        "needs at least one harmonic (or use kind = \"constant\")".into(),
+                    ));
+                }
+                for (k, v) in cos_n_per_m.iter().chain(sin_n_per_m).enumerate() {
+                    finite(
+                        format!("meshes[{i}].mesh_stiffness_variation.coefficient[{k}]"),
+                        *v,
+                    )?;
+                }
             }
             if matches!(m.ste, SteSource::Ldp) && m.ldp.is_none() {
                 return Err((f("ste.kind"), "\"ldp\" needs the mesh's [meshes.ldp] table (gear geometry for the load-distribution analysis)".into()));
             }
             if let Some(l) = &m.ldp {
-                crate::ldp::LoadDistributionModel::new(l).map_err(|e| (f("ldp"), e.to_string()))?;
+                crate::ldp::LoadDistributionModel::new(l).map_err(|e| match &e {
+                    crate::ldp::LdpError::InvalidInput { field, message } => {
+                        (f(&format!("ldp.{field}")), message.clone())
+                    }
+                    // Too short a path of contact: the centre distance pulls the teeth apart.
+                    crate::ldp::LdpError::ContactRatioBelowOne { .. } => {
+                        (f("ldp.operating_centre_distance_m"), e.to_string())
+                    }
+                    _ => (f("ldp"), e.to_string()),
+                })?;
             }
             non_negative(f("damping_ratio"), m.damping_ratio)?;
             if m.damping_ratio > 2.0 {
@@ -1418,6 +1557,17 @@ impl Case {
             ));
         }
         positive("analysis.tolerance".into(), a.tolerance)?;
+        // Above 1 % every start "converges" and the sweep reports its guesses (the thesis
+        // recommends 0.01 for the describing function; Newton's default is 1e-8).
+        if a.tolerance > MAX_TOLERANCE {
+            return Err((
+                "analysis.tolerance".into(),
+                format!(
+                    "{} is above {MAX_TOLERANCE}: the relative residual of an accepted point would be meaningless",
+                    a.tolerance
+                ),
+            ));
+        }
         if a.max_iterations == 0 {
             return Err((
                 "analysis.max_iterations".into(),

@@ -258,6 +258,7 @@ fn hill_and_monodromy_multipliers_agree() {
                 spin,
                 w,
                 fam.laws(),
+                fam.cond.stiffness_variation(),
                 p.coefficients(),
                 FloquetMethod::Monodromy,
             )
@@ -267,6 +268,7 @@ fn hill_and_monodromy_multipliers_agree() {
                 spin,
                 w,
                 fam.laws(),
+                fam.cond.stiffness_variation(),
                 p.coefficients(),
                 FloquetMethod::Hill(40),
             )
@@ -276,6 +278,7 @@ fn hill_and_monodromy_multipliers_agree() {
                 spin,
                 w,
                 fam.laws(),
+                fam.cond.stiffness_variation(),
                 p.coefficients(),
                 FloquetMethod::Hill(80),
             )

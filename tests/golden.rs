@@ -166,6 +166,14 @@ fn light_pair_golden() {
     golden_case("light_pair");
 }
 
+/// The time-varying mesh stiffness case (parametric resonance, period 2 near 24 000 rpm);
+/// the physics behind it (time integrations, the quasi-static limit against the
+/// load-distribution analysis, Mathieu's closed form) is in tests/mesh_stiffness.rs.
+#[test]
+fn varying_stiffness_golden() {
+    golden_case("varying_stiffness");
+}
+
 /// A shipped study, reduced to a coarse speed grid, against its golden summary and
 /// regression tables (the trends behind them are asserted in tests/study.rs).
 fn golden_study(name: &str) {

@@ -47,12 +47,13 @@ const SLOW_RUN_S: f64 = 10.0;
 /// Speed points of the stage-2 sweeps (at most).
 const STAGE2_SPEEDS: usize = 5;
 
-const CASES: [&str; 5] = [
+const CASES: [&str; 6] = [
     "cases/kubo.toml",
     "cases/lin.toml",
     "cases/munro.toml",
     "cases/light_pair.toml",
     "cases/three_branches.toml",
+    "cases/varying_stiffness.toml",
 ];
 const STUDY_DIR: &str = "cases/studies";
 

@@ -59,6 +59,9 @@ pub struct Condensation<'m> {
     harmonics: usize,
     /// Mesh-frequency multiple of the fundamental, per mesh.
     mesh_order: Vec<u64>,
+    /// k(t) - k_h of every mesh over the fundamental period (hb layout; empty: every mesh
+    /// has a constant stiffness).
+    stiffness_variation: Vec<Vec<f64>>,
     /// Static (harmonic 0) data.
     alpha0: Vec<Complex64>,
     plin0: Vec<Complex64>,
@@ -72,6 +75,38 @@ pub struct Condensation<'m> {
     position: Vec<Vec<Option<usize>>>,
     /// Half-bandwidth of each reduced shaft block (largest |i - j| of a non-zero entry).
     bandwidth: Vec<usize>,
+}
+
+/// The mesh-harmonic series K_h of k(t) - k_h of every mesh as real coefficients of the
+/// fundamental (harmonic h of mesh j is harmonic h mesh_order[j] of the fundamental), up to
+/// harmonic `harmonics`; empty when no mesh has a varying stiffness.
+fn stiffness_variation_coefficients(
+    model: &Model,
+    mesh_order: &[u64],
+    harmonics: usize,
+) -> Vec<Vec<f64>> {
+    if !model.meshes.iter().any(|m| m.has_varying_stiffness()) {
+        return Vec::new();
+    }
+    model
+        .meshes
+        .iter()
+        .zip(mesh_order)
+        .map(|(mesh, &order)| {
+            if !mesh.has_varying_stiffness() {
+                return Vec::new();
+            }
+            let mut c = vec![0.0; 2 * harmonics + 1];
+            for (i, k) in mesh.stiffness_variation_n_per_m.iter().enumerate() {
+                let at = (i + 1) * order as usize;
+                if at <= harmonics {
+                    c[2 * at - 1] = k.re;
+                    c[2 * at] = k.im;
+                }
+            }
+            c
+        })
+        .collect()
 }
 
 fn cz(re: f64) -> Complex64 {
@@ -301,6 +336,7 @@ impl<'m> Condensation<'m> {
             observed,
             fundamental,
             harmonics,
+            stiffness_variation: stiffness_variation_coefficients(model, &mesh_order, harmonics),
             mesh_order,
             alpha0,
             plin0,
@@ -322,6 +358,13 @@ impl<'m> Condensation<'m> {
     /// Which harmonic of the fundamental is the first mesh-frequency harmonic of each mesh.
     pub fn mesh_orders(&self) -> &[u64] {
         &self.mesh_order
+    }
+
+    /// The time-varying part k_j(t) - k_j of every mesh stiffness as real coefficients over
+    /// the fundamental period (the hb layout of [`HarmonicProblem::stiffness_variation_n_per_m`];
+    /// empty when every stiffness is constant).
+    pub fn stiffness_variation(&self) -> &[Vec<f64>] {
+        &self.stiffness_variation
     }
 
     /// The observed dof (global indices), in the order of the recovery vectors.
@@ -522,6 +565,7 @@ impl<'m> Condensation<'m> {
             .iter()
             .map(|mesh| mesh.gap_damping_n_s_per_m())
             .collect();
+        problem.stiffness_variation_n_per_m = self.stiffness_variation.clone();
         if self.time_samples > 0 {
             problem = problem
                 .with_time_samples(self.time_samples)

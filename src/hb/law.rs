@@ -162,6 +162,16 @@ impl MeshLaw {
         }
     }
 
+    /// Slope of the dead zone df_b/dp (-): 0 strictly inside the gap, 1 outside and at its
+    /// edges (the contact side, as [`Self::correction_stiffness_n_per_m`]).
+    pub fn dead_zone_slope(&self, p_m: f64) -> f64 {
+        if p_m.abs() < self.half_backlash_m() {
+            0.0
+        } else {
+            1.0
+        }
+    }
+
     /// Elastic mesh force k_h f_b(p) (N).
     pub fn elastic_force_n(&self, p_m: f64) -> f64 {
         self.stiffness_n_per_m() * self.dead_zone_m(p_m)

@@ -44,8 +44,10 @@ pub struct MeshTimeHistory {
     pub relative_displacement_m: Vec<f64>,
     /// Its time derivative dp/dt(t_n) (m/s).
     pub relative_velocity_m_s: Vec<f64>,
-    /// Mesh force F = k_h f_b(p) + c_m dp/dt (N).
+    /// Mesh force F = k_h(t) f_b(p) + c_m dp/dt (N).
     pub mesh_force_n: Vec<f64>,
+    /// Its elastic part k_h(t) f_b(p) (N).
+    pub elastic_force_n: Vec<f64>,
 }
 
 /// Contact regime of a mesh over one period (thesis eq. 2.18-2.20; see module docs).
@@ -125,6 +127,10 @@ pub fn time_history(
         &problem.laws[mesh],
         problem.damping_n_s_per_m[mesh],
         problem.gap_damping(mesh),
+        problem
+            .stiffness_variation_n_per_m
+            .get(mesh)
+            .map_or(&[][..], |v| &v[..]),
         problem.fundamental_rad_s,
         &coeffs[mesh * nh..(mesh + 1) * nh],
         samples,
@@ -134,12 +140,15 @@ pub fn time_history(
 /// Time history of one mesh from its own coefficients `coeffs` (2H+1, `hb` layout, m) at
 /// fundamental `fundamental_rad_s` with force law `law`, mesh damping `damping_n_s_per_m` and
 /// the part of it switched off inside the backlash `gap_damping_n_s_per_m` (N s/m; 0: the
-/// damper always acts): what [`time_history`] computes, without a whole problem (the
-/// continuation summarises points this way). `samples` >= 2H+1 is the caller's to guarantee.
+/// damper always acts) and the stiffness variation `stiffness_variation_n_per_m` (N/m, the
+/// coefficients' layout; empty: constant): what [`time_history`] computes, without a whole
+/// problem (the continuation summarises points this way). `samples` >= 2H+1 is the
+/// caller's to guarantee.
 pub fn mesh_time_history(
     law: &MeshLaw,
     damping_n_s_per_m: f64,
     gap_damping_n_s_per_m: f64,
+    stiffness_variation_n_per_m: &[f64],
     fundamental_rad_s: f64,
     coeffs: &[f64],
     samples: usize,
@@ -155,16 +164,25 @@ pub fn mesh_time_history(
     let mut v = vec![0.0; samples];
     f.synthesize(c, &mut p);
     f.synthesize(&dc, &mut v);
+    let mut elastic: Vec<f64> = p.iter().map(|&pi| law.elastic_force_n(pi)).collect();
+    if stiffness_variation_n_per_m.len() == nh {
+        let mut dk = vec![0.0; samples];
+        f.synthesize(stiffness_variation_n_per_m, &mut dk);
+        for ((e, &pi), dki) in elastic.iter_mut().zip(&p).zip(dk) {
+            *e += dki * law.dead_zone_m(pi);
+        }
+    }
     let force: Vec<f64> = p
         .iter()
         .zip(v.iter())
-        .map(|(&pi, &vi)| {
+        .zip(&elastic)
+        .map(|((&pi, &vi), &ei)| {
             let c = if pi.abs() < law.half_backlash_m() {
                 damping_n_s_per_m - gap_damping_n_s_per_m
             } else {
                 damping_n_s_per_m
             };
-            law.elastic_force_n(pi) + c * vi
+            ei + c * vi
         })
         .collect();
     let period = 2.0 * std::f64::consts::PI / w;
@@ -182,6 +200,7 @@ pub fn mesh_time_history(
         relative_displacement_m: p,
         relative_velocity_m_s: v,
         mesh_force_n: force,
+        elastic_force_n: elastic,
     })
 }
 
@@ -252,8 +271,23 @@ pub fn summarize_mesh(
     let mean_f = f.iter().sum::<f64>() / f.len() as f64;
     let min_p = p.iter().fold(f64::INFINITY, |a, &v| a.min(v));
     let max_p = p.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v));
-    // The elastic force is monotonic in p: its extremes are those of p.
-    let (elastic_lo, elastic_hi) = (law.elastic_force_n(min_p), law.elastic_force_n(max_p));
+    // With a constant stiffness the elastic force is monotonic in p: its extremes are
+    // those of p, exactly (not only at the samples). A varying one needs the samples.
+    let (elastic_lo, elastic_hi) = if history.elastic_force_n.len() == p.len()
+        && history
+            .elastic_force_n
+            .iter()
+            .zip(p)
+            .any(|(e, &pi)| *e != law.elastic_force_n(pi))
+    {
+        let e = &history.elastic_force_n;
+        (
+            e.iter().fold(f64::INFINITY, |a, &v| a.min(v)),
+            e.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v)),
+        )
+    } else {
+        (law.elastic_force_n(min_p), law.elastic_force_n(max_p))
+    };
     Ok(MeshSummary {
         elastic_dslr_max: elastic_hi / static_load_n,
         elastic_dslr_min: elastic_lo / static_load_n,

@@ -50,6 +50,12 @@ pub struct HarmonicProblem {
     /// damper always acts; empty: 0 for every mesh. The correction force then carries
     /// -c_j p' while |p| < b_j.
     pub gap_damping_n_s_per_m: Vec<f64>,
+    /// Time-varying part of each mesh's stiffness, dk_j(t) = k_j(t) - k_j (N/m), as real
+    /// Fourier coefficients over the fundamental period in the unknowns' layout (2H+1, the
+    /// mean entry 0: the mean is the law's k_j); empty: constant stiffness for every mesh,
+    /// an empty entry: constant for that mesh. The correction force then carries
+    /// dk_j(t) f_b(p_j) (parametric excitation), evaluated by AFT.
+    pub stiffness_variation_n_per_m: Vec<Vec<f64>>,
     /// Fundamental w (rad/s) of the periodic response.
     pub fundamental_rad_s: f64,
     /// Condensed receptance alpha_k (m/N), one m x m row-major matrix per harmonic 0..H.
@@ -76,6 +82,7 @@ impl HarmonicProblem {
             laws,
             damping_n_s_per_m,
             gap_damping_n_s_per_m: Vec::new(),
+            stiffness_variation_n_per_m: Vec::new(),
             fundamental_rad_s,
             receptance,
             linear_response,
@@ -126,6 +133,28 @@ impl HarmonicProblem {
                     value: self.gap_damping_n_s_per_m[j],
                     reason: "must be finite and >= 0".into(),
                 });
+            }
+        }
+        if !self.stiffness_variation_n_per_m.is_empty() {
+            check_len(
+                "stiffness_variation_n_per_m",
+                m,
+                self.stiffness_variation_n_per_m.len(),
+            )?;
+            let nh = fourier::coefficient_count(h);
+            for (j, v) in self.stiffness_variation_n_per_m.iter().enumerate() {
+                if v.is_empty() {
+                    continue;
+                }
+                check_len(&format!("stiffness_variation_n_per_m[{j}]"), nh, v.len())?;
+                check_finite_real(&format!("stiffness_variation_n_per_m[{j}]"), v)?;
+                if v[0] != 0.0 {
+                    return Err(HbError::OutOfRange {
+                        what: format!("stiffness_variation_n_per_m[{j}][0]"),
+                        value: v[0],
+                        reason: "the mean of the stiffness variation must be 0 (the mean stiffness is the law's)".into(),
+                    });
+                }
             }
         }
         for (j, &c) in self.damping_n_s_per_m.iter().enumerate() {
@@ -215,6 +244,15 @@ impl HarmonicProblem {
         }
         let min_samples = 2 * fourier::coefficient_count(h);
         if self.time_samples < min_samples {
+            return self.validate();
+        }
+        if !self.stiffness_variation_n_per_m.is_empty()
+            && (self.stiffness_variation_n_per_m.len() != m
+                || self
+                    .stiffness_variation_n_per_m
+                    .iter()
+                    .any(|v| !v.is_empty() && v.len() != fourier::coefficient_count(h)))
+        {
             return self.validate();
         }
         Ok(())
@@ -396,30 +434,66 @@ impl HarmonicProblem {
                         &mut ws.exact,
                     );
                 }
-                let gh = &mut ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)];
-                gh[0] = Complex64::new(g_two[0].re, 0.0);
-                for k in 1..=h {
-                    gh[k] = g_two[k] * 2.0;
+            } else {
+                for s in 0..ws.p_samples.len() {
+                    let p = ws.p_samples[s];
+                    ws.g_samples[s] = law.correction_force_n(p);
+                    ws.dg_samples[s] = if with_gamma {
+                        law.correction_stiffness_n_per_m(p)
+                    } else {
+                        0.0
+                    };
                 }
-                continue;
+                let g_two = &mut ws.g_two_sided[..h + 1];
+                let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
+                ws.fourier
+                    .analyze_pair(&ws.g_samples, &ws.dg_samples, g_two, gam);
             }
-            for s in 0..ws.p_samples.len() {
-                let p = ws.p_samples[s];
-                ws.g_samples[s] = law.correction_force_n(p);
-                ws.dg_samples[s] = if with_gamma {
-                    law.correction_stiffness_n_per_m(p)
-                } else {
-                    0.0
-                };
-            }
-            let g_two = &mut ws.g_two_sided[..h + 1];
-            let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
-            ws.fourier
-                .analyze_pair(&ws.g_samples, &ws.dg_samples, g_two, gam);
+            self.add_stiffness_variation(j, ws, with_gamma);
+            let g_two = &ws.g_two_sided[..h + 1];
             let gh = &mut ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)];
             gh[0] = Complex64::new(g_two[0].re, 0.0);
             for k in 1..=h {
                 gh[k] = g_two[k] * 2.0;
+            }
+        }
+    }
+
+    /// Adds the parametric term dk_j(t) f_b(p_j(t)) of mesh j to `ws.g_two_sided` and, if
+    /// `with_gamma`, its derivative dk_j(t) f_b'(p_j(t)) to mesh j's Gamma, by AFT on the
+    /// samples of p_j already in `ws.p_samples`. Sampled, not exact: for b = 0 the product
+    /// is band-limited to 2H and N > 3H makes it exact; at the gap edges f_b has a kink,
+    /// whose aliasing falls off like 1/N^2 (its derivative's like 1/N).
+    fn add_stiffness_variation(&self, j: usize, ws: &mut Workspace, with_gamma: bool) {
+        let Some(variation) = self
+            .stiffness_variation_n_per_m
+            .get(j)
+            .filter(|v| !v.is_empty())
+        else {
+            return;
+        };
+        let h = self.harmonics;
+        let law = self.laws[j];
+        ws.fourier.synthesize(variation, &mut ws.dk_samples);
+        for s in 0..ws.p_samples.len() {
+            let (p, dk) = (ws.p_samples[s], ws.dk_samples[s]);
+            ws.g_samples[s] = dk * law.dead_zone_m(p);
+            ws.dg_samples[s] = if with_gamma {
+                dk * law.dead_zone_slope(p)
+            } else {
+                0.0
+            };
+        }
+        let (g_extra, gam_extra) = (&mut ws.g_extra[..h + 1], &mut ws.gamma_extra[..]);
+        ws.fourier
+            .analyze_pair(&ws.g_samples, &ws.dg_samples, g_extra, gam_extra);
+        for (g, e) in ws.g_two_sided[..h + 1].iter_mut().zip(g_extra.iter()) {
+            *g += e;
+        }
+        if with_gamma {
+            let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
+            for (g, e) in gam.iter_mut().zip(gam_extra.iter()) {
+                *g += e;
             }
         }
     }
@@ -540,7 +614,12 @@ pub struct Workspace {
     pub(crate) p_samples: Vec<f64>,
     pub(crate) g_samples: Vec<f64>,
     pub(crate) dg_samples: Vec<f64>,
+    /// Samples of a mesh's stiffness variation dk(t) (N/m).
+    pub(crate) dk_samples: Vec<f64>,
     pub(crate) g_two_sided: Vec<Complex64>,
+    /// Two-sided harmonics of the parametric term of one mesh (G and Gamma parts).
+    pub(crate) g_extra: Vec<Complex64>,
+    pub(crate) gamma_extra: Vec<Complex64>,
     /// One-sided G_k per mesh: `g_harm[j * (H+1) + k]`.
     pub(crate) g_harm: Vec<Complex64>,
     /// Two-sided Gamma_n per mesh: `gamma[j * (2H+1) + n]`, n = 0..2H.
@@ -593,7 +672,10 @@ impl Workspace {
             p_samples: vec![0.0; samples],
             g_samples: vec![0.0; samples],
             dg_samples: vec![0.0; samples],
+            dk_samples: vec![0.0; samples],
             g_two_sided: vec![zc; h + 1],
+            g_extra: vec![zc; h + 1],
+            gamma_extra: vec![zc; 2 * h + 1],
             g_harm: vec![zc; meshes * (h + 1)],
             gamma: vec![zc; meshes * (2 * h + 1)],
             dg_block: vec![0.0; meshes * nh * nh],
@@ -689,7 +771,82 @@ mod tests {
         check_jacobian(vec![0.7], 1.3);
     }
 
+    /// The same with a time-varying stiffness (the parametric term by AFT): the Jacobian of
+    /// the sampled map is exact while no sample crosses a gap edge within the step.
+    #[test]
+    fn jacobian_with_varying_stiffness_equals_central_differences() {
+        check_jacobian_with(vec![0.7], 1.3, varying_stiffness(4));
+    }
+
+    /// dk = 0.8 cos(2 w t) + 0.5 sin(w t) - 0.3 cos(3 w t) (N/m) in the hb layout for H.
+    fn varying_stiffness(h: usize) -> Vec<Vec<f64>> {
+        let mut v = vec![0.0; 2 * h + 1];
+        v[2] = -0.5; // sin(w t) = Re(-i e^{i w t})
+        v[3] = 0.8;
+        v[5] = -0.3;
+        vec![v]
+    }
+
+    /// Without backlash the parametric term dk(t) p(t) is a product of two trigonometric
+    /// polynomials: its harmonics are a convolution in closed form, which the AFT must give
+    /// to round-off (N > 3H: no aliasing).
+    #[test]
+    fn varying_stiffness_term_is_the_convolution_of_the_two_series() {
+        let h = 4;
+        let law = MeshLaw::DeadZone {
+            stiffness_n_per_m: 3.0,
+            half_backlash_m: 0.0,
+        };
+        let zc = Complex64::new(0.0, 0.0);
+        let mut problem = HarmonicProblem::new(
+            h,
+            vec![law],
+            vec![0.0],
+            2.0,
+            vec![vec![Complex64::new(1.0, 0.0)]; h + 1],
+            vec![vec![zc]; h + 1],
+        )
+        .unwrap();
+        problem.stiffness_variation_n_per_m = varying_stiffness(h);
+        problem.validate().unwrap();
+        let coeffs = [0.3, 0.5, -0.2, 0.1, 0.15, -0.05, 0.02, 0.03, 0.01];
+        let g = problem.correction_harmonics(&coeffs).unwrap();
+        // Two-sided coefficients: x(t) = sum_n x_n e^{i n w t}, x_n = X_n / 2 (n > 0).
+        let two = |c: &[f64]| -> Vec<Complex64> {
+            let mut out = vec![zc; 2 * h + 1];
+            out[h] = Complex64::new(c[0], 0.0);
+            for k in 1..=h {
+                let z = Complex64::new(c[2 * k - 1], c[2 * k]) * 0.5;
+                out[h + k] = z;
+                out[h - k] = z.conj();
+            }
+            out
+        };
+        let (p2, k2) = (two(&coeffs), two(&problem.stiffness_variation_n_per_m[0]));
+        for (k, gk) in g[0].iter().enumerate() {
+            let mut conv = zc;
+            for (a, ka) in k2.iter().enumerate() {
+                // (a - H) + (b - H) = k.
+                let b = k as isize + 2 * h as isize - a as isize;
+                if (0..=2 * h as isize).contains(&b) {
+                    conv += ka * p2[b as usize];
+                }
+            }
+            // Harmonic k > 0: one-sided amplitude 2 x_k.
+            let want = if k == 0 { conv } else { conv * 2.0 };
+            assert!((gk - want).norm() < 1e-14, "harmonic {k}: {gk} vs {want}");
+        }
+    }
+
     fn check_jacobian(gap_damping_n_s_per_m: Vec<f64>, fundamental_rad_s: f64) {
+        check_jacobian_with(gap_damping_n_s_per_m, fundamental_rad_s, Vec::new());
+    }
+
+    fn check_jacobian_with(
+        gap_damping_n_s_per_m: Vec<f64>,
+        fundamental_rad_s: f64,
+        stiffness_variation_n_per_m: Vec<Vec<f64>>,
+    ) {
         let h = 4;
         let n = 64;
         let law = MeshLaw::DeadZone {
@@ -706,6 +863,7 @@ mod tests {
             receptance: vec![vec![Complex64::new(1.0, 0.0)]; h + 1],
             linear_response: vec![vec![c]; h + 1],
             gap_damping_n_s_per_m,
+            stiffness_variation_n_per_m,
             time_samples: n,
         };
         problem.validate().unwrap();

@@ -7,12 +7,14 @@
 //! +z (the reference shaft does) and -1 when it turns in -z. Backlash is
 //! the continuous dead zone of total width 2b (the thesis's eq. 2.17 is discontinuous):
 //!     f(p) = p - b (p > b), 0 (|p| <= b), p + b (p < -b),
-//! and the mesh force is F = k_h f(p) + c_m p' with c_m = 2 zeta m_e w_n, w_n = sqrt(k_h/m_e),
+//! and the mesh force is F = k_h f(p) + c_m p' (k_h(t) f(p) + c_m p' with a time-varying
+//! stiffness, p then measured from the unloaded TE: [`excitation`]) with c_m = 2 zeta m_e w_n, w_n = sqrt(k_h/m_e),
 //! m_e = I_p I_g / (r_bp^2 I_g + r_bg^2 I_p) (eqs. 2.46-2.49, 2.55). F acts on the structure as
 //! the generalised force -w F, w = dp/dx. DTE = w.x (eq. 2.38).
 //! Geometric eccentricities give e_ecc = eps_p sin(W_p t + phi_p) - eps_g sin(W_g t + phi_g)
 //! (eq. 2.44); the mean of the STE is dropped (the static load gives the mean deflection).
 
+pub mod excitation;
 pub mod ste;
 
 use num_complex::Complex64;
@@ -64,6 +66,11 @@ pub struct MeshModel {
     /// STE harmonics E_1..E_H at multiples of the mesh frequency (m).
     #[serde(skip)]
     pub ste_harmonics_m: Vec<Complex64>,
+    /// Harmonics K_1..K_H of the time-varying part of the mesh stiffness, k(theta) - k_h, at
+    /// multiples of the mesh frequency in the STE's phase (N/m); empty: constant stiffness.
+    /// With a varying stiffness `ste_harmonics_m` holds the unloaded TE (see [`excitation`]).
+    #[serde(skip)]
+    pub stiffness_variation_n_per_m: Vec<Complex64>,
     /// Eccentricity excitations at shaft frequencies.
     pub eccentricities: Vec<KinematicExcitation>,
 }
@@ -83,6 +90,13 @@ impl MeshModel {
     /// DTE = w.x for a (complex) response vector.
     pub fn dte(&self, x: &[Complex64]) -> Complex64 {
         self.coupling.iter().map(|&(i, c)| x[i] * c).sum()
+    }
+
+    /// Whether the mesh stiffness varies over the mesh cycle.
+    pub fn has_varying_stiffness(&self) -> bool {
+        self.stiffness_variation_n_per_m
+            .iter()
+            .any(|k| k.re != 0.0 || k.im != 0.0)
     }
 
     /// The uncoupled torsional natural frequency of the pair, w_n = sqrt(k_h/m_e) (rad/s).

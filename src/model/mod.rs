@@ -15,7 +15,7 @@ use serde::Serialize;
 use std::collections::VecDeque;
 use std::f64::consts::PI;
 
-use crate::case::{Case, FrequencyReference, LoadedCase, SteSource};
+use crate::case::{Case, FrequencyReference, LoadedCase};
 use crate::elements::beam::TimoshenkoBeam;
 use crate::elements::bearing::BearingElement;
 use crate::elements::disk::RigidDisk;
@@ -23,7 +23,7 @@ use crate::elements::gear::{DiskElement, GearBody};
 use crate::elements::segment::SegmentElement;
 use crate::elements::{Contribution, Element};
 use crate::error::ModelError;
-use crate::mesh::{ste, KinematicExcitation, MeshModel};
+use crate::mesh::{KinematicExcitation, MeshModel};
 pub use dofs::{Dof, DofMap, Motion, DOF_PER_NODE};
 
 /// A positive rational number num/den (speeds and frequencies as multiples of the reference
@@ -308,29 +308,16 @@ fn read_ste_table(path: &std::path::Path) -> Result<Vec<(String, Vec<f64>)>, Str
     Ok(header.into_iter().zip(columns).collect())
 }
 
-/// Mean secant mesh stiffness (N/m) and STE harmonics E_1..E_H (m) from the load-distribution
-/// analysis of `input` at the static load `load_n` (one mesh cycle; spacing errors would make
-/// the record a hunting cycle, whose harmonics are not mesh harmonics: refused here).
+/// Mean secant mesh stiffness (N/m) and loaded STE harmonics E_1..E_H (m) from the
+/// load-distribution analysis of `input` at the static load `load_n` (one mesh cycle; see
+/// [`crate::mesh::excitation::ldp_analysis`]).
 pub fn ldp_excitation(
     input: &crate::ldp::LdpInput,
     load_n: f64,
     harmonics: usize,
 ) -> Result<(f64, Vec<Complex64>), String> {
-    let mut input = input.clone();
-    input.analysis.loads_n = vec![load_n];
-    input.analysis.harmonics = harmonics;
-    let result = crate::ldp::analyze(&input).map_err(|e| e.to_string())?;
-    if result.record_mesh_cycles != 1 {
-        return Err("tooth spacing errors make the STE periodic over the hunting cycle, not the mesh cycle; the sweep needs mesh-periodic STE".into());
-    }
-    let case = &result.load_cases[0];
-    let h = &case.harmonics.coefficients_m;
-    Ok((
-        case.summary.mean_mesh_stiffness_secant_n_per_m,
-        (1..=harmonics)
-            .map(|i| h.get(i).copied().unwrap_or_default())
-            .collect(),
-    ))
+    crate::mesh::excitation::ldp_analysis(input, load_n, harmonics)
+        .map(|a| (a.mean_secant_stiffness_n_per_m, a.loaded_ste_m))
 }
 
 /// Assemble from a validated case. `read_table` reads an STE table file into named columns.
@@ -571,48 +558,9 @@ pub fn build(
         let (ip, ig) = (gd.polar_inertia_kg_m2, gg.polar_inertia_kg_m2);
         let (rp, rg) = (gd.base_radius_m, gg.base_radius_m);
         let equivalent_mass_kg = ip * ig / (rp * rp * ig + rg * rg * ip);
-        let field = |f: &str| format!("meshes[{mi}].{f}");
-        // STE and (for "ldp") the mean mesh stiffness.
-        let mut k = m.mesh_stiffness_n_per_m.unwrap_or(0.0);
-        let mut ldp_harmonics = None;
-        if let (SteSource::Ldp, Some(input)) = (&m.ste, &m.ldp) {
-            let (stiffness, harmonics_m) = ldp_excitation(input, m.static_load_n, harmonics)
-                .map_err(|e| ModelError::input(field("ldp"), e.to_string()))?;
-            k = stiffness;
-            ldp_harmonics = Some(harmonics_m);
-        }
+        let excitation = crate::mesh::excitation::resolve(m, mi, harmonics, &read_table)?;
+        let k = excitation.mean_stiffness_n_per_m;
         let damping_n_s_per_m = 2.0 * m.damping_ratio * (k * equivalent_mass_kg).sqrt();
-        let ste_harmonics_m = match &m.ste {
-            SteSource::Rectangular {
-                peak_to_peak_m,
-                contact_ratio,
-            } => ste::rectangular_wave(*peak_to_peak_m, *contact_ratio, harmonics),
-            SteSource::Fourier { cos_m, sin_m } => ste::from_fourier(cos_m, sin_m, harmonics),
-            SteSource::Table { file, column } => {
-                let cols = read_table(file).map_err(|e| ModelError::input(field("ste.file"), e))?;
-                let (_, values) =
-                    cols.iter()
-                        .find(|(name, _)| name == column)
-                        .ok_or_else(|| {
-                            ModelError::input(
-                                field("ste.column"),
-                                format!(
-                                    "{} has no column \"{column}\" (it has: {})",
-                                    file.display(),
-                                    cols.iter()
-                                        .map(|(n, _)| n.as_str())
-                                        .collect::<Vec<_>>()
-                                        .join(", ")
-                                ),
-                            )
-                        })?;
-                ste::from_samples(values, harmonics).map_err(|e| {
-                    ModelError::input(field("ste.file"), format!("{}: {e}", file.display()))
-                })?
-            }
-            SteSource::Ldp => ldp_harmonics.unwrap_or_default(),
-            SteSource::None => vec![Complex64::new(0.0, 0.0); harmonics],
-        };
         let shaft_speed_d = shafts[gd.shaft].speed;
         let shaft_speed_g = shafts[gg.shaft].speed;
         let mut eccentricities = Vec::new();
@@ -644,7 +592,8 @@ pub fn build(
             driven_teeth: gg.teeth,
             equivalent_mass_kg,
             mesh_frequency: shaft_speed_d.times(Ratio::new(gd.teeth as u64, 1)),
-            ste_harmonics_m,
+            ste_harmonics_m: excitation.ste_harmonics_m,
+            stiffness_variation_n_per_m: excitation.stiffness_variation_n_per_m,
             eccentricities,
         });
     }

@@ -115,15 +115,23 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
     written.push(p);
 
     // One table per load over one mesh period, in the form a case's `ste.kind = "table"`
-    // reads (also the form to bring an STE from LDP, KISSsoft or a measurement in).
+    // and `mesh_stiffness_variation.kind = "table"` read (also the form to bring an STE from
+    // LDP, KISSsoft or a measurement in): the loaded STE for a constant stiffness, the
+    // unloaded TE with the secant stiffness for a varying one.
     if result.record_mesh_cycles == 1 {
         for lc in &result.load_cases {
-            let mut t = Table::new(["mesh_cycle_fraction", "ste_m", "mesh_stiffness_n_per_m"])?;
+            let mut t = Table::new([
+                "mesh_cycle_fraction",
+                "ste_m",
+                "mesh_stiffness_n_per_m",
+                "unloaded_te_m",
+            ])?;
             for p in &lc.positions {
                 t.push_row([
                     Cell::from(p.mesh_cycle_fraction),
                     p.loaded_ste_m.into(),
                     p.mesh_stiffness_secant_n_per_m.into(),
+                    p.unloaded_te_m.into(),
                 ])?;
             }
             let p = stem(&format!("table_{:.0}N.csv", lc.load_n));

@@ -587,21 +587,19 @@ fn run_point(
                 });
             let rms =
                 (d.iter().map(|v| (v - dmean) * (v - dmean)).sum::<f64>() / d.len() as f64).sqrt();
-            let mesh = &model.meshes[j];
-            let law = crate::hb::MeshLaw::DeadZone {
-                stiffness_n_per_m: mesh.stiffness_n_per_m,
-                half_backlash_m: mesh.half_backlash_m,
-            };
-            let (p_lo, p_hi) = rec.p[j]
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                    (a.min(v), b.max(v))
-                });
+            // Over the uniform samples (with a constant stiffness: those of p's extremes).
+            let (e_lo, e_hi) = rec.p[j].iter().zip(&rec.time_s).fold(
+                (f64::INFINITY, f64::NEG_INFINITY),
+                |(a, b), (&p, &t)| {
+                    let e = sys.elastic_force_n(j, p, t);
+                    (a.min(e), b.max(e))
+                },
+            );
             MeshSummary {
                 dslr_max: max_f[j] / loads[j],
                 dslr_min: min_f[j] / loads[j],
-                elastic_dslr_max: law.elastic_force_n(p_hi) / loads[j],
-                elastic_dslr_min: law.elastic_force_n(p_lo) / loads[j],
+                elastic_dslr_max: e_hi / loads[j],
+                elastic_dslr_min: e_lo / loads[j],
                 max_force_n: max_f[j],
                 min_force_n: min_f[j],
                 mean_force_n,

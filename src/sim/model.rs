@@ -113,6 +113,8 @@ struct TimeMesh {
     mesh_rad_s: f64,
     /// STE harmonics E_1..E_H (m).
     ste_m: Vec<Complex64>,
+    /// Harmonics K_1..K_H of k(t) - k_h at the mesh frequency (N/m); empty: constant.
+    stiffness_variation_n_per_m: Vec<Complex64>,
     /// Eccentricities: (frequency rad/s, complex amplitude m).
     eccentricities: Vec<(f64, Complex64)>,
 }
@@ -336,6 +338,11 @@ impl GearedSystem {
                 gap_damping_n_s_per_m: m.gap_damping_n_s_per_m(),
                 mesh_rad_s: m.mesh_frequency.value() * spin,
                 ste_m: m.ste_harmonics_m.clone(),
+                stiffness_variation_n_per_m: if m.has_varying_stiffness() {
+                    m.stiffness_variation_n_per_m.clone()
+                } else {
+                    Vec::new()
+                },
                 eccentricities: m
                     .eccentricities
                     .iter()
@@ -523,8 +530,25 @@ impl GearedSystem {
             } else {
                 m.damping_n_s_per_m
             };
-            *o = m.law.elastic_force_n(p) + c * dp;
+            *o = self.elastic_force_n(j, p, t) + c * dp;
         }
+    }
+
+    /// Elastic force k_j(t) f_b(p) (N) of mesh j at relative displacement `p_m` (m) and
+    /// time `t_s` (s): k_j(t) = k_h + dk_j(t) with a time-varying stiffness.
+    pub fn elastic_force_n(&self, j: usize, p_m: f64, t_s: f64) -> f64 {
+        let m = &self.meshes[j];
+        m.law.elastic_force_n(p_m)
+            + self.stiffness_variation_n_per_m(j, t_s) * m.law.dead_zone_m(p_m)
+    }
+
+    /// dk_j(t) = k_j(t) - k_h (N/m) of mesh j at time `t_s` (s), in the STE's phase.
+    fn stiffness_variation_n_per_m(&self, j: usize, t_s: f64) -> f64 {
+        let m = &self.meshes[j];
+        if m.stiffness_variation_n_per_m.is_empty() {
+            return 0.0;
+        }
+        crate::mesh::ste::evaluate(&m.stiffness_variation_n_per_m, m.mesh_rad_s * t_s)
     }
 
     /// Dynamic transmission error DTE_j = w_j.x of every mesh (m).
@@ -629,8 +653,12 @@ impl OdeSystem for GearedSystem {
             }
             // Generalised mesh force beyond the linear k w w^T x + c w w^T v:
             // w (g(p) + k e + c e').
+            // w (g(p) + k e + c e') plus, with a varying stiffness, dk(t) f_b(p).
             let mut q =
                 m.law.correction_force_n(p) + m.stiffness_n_per_m * e + m.damping_n_s_per_m * de;
+            if !m.stiffness_variation_n_per_m.is_empty() {
+                q += self.stiffness_variation_n_per_m(j, t) * m.law.dead_zone_m(p);
+            }
             // A damper that acts only in contact: inside the backlash its whole force
             // c p' = c (w.v + e') is taken back out (the events at +-b stop the steps there).
             if m.gap_damping_n_s_per_m > 0.0 && p.abs() < m.law.half_backlash_m() {

@@ -12,7 +12,10 @@
 //! derivative jumps only where the mesh crosses a gap edge.
 //!
 //! Monodromy: Phi = exp(A_S tau_S) ... exp(A_1 tau_1) (each segment's exponential by
-//! [`super::expm::expm`]); the multipliers are its eigenvalues, mu = exp(lambda T).
+//! [`super::expm::expm`]); the multipliers are its eigenvalues, mu = exp(lambda T). Where
+//! a segment's stiffness varies linearly, A(t) = A_m + (t - t_m) A', its exponent is the
+//! fourth-order Magnus one, Omega = tau A_m - (tau^3 / 12) [A_m, A'] (Blanes, Casas, Oteo &
+//! Ros 2009, eq. 253 with two Gauss points; exact for constant A).
 //!
 //! Hill (Hill 1886; for harmonic balance: Lazarus & Thomas 2010, C. R. Mecanique 338; Krack
 //! & Gross 2019 ch. 5): with z = exp(lambda t) sum_{k=-K..K} Z_k exp(i k w t) the exponents
@@ -45,13 +48,17 @@ pub struct Channel {
     pub velocity: Vec<f64>,
 }
 
-/// A part of the period on which every channel's coefficients are constant.
+/// A part of the period on which every channel's damping is constant and its stiffness
+/// linear in time (constant for a dead zone; a time-varying mesh stiffness is cut into
+/// short segments).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Segment {
     /// Duration (s).
     pub duration_s: f64,
-    /// k_j on this segment, per channel (units of the law: N/m for a mesh).
+    /// k_j at the middle of this segment, per channel (units of the law: N/m for a mesh).
     pub stiffness: Vec<f64>,
+    /// dk_j/dt on this segment, per channel (N/(m s)); empty or zeros: constant.
+    pub stiffness_slope: Vec<f64>,
     /// d_j on this segment, per channel (N s/m for a mesh).
     pub damping: Vec<f64>,
 }
@@ -77,12 +84,33 @@ impl PeriodicSystem {
         self.segments.iter().map(|s| s.duration_s).sum()
     }
 
-    /// A on one segment.
+    /// A at the middle of one segment.
     fn segment_matrix(&self, seg: &Segment) -> Mat<f64> {
-        let d = self.dimension();
         let mut a = self.base.clone();
+        self.add_channels(&mut a, &seg.stiffness, &seg.damping);
+        a
+    }
+
+    /// dA/dt on one segment, if the stiffness of a channel varies on it.
+    fn segment_slope(&self, seg: &Segment) -> Option<Mat<f64>> {
+        if seg.stiffness_slope.iter().all(|&s| s == 0.0) {
+            return None;
+        }
+        let d = self.dimension();
+        let mut a = Mat::<f64>::zeros(d, d);
+        self.add_channels(
+            &mut a,
+            &seg.stiffness_slope,
+            &vec![0.0; self.channels.len()],
+        );
+        Some(a)
+    }
+
+    /// a += sum_j b_j (k_j c_j^T + c_j v_j^T).
+    fn add_channels(&self, a: &mut Mat<f64>, stiffness: &[f64], damping: &[f64]) {
+        let d = self.dimension();
         for (j, ch) in self.channels.iter().enumerate() {
-            let (k, c) = (seg.stiffness[j], seg.damping[j]);
+            let (k, c) = (stiffness[j], damping[j]);
             if k == 0.0 && c == 0.0 {
                 continue;
             }
@@ -96,7 +124,6 @@ impl PeriodicSystem {
                 }
             }
         }
-        a
     }
 
     fn check(&self) -> Result<(), StabilityError> {
@@ -115,7 +142,10 @@ impl PeriodicSystem {
             return bad("at least one segment is needed");
         }
         for s in &self.segments {
-            if s.stiffness.len() != m || s.damping.len() != m {
+            if s.stiffness.len() != m
+                || s.damping.len() != m
+                || !(s.stiffness_slope.is_empty() || s.stiffness_slope.len() == m)
+            {
                 return bad("every segment needs one coefficient per channel");
             }
             if !(s.duration_s.is_finite() && s.duration_s >= 0.0) {
@@ -142,7 +172,14 @@ impl PeriodicSystem {
             if let Some(before) = previous {
                 self.apply_saltation(before, seg, &mut phi);
             }
-            let a = self.segment_matrix(seg) * faer::Scale(seg.duration_s);
+            let tau = seg.duration_s;
+            let mut a = self.segment_matrix(seg);
+            if let Some(slope) = self.segment_slope(seg) {
+                let commutator = &a * &slope - &slope * &a;
+                a = a * faer::Scale(tau) - commutator * faer::Scale(tau * tau * tau / 12.0);
+            } else {
+                a *= faer::Scale(tau);
+            }
             let e = expm(&a).ok_or(StabilityError::Numerics(
                 "matrix exponential of a segment failed",
             ))?;
@@ -197,27 +234,40 @@ impl PeriodicSystem {
         Ok(out)
     }
 
-    /// Two-sided Fourier coefficients X[n], n = -2K..2K, of a piecewise-constant function
-    /// with value `value(seg)` on each segment, at fundamental w = 2 pi / T.
-    fn coefficients(&self, harmonics: usize, value: impl Fn(&Segment) -> f64) -> Vec<Complex64> {
+    /// Two-sided Fourier coefficients X[n], n = -2K..2K, of a piecewise-linear function
+    /// with middle value and slope `value(seg)` on each segment, at fundamental w = 2 pi / T.
+    fn coefficients(
+        &self,
+        harmonics: usize,
+        value: impl Fn(&Segment) -> (f64, f64),
+    ) -> Vec<Complex64> {
         let t = self.period_s();
         let w = 2.0 * std::f64::consts::PI / t;
         let count = 4 * harmonics + 1;
         let mut out = vec![Complex64::new(0.0, 0.0); count];
         let mut start = 0.0;
         for seg in &self.segments {
-            let v = value(seg);
+            let (v, slope) = value(seg);
             let end = start + seg.duration_s;
-            if v != 0.0 {
+            let mid = 0.5 * (start + end);
+            if v != 0.0 || slope != 0.0 {
                 for (idx, o) in out.iter_mut().enumerate() {
                     let n = idx as f64 - 2.0 * harmonics as f64;
                     *o += if n == 0.0 {
+                        // The slope term is odd about the middle.
                         Complex64::new(v * seg.duration_s / t, 0.0)
                     } else {
-                        // (1/T) int_a^b v e^{-i n w t} dt = v (e^{-i n w a} - e^{-i n w b}) / (i n w T)
-                        let ea = Complex64::from_polar(1.0, -n * w * start);
-                        let eb = Complex64::from_polar(1.0, -n * w * end);
-                        (ea - eb) * v / Complex64::new(0.0, n * w * t)
+                        // (1/T) int_a^b (v + s (t - m)) e^{-i n w t} dt with, for x = n w,
+                        // int e^{-ixt} = (e^{-ixa} - e^{-ixb}) / (ix) and, by parts,
+                        // int (t - m) e^{-ixt} = [(t - m) e^{-ixt}]_b^a / (ix) + (e^{-ixb} - e^{-ixa}) / x^2.
+                        let x = n * w;
+                        let ea = Complex64::from_polar(1.0, -x * start);
+                        let eb = Complex64::from_polar(1.0, -x * end);
+                        let ix = Complex64::new(0.0, x);
+                        let constant = (ea - eb) / ix;
+                        let linear =
+                            ((ea * (start - mid)) - (eb * (end - mid))) / ix + (eb - ea) / (x * x);
+                        (constant * v + linear * slope) / t
                     };
                 }
             }
@@ -237,10 +287,17 @@ impl PeriodicSystem {
         let t = self.period_s();
         let w = 2.0 * std::f64::consts::PI / t;
         let k_coef: Vec<Vec<Complex64>> = (0..self.channels.len())
-            .map(|j| self.coefficients(harmonics, |s| s.stiffness[j]))
+            .map(|j| {
+                self.coefficients(harmonics, |s| {
+                    (
+                        s.stiffness[j],
+                        s.stiffness_slope.get(j).copied().unwrap_or(0.0),
+                    )
+                })
+            })
             .collect();
         let d_coef: Vec<Vec<Complex64>> = (0..self.channels.len())
-            .map(|j| self.coefficients(harmonics, |s| s.damping[j]))
+            .map(|j| self.coefficients(harmonics, |s| (s.damping[j], 0.0)))
             .collect();
         let mut h = Mat::<c64>::zeros(size, size);
         for kb in 0..blocks {
@@ -335,11 +392,13 @@ mod tests {
                 Segment {
                     duration_s: fraction * period,
                     stiffness: vec![-eps * w * w],
+                    stiffness_slope: Vec::new(),
                     damping: vec![0.0],
                 },
                 Segment {
                     duration_s: (1.0 - fraction) * period,
                     stiffness: vec![0.0],
+                    stiffness_slope: Vec::new(),
                     damping: vec![0.0],
                 },
             ],

@@ -40,6 +40,11 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::hb::exact;
+
+/// Pieces per period of the highest stiffness harmonic in the Floquet analysis of a mesh
+/// with a time-varying stiffness: with the fourth-order Magnus step the multipliers of a
+/// Mathieu oscillator come out within 1e-6 (tests below and tests/mesh_stiffness.rs).
+pub const SUBSTEPS_PER_HARMONIC: usize = 16;
 use crate::hb::MeshLaw;
 use crate::linalg::RealLu;
 use crate::reduced::ReducedModel;
@@ -196,12 +201,20 @@ impl StabilityModel {
 
     /// The linear time-periodic system of the perturbations of the periodic solution with
     /// mesh coefficients `coeffs` (hb layout: mesh-major, 2H+1 each, of p) at fundamental
-    /// `fundamental_rad_s`, mesh laws `laws`, reference-shaft spin `spin_rad_s`.
+    /// `fundamental_rad_s`, mesh laws `laws`, stiffness variations `stiffness_variation`
+    /// (per mesh, N/m, the coefficients' layout; empty: constant), reference-shaft spin
+    /// `spin_rad_s`.
+    ///
+    /// A varying stiffness makes gamma_j(t) = dg_j/dp + dk_j(t) f_b'(p_j) vary inside the
+    /// segments: each is then cut into pieces of at most 1 / [`SUBSTEPS_PER_HARMONIC`] of
+    /// the period of the highest stiffness harmonic, on which gamma_j is linear in time
+    /// (value and slope at the piece's middle), integrated by the fourth-order Magnus step.
     pub fn system(
         &self,
         spin_rad_s: f64,
         fundamental_rad_s: f64,
         laws: &[MeshLaw],
+        stiffness_variation: &[Vec<f64>],
         coeffs: &[f64],
     ) -> Result<PeriodicSystem, StabilityError> {
         let red = &self.reduced;
@@ -285,18 +298,74 @@ impl StabilityModel {
         bounds.sort_by(f64::total_cmp);
         bounds.dedup_by(|a, b| (*a - *b).abs() <= 1e-14);
         let period = two_pi / fundamental_rad_s;
-        let mut segments = Vec::with_capacity(bounds.len());
+        // Stiffness variations: two-sided series of dk_j.
+        let variation: Vec<Option<Vec<Complex64>>> = (0..m)
+            .map(|j| {
+                let v = stiffness_variation.get(j).filter(|v| v.len() == nc)?;
+                let mut two_sided = Vec::new();
+                exact::two_sided(v, &mut two_sided);
+                Some(two_sided)
+            })
+            .collect();
+        let top_harmonic = stiffness_variation
+            .iter()
+            .filter(|v| v.len() == nc)
+            .filter_map(|v| {
+                (1..=h)
+                    .rev()
+                    .find(|&k| v[2 * k - 1] != 0.0 || v[2 * k] != 0.0)
+            })
+            .max()
+            .unwrap_or(0);
+        let max_piece = if top_harmonic > 0 {
+            two_pi / (top_harmonic * SUBSTEPS_PER_HARMONIC) as f64
+        } else {
+            f64::INFINITY
+        };
+        let mut pieces = Vec::with_capacity(bounds.len());
         for pair in bounds.windows(2) {
             let (a, b) = (pair[0], pair[1]);
             if b <= a {
                 continue;
             }
+            let count = ((b - a) / max_piece).ceil().max(1.0) as usize;
+            let width = (b - a) / count as f64;
+            for i in 0..count {
+                // The last piece ends exactly at b (no drift of the kink times).
+                let end = if i + 1 == count {
+                    b
+                } else {
+                    a + width * (i + 1) as f64
+                };
+                pieces.push((a + width * i as f64, end));
+            }
+        }
+        let mut segments = Vec::with_capacity(pieces.len());
+        for (a, b) in pieces {
             let mid = 0.5 * (a + b);
-            let stiffness = laws
+            let mut stiffness: Vec<f64> = laws
                 .iter()
                 .zip(&two)
                 .map(|(law, c)| law.correction_stiffness_n_per_m(exact::value(c, mid)))
                 .collect();
+            let mut stiffness_slope = vec![0.0; m];
+            // The fourth-order Magnus step needs A at the two Gauss points t_m -+ delta,
+            // delta = tau / (2 sqrt 3): their mean and difference quotient are the segment's
+            // value and slope (a linear fit at the middle would cost two orders).
+            let half_gauss = (b - a) / (2.0 * 3f64.sqrt());
+            for (j, dk) in variation.iter().enumerate() {
+                if let Some(dk) = dk {
+                    let contact = laws[j].dead_zone_slope(exact::value(&two[j], mid));
+                    let (k1, k2) = (
+                        exact::value(dk, mid - half_gauss),
+                        exact::value(dk, mid + half_gauss),
+                    );
+                    stiffness[j] += contact * 0.5 * (k1 + k2);
+                    // Per unit phase -> per second: d/dt = w d/dtheta.
+                    stiffness_slope[j] =
+                        contact * (k2 - k1) / (2.0 * half_gauss) * fundamental_rad_s;
+                }
+            }
             // A damper acting only in contact is taken out inside the backlash; the jumps of
             // the vector field at the gap edges enter the monodromy as saltation matrices.
             let damping = laws
@@ -315,6 +384,7 @@ impl StabilityModel {
             segments.push(Segment {
                 duration_s: (b - a) / two_pi * period,
                 stiffness,
+                stiffness_slope,
                 damping,
             });
         }
@@ -331,10 +401,17 @@ impl StabilityModel {
         spin_rad_s: f64,
         fundamental_rad_s: f64,
         laws: &[MeshLaw],
+        stiffness_variation: &[Vec<f64>],
         coeffs: &[f64],
         method: FloquetMethod,
     ) -> Result<Floquet, StabilityError> {
-        let sys = self.system(spin_rad_s, fundamental_rad_s, laws, coeffs)?;
+        let sys = self.system(
+            spin_rad_s,
+            fundamental_rad_s,
+            laws,
+            stiffness_variation,
+            coeffs,
+        )?;
         let multipliers = match method {
             FloquetMethod::Monodromy => sys.multipliers_monodromy()?,
             FloquetMethod::Hill(k) => sys.multipliers_hill(k)?,

@@ -49,6 +49,11 @@ pub struct Family<'m> {
     static_loads: Vec<f64>,
 }
 
+/// The stiffness variation of mesh j in `variation` (empty: constant).
+fn variation_of(variation: &[Vec<f64>], j: usize) -> &[f64] {
+    variation.get(j).map_or(&[][..], |v| &v[..])
+}
+
 /// Mesh quantities of a curve point.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MeshState {
@@ -120,6 +125,7 @@ impl<'m> Family<'m> {
                     &self.laws[j],
                     self.damping[j],
                     self.gap_damping[j],
+                    variation_of(self.cond.stiffness_variation(), j),
                     w,
                     &coeffs[j * nc..(j + 1) * nc],
                     samples,
@@ -350,6 +356,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
                 Model::reference_speed_rad_s(speed_rpm),
                 fam.fundamental_rad_s(speed_rpm),
                 fam.laws(),
+                fam.cond.stiffness_variation(),
                 coeffs,
                 method,
             )

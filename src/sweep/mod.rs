@@ -12,6 +12,10 @@
 //!   from the neighbouring speed's solution (hb::branch); every converged point still gets its
 //!   Floquet verdict.
 //!
+//! A linear model (no backlash) with a time-varying mesh stiffness is always swept stepped:
+//! its periodic solution is unique, and where it is unstable (a parametric resonance) the
+//! motion grows without bound; those points are reported converged and unstable.
+//!
 //! `independent` solves every grid speed in parallel from its linear solution, with its
 //! verdict. A point that did not converge carries no values: its status says why.
 
@@ -447,7 +451,13 @@ pub fn run(
             ModelError::input("speeds_rpm", "speeds must be > 0 and strictly ascending").into(),
         );
     }
-    if opts.continuation.enabled && opts.speeds_rpm.len() >= 2 {
+    // A linear model with a time-varying stiffness has one periodic solution per speed and,
+    // inside a parametric instability region, unbounded motion: no folds to trace, no
+    // period-doubled branch to switch to (it is degenerate), nothing for a time integration
+    // to land on. The stepped sweep gives the solution with its verdict.
+    let linear_parametric = model.meshes.iter().all(|m| m.half_backlash_m == 0.0)
+        && model.meshes.iter().any(|m| m.has_varying_stiffness());
+    if opts.continuation.enabled && opts.speeds_rpm.len() >= 2 && !linear_parametric {
         traced::run(model, opts, &opts.continuation, progress)
     } else {
         stepped(model, opts, progress)

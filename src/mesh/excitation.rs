@@ -1,0 +1,221 @@
+//! Where a mesh's excitation comes from: its mean stiffness k_h, its STE harmonics and, for a
+//! time-varying stiffness, the harmonics of k(t) - k_h, from the case's `ste` and
+//! `mesh_stiffness_variation` sources (a rectangular wave, Fourier coefficients, a CSV table,
+//! or the load-distribution analysis).
+//!
+//! All harmonics here are at multiples of the mesh frequency, in the STE's convention
+//! (`ste`): x(theta) = sum_{h>=1} Re(X_h exp(i h theta)), theta the mesh phase. The STE and the
+//! stiffness share theta = 0, so their relative phase is that of the tables or the analysis.
+//!
+//! Which transmission error excites (docs/case-format.md): with a constant stiffness the
+//! excitation is the LOADED STE (the thesis's model: k_h (p - e_loaded)); with a varying one
+//! it must be the UNLOADED (kinematic) TE e_u, since k(t) (p - e_u) = W already gives the
+//! loaded STE e_u + W / k(t) as its static solution. For `ldp` the switch is made here: the
+//! analysis's unloaded TE replaces its loaded STE when its secant stiffness is used.
+
+use num_complex::Complex64;
+use std::path::Path;
+
+use super::ste;
+use crate::case::{Mesh, MeshStiffnessVariation, SteSource};
+use crate::error::ModelError;
+
+/// Samples of the mesh cycle on which a varying stiffness must stay positive.
+const POSITIVITY_SAMPLES: usize = 1024;
+
+/// The mean stiffness and the excitation harmonics of one mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshExcitation {
+    /// Mean mesh stiffness k_h (N/m).
+    pub mean_stiffness_n_per_m: f64,
+    /// STE harmonics E_1..E_H (m): loaded STE for a constant stiffness, unloaded TE for a
+    /// varying one.
+    pub ste_harmonics_m: Vec<Complex64>,
+    /// Harmonics K_1..K_H of k(t) - k_h (N/m); empty for a constant stiffness.
+    pub stiffness_variation_n_per_m: Vec<Complex64>,
+}
+
+/// What the load-distribution analysis gives a mesh at one load (one mesh cycle).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LdpExcitation {
+    /// Mean over the mesh cycle of the secant stiffness W / (STE - unloaded TE) (N/m).
+    pub mean_secant_stiffness_n_per_m: f64,
+    /// Loaded STE harmonics E_1..E_H (m).
+    pub loaded_ste_m: Vec<Complex64>,
+    /// Unloaded (kinematic) TE harmonics E_1..E_H (m).
+    pub unloaded_te_m: Vec<Complex64>,
+    /// Harmonics K_1..K_H of the secant stiffness about its mean (N/m).
+    pub secant_stiffness_variation_n_per_m: Vec<Complex64>,
+}
+
+/// The load-distribution analysis of `input` at the static load `load_n`, reduced to
+/// `harmonics` mesh harmonics (tooth spacing errors would make the record a hunting cycle,
+/// whose harmonics are not mesh harmonics: refused here).
+pub fn ldp_analysis(
+    input: &crate::ldp::LdpInput,
+    load_n: f64,
+    harmonics: usize,
+) -> Result<LdpExcitation, String> {
+    let mut input = input.clone();
+    input.analysis.loads_n = vec![load_n];
+    input.analysis.harmonics = harmonics;
+    let result = crate::ldp::analyze(&input).map_err(|e| e.to_string())?;
+    if result.record_mesh_cycles != 1 {
+        return Err("tooth spacing errors make the STE periodic over the hunting cycle, not the mesh cycle; the sweep needs mesh-periodic STE".into());
+    }
+    let case = &result.load_cases[0];
+    let h = &case.harmonics.coefficients_m;
+    let series = |values: Vec<f64>| ste::from_samples(&values, harmonics);
+    let positions = &case.positions;
+    Ok(LdpExcitation {
+        mean_secant_stiffness_n_per_m: case.summary.mean_mesh_stiffness_secant_n_per_m,
+        loaded_ste_m: (1..=harmonics)
+            .map(|i| h.get(i).copied().unwrap_or_default())
+            .collect(),
+        unloaded_te_m: series(positions.iter().map(|p| p.unloaded_te_m).collect())?,
+        secant_stiffness_variation_n_per_m: series(
+            positions
+                .iter()
+                .map(|p| p.mesh_stiffness_secant_n_per_m)
+                .collect(),
+        )?,
+    })
+}
+
+/// The excitation of case mesh `mesh` (index `index`, for the field names) with `harmonics`
+/// mesh harmonics; `read_table` reads a CSV file given in the case into named columns.
+pub fn resolve(
+    mesh: &Mesh,
+    index: usize,
+    harmonics: usize,
+    read_table: &impl Fn(&Path) -> Result<Vec<(String, Vec<f64>)>, String>,
+) -> Result<MeshExcitation, ModelError> {
+    let field = |f: &str| format!("meshes[{index}].{f}");
+    let varying_ldp = matches!(mesh.mesh_stiffness_variation, MeshStiffnessVariation::Ldp);
+    let mut mean = mesh.mesh_stiffness_n_per_m.unwrap_or(0.0);
+    let mut ldp = None;
+    if let (SteSource::Ldp, Some(input)) = (&mesh.ste, &mesh.ldp) {
+        let analysis = ldp_analysis(input, mesh.static_load_n, harmonics)
+            .map_err(|e| ModelError::input(field("ldp"), e))?;
+        mean = analysis.mean_secant_stiffness_n_per_m;
+        ldp = Some(analysis);
+    }
+    let ste_harmonics_m = match &mesh.ste {
+        SteSource::Rectangular {
+            peak_to_peak_m,
+            contact_ratio,
+        } => ste::rectangular_wave(*peak_to_peak_m, *contact_ratio, harmonics),
+        SteSource::Fourier { cos_m, sin_m } => ste::from_fourier(cos_m, sin_m, harmonics),
+        SteSource::Table { file, column } => {
+            let values = table_column(read_table, file, column, &field("ste"))?;
+            ste::from_samples(&values, harmonics).map_err(|e| {
+                ModelError::input(field("ste.file"), format!("{}: {e}", file.display()))
+            })?
+        }
+        SteSource::Ldp => match &ldp {
+            Some(a) if varying_ldp => a.unloaded_te_m.clone(),
+            Some(a) => a.loaded_ste_m.clone(),
+            None => Vec::new(),
+        },
+        SteSource::None => vec![Complex64::new(0.0, 0.0); harmonics],
+    };
+    let stiffness_variation_n_per_m = match &mesh.mesh_stiffness_variation {
+        MeshStiffnessVariation::Constant => Vec::new(),
+        MeshStiffnessVariation::Fourier {
+            cos_n_per_m,
+            sin_n_per_m,
+        } => ste::from_fourier(cos_n_per_m, sin_n_per_m, harmonics),
+        MeshStiffnessVariation::Table { file, column } => {
+            let path = field("mesh_stiffness_variation");
+            let values = table_column(read_table, file, column, &path)?;
+            if let Some(v) = values.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                return Err(ModelError::input(
+                    format!("{path}.file"),
+                    format!(
+                        "{}: a mesh stiffness must be finite and > 0 N/m, found {v}",
+                        file.display()
+                    ),
+                ));
+            }
+            mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+            ste::from_samples(&values, harmonics).map_err(|e| {
+                ModelError::input(format!("{path}.file"), format!("{}: {e}", file.display()))
+            })?
+        }
+        MeshStiffnessVariation::Ldp => ldp
+            .as_ref()
+            .map(|a| a.secant_stiffness_variation_n_per_m.clone())
+            .unwrap_or_default(),
+    };
+    check_positive(mean, &stiffness_variation_n_per_m)
+        .map_err(|e| ModelError::input(field("mesh_stiffness_variation"), e))?;
+    Ok(MeshExcitation {
+        mean_stiffness_n_per_m: mean,
+        ste_harmonics_m,
+        stiffness_variation_n_per_m,
+    })
+}
+
+/// k_h + dk(theta) > 0 over the mesh cycle (the truncated series of a positive table can
+/// dip below zero where it is steep).
+fn check_positive(mean_n_per_m: f64, variation: &[Complex64]) -> Result<(), String> {
+    if variation.is_empty() {
+        return Ok(());
+    }
+    let (mut low, mut at) = (f64::INFINITY, 0.0);
+    for s in 0..POSITIVITY_SAMPLES {
+        let theta = 2.0 * std::f64::consts::PI * s as f64 / POSITIVITY_SAMPLES as f64;
+        let k = mean_n_per_m + ste::evaluate(variation, theta);
+        if k < low {
+            (low, at) = (k, s as f64 / POSITIVITY_SAMPLES as f64);
+        }
+    }
+    if low > 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "the mesh stiffness k_h + dk would reach {low:.4e} N/m at {at:.4} of the mesh cycle (mean {mean_n_per_m:.4e} N/m): the variation must stay below the mean"
+        ))
+    }
+}
+
+/// The column `column` of the CSV table `file` (`at` names the source's field).
+fn table_column(
+    read_table: &impl Fn(&Path) -> Result<Vec<(String, Vec<f64>)>, String>,
+    file: &Path,
+    column: &str,
+    at: &str,
+) -> Result<Vec<f64>, ModelError> {
+    let cols = read_table(file).map_err(|e| ModelError::input(format!("{at}.file"), e))?;
+    let names = cols
+        .iter()
+        .map(|(n, _)| n.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    cols.iter()
+        .find(|(name, _)| name == column)
+        .map(|(_, values)| values.clone())
+        .ok_or_else(|| {
+            ModelError::input(
+                format!("{at}.column"),
+                format!(
+                    "{} has no column \"{column}\" (it has: {names})",
+                    file.display()
+                ),
+            )
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_variation_above_the_mean_is_refused() {
+        let v = ste::from_fourier(&[0.6e8], &[0.0], 3);
+        assert!(check_positive(1.0e8, &v).is_ok());
+        let v = ste::from_fourier(&[0.8e8], &[0.7e8], 3);
+        let e = check_positive(1.0e8, &v).unwrap_err();
+        assert!(e.contains("below the mean"), "{e}");
+    }
+}
