@@ -40,14 +40,15 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::hb::exact;
-
-/// Pieces per period of the highest stiffness harmonic in the Floquet analysis of a mesh
-/// with a time-varying stiffness: with the fourth-order Magnus step the multipliers of a
-/// Mathieu oscillator come out within 1e-6 (tests below and tests/mesh_stiffness.rs).
-pub const SUBSTEPS_PER_HARMONIC: usize = 16;
 use crate::hb::MeshLaw;
 use crate::linalg::RealLu;
 use crate::reduced::ReducedModel;
+
+/// Pieces per period of the highest stiffness harmonic in the Floquet analysis of a mesh
+/// with a time-varying stiffness: with the fourth-order Magnus step the edges of a Mathieu
+/// oscillator's instability region come out within 3e-6 of their closed form
+/// (tests/mesh_stiffness.rs).
+pub const SUBSTEPS_PER_HARMONIC: usize = 16;
 pub use floquet::{Channel, PeriodicSystem, Segment};
 
 /// Margin on |mu| against round-off in the stability verdict: a neutral multiplier (an
@@ -207,8 +208,9 @@ impl StabilityModel {
     ///
     /// A varying stiffness makes gamma_j(t) = dg_j/dp + dk_j(t) f_b'(p_j) vary inside the
     /// segments: each is then cut into pieces of at most 1 / [`SUBSTEPS_PER_HARMONIC`] of
-    /// the period of the highest stiffness harmonic, on which gamma_j is linear in time
-    /// (value and slope at the piece's middle), integrated by the fourth-order Magnus step.
+    /// the period of the highest stiffness harmonic, on which gamma_j is taken linear in time
+    /// through its values at the two Gauss points, integrated by the fourth-order Magnus
+    /// step.
     pub fn system(
         &self,
         spin_rad_s: f64,

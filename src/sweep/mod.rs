@@ -14,7 +14,7 @@
 //!
 //! A linear model (no backlash) with a time-varying mesh stiffness is always swept stepped:
 //! its periodic solution is unique, and where it is unstable (a parametric resonance) the
-//! motion grows without bound; those points are reported converged and unstable.
+//! motion grows without bound; those points are reported with status `unstable`.
 //!
 //! `independent` solves every grid speed in parallel from its linear solution, with its
 //! verdict. A point that did not converge carries no values: its status says why.
