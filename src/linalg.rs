@@ -1,10 +1,259 @@
-//! The faer calls gearsim uses, wrapped in one place (faer's API moves between minor versions).
-//! Each wrapper checks what faer does not: finite results and singular factors.
+//! The dense linear algebra of gearsim: faer calls wrapped in one place (faer's API moves
+//! between minor versions). Each wrapper checks what faer does not: finite results and
+//! singular factors.
+//!
+//! - [`DenseLu`]: LU with partial pivoting of small row-major systems, factorised in place on
+//!   its own buffers (allocation-free after construction): the Newton, homotopy and
+//!   continuation systems of the harmonic balance (n = m (2H+1), 11..61 unknowns) and the
+//!   m x m complex systems of the describing-function method and the mesh condensation;
+//! - [`RealLu`]: LU of a faer matrix (mass and stiffness matrices of the model);
+//! - [`least_squares`]: Householder QR least squares (the fits of a parameter study);
+//! - [`symmetric_generalized_eigen`], [`complex_eigen`]: modal and Floquet eigenproblems.
 
-use faer::linalg::solvers::{DenseSolveCore, Solve};
-use faer::{c64, Mat, Side};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::lu::partial_pivoting::{factor as lu_factor, solve as lu_solve};
+use faer::linalg::solvers::{DenseSolveCore, Solve, SolveLstsq};
+use faer::perm::PermRef;
+use faer::{c64, Col, Mat, MatMut, MatRef, Par, Side};
 
 use crate::error::ModelError;
+
+/// True if the pivots (the diagonal of a triangular factor, as moduli) show a regular matrix:
+/// all finite and the smallest at least `n eps` times the largest, n the number of pivots.
+/// Below that the factors carry no correct digit in some direction, which the callers treat
+/// as a singular matrix (Newton falls back to Levenberg-Marquardt, continuation tries another
+/// border, ...).
+fn pivots_are_regular(pivots: impl Iterator<Item = f64>) -> bool {
+    let (mut count, mut smallest, mut largest) = (0usize, f64::INFINITY, 0.0f64);
+    for p in pivots {
+        if !p.is_finite() {
+            return false;
+        }
+        count += 1;
+        smallest = smallest.min(p);
+        largest = largest.max(p);
+    }
+    largest > 0.0 && smallest >= count as f64 * f64::EPSILON * largest
+}
+
+/// The two scalars of [`DenseLu`]: real (the Newton systems) and complex (the quasi-linear
+/// systems of the describing-function method, the mesh condensation).
+pub trait LuScalar: faer::traits::ComplexField + Copy {
+    /// |x| (the modulus for complex numbers).
+    fn modulus(self) -> f64;
+    /// True if x (both parts of a complex number) is finite.
+    fn is_finite_value(self) -> bool;
+}
+
+impl LuScalar for f64 {
+    fn modulus(self) -> f64 {
+        self.abs()
+    }
+    fn is_finite_value(self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl LuScalar for c64 {
+    fn modulus(self) -> f64 {
+        self.norm()
+    }
+    fn is_finite_value(self) -> bool {
+        self.re.is_finite() && self.im.is_finite()
+    }
+}
+
+/// LU factorisation with partial pivoting of a dense n x n system, reused for many matrices of
+/// one size: the matrix, the permutation and faer's scratch are allocated once by
+/// [`DenseLu::new`], and [`DenseLu::factor`] / [`DenseLu::solve`] allocate nothing (they run
+/// in Newton's inner loop; faer's matrix kernels allocate once per process on first use, when
+/// they read the cache sizes).
+///
+/// Fill the matrix row-major through [`DenseLu::matrix_mut`], factorise, then solve any number
+/// of right-hand sides. faer factorises the buffer read column-major, that is A^T = P^T L U
+/// (partial pivoting of A^T), and solves A x = b as U^T L^T P x = b: column-major is faer's
+/// fast layout (about 1.3x faster than a row-major view at n = 41), and either way the
+/// factorisation is backward stable. Against a plain triple loop faer costs up to 0.3 us more
+/// per factorisation at n <= 21 and saves a third to a half at n >= 41.
+pub struct DenseLu<T: LuScalar> {
+    n: usize,
+    /// A row-major before [`DenseLu::factor`], faer's L and U of A^T (column-major) after.
+    matrix: Vec<T>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    scratch: MemBuffer,
+    factored: bool,
+}
+
+impl<T: LuScalar> DenseLu<T> {
+    /// Buffers for n x n systems (the matrix zero).
+    pub fn new(n: usize) -> Self {
+        let par = Par::Seq;
+        let scratch = StackReq::any_of(&[
+            lu_factor::lu_in_place_scratch::<usize, T>(n, n, par, Default::default()),
+            lu_solve::solve_transpose_in_place_scratch::<usize, T>(n, 1, par),
+        ]);
+        Self {
+            n,
+            matrix: vec![T::zero_impl(); n * n],
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            scratch: MemBuffer::new(scratch),
+            factored: false,
+        }
+    }
+
+    /// The matrix A, row-major (`a[i * n + j]` = A_ij), to be filled before
+    /// [`DenseLu::factor`]. Its content is unspecified after a factorisation.
+    pub fn matrix_mut(&mut self) -> &mut [T] {
+        self.factored = false;
+        &mut self.matrix
+    }
+
+    /// Factorises the matrix in place. Returns false, leaving nothing to solve with, if an
+    /// entry is not finite or the matrix is singular or nearly so: the smallest |pivot| is
+    /// below n eps times the largest.
+    pub fn factor(&mut self) -> bool {
+        let n = self.n;
+        self.factored = n > 0
+            && self.factor_unchecked().is_some()
+            && pivots_are_regular((0..n).map(|i| self.matrix[i * n + i].modulus()));
+        self.factored
+    }
+
+    /// faer's factorisation in place, without the pivot check; returns the number of row
+    /// transpositions, or `None` (the matrix untouched) if an entry is not finite. U's diagonal
+    /// is then at `matrix[i * n + i]`, the same place whichever way the buffer is read.
+    fn factor_unchecked(&mut self) -> Option<usize> {
+        let n = self.n;
+        self.factored = false;
+        if !self.matrix.iter().all(|v| v.is_finite_value()) {
+            return None;
+        }
+        let (info, _) = lu_factor::lu_in_place(
+            MatMut::from_column_major_slice_mut(&mut self.matrix, n, n),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.scratch),
+            Default::default(),
+        );
+        Some(info.transposition_count)
+    }
+
+    /// Solves A x = b in place in `b` (length n) with the factors of the last successful
+    /// [`DenseLu::factor`].
+    ///
+    /// # Panics
+    /// If the last factorisation failed or the matrix was changed since.
+    pub fn solve(&mut self, b: &mut [T]) {
+        let n = self.n;
+        assert!(self.factored, "DenseLu::solve without a successful factor");
+        assert_eq!(b.len(), n, "DenseLu::solve: right-hand side length");
+        let factors = MatRef::from_column_major_slice(&self.matrix, n, n);
+        lu_solve::solve_transpose_in_place(
+            factors,
+            factors,
+            PermRef::new_checked(&self.perm, &self.perm_inv, n),
+            MatMut::from_column_major_slice_mut(b, n, 1),
+            Par::Seq,
+            MemStack::new(&mut self.scratch),
+        );
+    }
+
+    /// A^-1 row-major, by n solves (allocates: for small matrices off the hot path).
+    ///
+    /// # Panics
+    /// As [`DenseLu::solve`].
+    pub fn inverse(&mut self) -> Vec<T> {
+        let n = self.n;
+        let mut inverse = vec![T::zero_impl(); n * n];
+        let mut column = vec![T::zero_impl(); n];
+        for j in 0..n {
+            column.iter_mut().for_each(|v| *v = T::zero_impl());
+            column[j] = T::one_impl();
+            self.solve(&mut column);
+            for i in 0..n {
+                inverse[i * n + j] = column[i];
+            }
+        }
+        inverse
+    }
+}
+
+impl DenseLu<f64> {
+    /// Factorises the matrix in place and returns sign(det A) and ln |det A|, without the
+    /// pivot check of [`DenseLu::factor`]: the determinant is wanted right up to a singular
+    /// matrix (a sign change of det locates a bifurcation). An exactly singular matrix gives
+    /// (0, -inf); `None` if an entry is not finite. Nothing is left to solve with.
+    pub fn sign_and_ln_abs_determinant(&mut self) -> Option<(f64, f64)> {
+        let n = self.n;
+        let transpositions = self.factor_unchecked()?;
+        let pivots = (0..n).map(|i| self.matrix[i * n + i]);
+        // After an exactly zero pivot faer's later pivots are not finite; det A = 0 anyway.
+        if pivots.clone().any(|p| p == 0.0) {
+            return Some((0.0, f64::NEG_INFINITY));
+        }
+        let mut sign = if transpositions % 2 == 0 { 1.0 } else { -1.0 };
+        let mut ln_abs = 0.0;
+        for p in pivots {
+            if !p.is_finite() {
+                return None;
+            }
+            sign *= p.signum();
+            ln_abs += p.abs().ln();
+        }
+        Some((sign, ln_abs))
+    }
+}
+
+impl<T: LuScalar> Default for DenseLu<T> {
+    /// The 0 x 0 system: allocates nothing (a placeholder while buffers are lent out).
+    fn default() -> Self {
+        Self::new(0)
+    }
+}
+
+impl<T: LuScalar> std::fmt::Debug for DenseLu<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DenseLu")
+            .field("n", &self.n)
+            .field("factored", &self.factored)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Least squares solution x of A x ~ b for the row-major `rows` x `cols` matrix `a`
+/// (rows >= cols) by Householder QR, or `None` if A is rank deficient (a pivot of R below
+/// cols eps times the largest, after scaling the columns to unit length so that the test does
+/// not depend on the units of the columns) or a result is not finite.
+pub fn least_squares(a: &[f64], rows: usize, cols: usize, b: &[f64]) -> Option<Vec<f64>> {
+    assert_eq!(a.len(), rows * cols, "least_squares: matrix size");
+    assert_eq!(b.len(), rows, "least_squares: right-hand side length");
+    if rows < cols || cols == 0 {
+        return None;
+    }
+    let column_norm: Vec<f64> = (0..cols)
+        .map(|j| {
+            (0..rows)
+                .map(|i| a[i * cols + j].powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    if !column_norm.iter().all(|s| s.is_finite() && *s > 0.0) || !b.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let scaled = Mat::from_fn(rows, cols, |i, j| a[i * cols + j] / column_norm[j]);
+    let qr = scaled.qr();
+    let r = qr.thin_R();
+    if !pivots_are_regular((0..cols).map(|i| r[(i, i)].abs())) {
+        return None;
+    }
+    let y = qr.solve_lstsq(Col::from_fn(rows, |i| b[i]));
+    let x: Vec<f64> = (0..cols).map(|j| y[j] / column_norm[j]).collect();
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
 
 /// Real symmetric generalised eigenproblem K phi = lambda M phi with M symmetric positive
 /// definite. Returns eigenvalues ascending and mass-normalised eigenvectors (phi^T M phi = I),
@@ -128,5 +377,135 @@ impl RealLu {
     /// The inverse (small matrices only).
     pub fn inverse(&self) -> Mat<f64> {
         self.lu.inverse()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn product(a: &[f64], x: &[f64]) -> Vec<f64> {
+        let n = x.len();
+        (0..n)
+            .map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum())
+            .collect()
+    }
+
+    #[test]
+    fn real_lu_solves_a_pivoting_system() {
+        // First pivot is zero: partial pivoting must swap.
+        let a = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
+        let x = [1.0, -2.0, 0.5];
+        let mut b = product(&a, &x);
+        let mut lu = DenseLu::new(3);
+        lu.matrix_mut().copy_from_slice(&a);
+        assert!(lu.factor());
+        lu.solve(&mut b);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+        // The same buffers serve the next matrix: a non-symmetric one (catches a transpose).
+        let a = [2.0, 1.0, 0.0, -1.0, 3.0, 1.0, 0.5, 0.0, 4.0];
+        let mut b = product(&a, &x);
+        lu.matrix_mut().copy_from_slice(&a);
+        assert!(lu.factor());
+        lu.solve(&mut b);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn real_lu_reports_singular_matrices() {
+        let mut lu = DenseLu::new(2);
+        lu.matrix_mut().copy_from_slice(&[1.0, 2.0, 2.0, 4.0]);
+        assert!(!lu.factor());
+        // Singular to round-off: the second pivot is zero or ~1e-16 of the first.
+        lu.matrix_mut().copy_from_slice(&[1.0, 1.0 / 3.0, 3.0, 1.0]);
+        assert!(!lu.factor());
+        // Badly scaled but regular (pivot ratio 1e-12) is accepted.
+        lu.matrix_mut().copy_from_slice(&[1.0, 0.0, 0.0, 1e-12]);
+        assert!(lu.factor());
+        for bad in [f64::NAN, f64::INFINITY] {
+            lu.matrix_mut().copy_from_slice(&[1.0, 0.0, 0.0, bad]);
+            assert!(!lu.factor());
+        }
+        lu.matrix_mut().fill(0.0);
+        assert!(!lu.factor());
+    }
+
+    #[test]
+    #[should_panic(expected = "without a successful factor")]
+    fn solve_after_a_failed_factor_panics() {
+        let mut lu = DenseLu::new(2);
+        lu.matrix_mut().copy_from_slice(&[1.0, 2.0, 2.0, 4.0]);
+        let _ = lu.factor();
+        lu.solve(&mut [1.0, 1.0]);
+    }
+
+    #[test]
+    fn complex_lu_solves_a_system_and_inverts() {
+        let c = c64::new;
+        let a = [c(0.0, 1.0), c(2.0, 0.0), c(1.0, -1.0), c(0.5, 0.0)];
+        let x = [c(1.0, 2.0), c(-0.5, 0.25)];
+        let mut b = [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]];
+        let mut lu = DenseLu::new(2);
+        lu.matrix_mut().copy_from_slice(&a);
+        assert!(lu.factor());
+        lu.solve(&mut b);
+        assert!((b[0] - x[0]).norm() < 1e-14 && (b[1] - x[1]).norm() < 1e-14);
+        let inv = lu.inverse();
+        for i in 0..2 {
+            for j in 0..2 {
+                let e: c64 = (0..2).map(|k| a[i * 2 + k] * inv[k * 2 + j]).sum();
+                let delta = if i == j { 1.0 } else { 0.0 };
+                assert!((e - c(delta, 0.0)).norm() < 1e-14, "(A A^-1)_{i}{j} = {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn determinant_sign_and_magnitude() {
+        // det = 1 * 2 - 4 * 3 = -10.
+        let mut lu = DenseLu::new(2);
+        lu.matrix_mut().copy_from_slice(&[1.0, 4.0, 3.0, 2.0]);
+        let (sign, ln_abs) = lu.sign_and_ln_abs_determinant().unwrap();
+        assert_eq!(sign, -1.0);
+        // A positive determinant, with the pivots of both signs: det = (-1)(-2) = 2.
+        lu.matrix_mut().copy_from_slice(&[-1.0, 0.0, 0.0, -2.0]);
+        let (sign, ln_abs_2) = lu.sign_and_ln_abs_determinant().unwrap();
+        assert_eq!(sign, 1.0);
+        assert!((ln_abs_2 - 2.0f64.ln()).abs() < 1e-15);
+        assert!((ln_abs - 10.0f64.ln()).abs() < 1e-14);
+        let a = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0]; // det = -2 - 3 = -5
+        let mut lu = DenseLu::new(3);
+        lu.matrix_mut().copy_from_slice(&a);
+        let (sign, ln_abs) = lu.sign_and_ln_abs_determinant().unwrap();
+        assert_eq!(sign, -1.0);
+        assert!((ln_abs - 5.0f64.ln()).abs() < 1e-14);
+        lu.matrix_mut()
+            .copy_from_slice(&[1.0, 2.0, 0.0, 2.0, 4.0, 0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(lu.sign_and_ln_abs_determinant().unwrap().0, 0.0);
+    }
+
+    #[test]
+    fn least_squares_fits_a_line_and_refuses_a_rank_deficient_matrix() {
+        // w = 1 + 2 u + e with residuals e orthogonal to (1, u): the fit is exact 1 + 2 u.
+        let u = [0.0, 1.0, 2.0, 3.0];
+        let e = [0.1, -0.1, -0.1, 0.1];
+        let a: Vec<f64> = u.iter().flat_map(|&x| [1.0, x]).collect();
+        let w: Vec<f64> = u.iter().zip(e).map(|(x, e)| 1.0 + 2.0 * x + e).collect();
+        let x = least_squares(&a, 4, 2, &w).unwrap();
+        assert!(
+            (x[0] - 1.0).abs() < 1e-14 && (x[1] - 2.0).abs() < 1e-14,
+            "{x:?}"
+        );
+        // Units of the columns do not matter (u in the thousands).
+        let a: Vec<f64> = u.iter().flat_map(|&x| [1.0, 1e3 * x]).collect();
+        let x = least_squares(&a, 4, 2, &w).unwrap();
+        assert!((x[1] - 2e-3).abs() < 1e-16, "{x:?}");
+        // All u equal: the slope is not determined.
+        let a = [1.0, 2.0, 1.0, 2.0, 1.0, 2.0];
+        assert!(least_squares(&a, 3, 2, &[1.0, 2.0, 3.0]).is_none());
     }
 }

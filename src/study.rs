@@ -28,6 +28,7 @@ use std::path::{Path, PathBuf};
 use crate::case::{Case, LoadedCase, SteSource};
 use crate::hb::ContactRegime;
 use crate::ldp::{LdpResult, PositionResult};
+use crate::linalg::least_squares;
 use crate::model::Model;
 use crate::sweep::{PointStatus, SweepOptions, SweepResult};
 
@@ -757,39 +758,21 @@ impl StudyResult {
 }
 
 /// Least squares polynomial of `degree` (1 or 2) through (u, w); returns coefficients and R^2.
+/// `None` with fewer points than coefficients or too few distinct u to fix them.
 pub fn polyfit(u: &[f64], w: &[f64], degree: usize) -> Option<(Vec<f64>, f64)> {
     let n = degree + 1;
-    if u.len() < n {
+    // Pairs (u_i, w_i), as zipped.
+    let rows = u.len().min(w.len());
+    if rows < n {
         return None;
     }
-    // Normal equations (n <= 3, well-conditioned enough for log-scaled data).
-    let mut a = vec![vec![0.0; n + 1]; n];
-    for (&x, &y) in u.iter().zip(w) {
-        let pw: Vec<f64> = (0..2 * n).map(|k| x.powi(k as i32)).collect();
-        for r in 0..n {
-            for c in 0..n {
-                a[r][c] += pw[r + c];
-            }
-            a[r][n] += pw[r] * y;
-        }
-    }
-    for col in 0..n {
-        let piv = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        a.swap(col, piv);
-        if a[col][col].abs() < 1e-300 {
-            return None;
-        }
-        for r in 0..n {
-            if r != col {
-                let f = a[r][col] / a[col][col];
-                let pivot_row = a[col].clone();
-                for (x, p) in a[r].iter_mut().zip(&pivot_row).skip(col) {
-                    *x -= f * p;
-                }
-            }
-        }
-    }
-    let coef: Vec<f64> = (0..n).map(|r| a[r][n] / a[r][r]).collect();
+    // QR on the Vandermonde matrix (rows 1, u, u^2), not the normal equations, whose
+    // condition number is the square of it.
+    let vandermonde: Vec<f64> = u[..rows]
+        .iter()
+        .flat_map(|&x| (0..n).map(move |k| x.powi(k as i32)))
+        .collect();
+    let coef = least_squares(&vandermonde, rows, n, &w[..rows])?;
     let mean = w.iter().sum::<f64>() / w.len() as f64;
     let ss_tot: f64 = w.iter().map(|y| (y - mean).powi(2)).sum();
     let ss_res: f64 = u

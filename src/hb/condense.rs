@@ -22,6 +22,7 @@ use num_complex::Complex64;
 use super::{HarmonicProblem, MeshLaw};
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
+use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
 use crate::model::{Model, Ratio};
 
@@ -78,39 +79,11 @@ fn cz(re: f64) -> Complex64 {
     Complex64::new(re, 0.0)
 }
 
-/// Invert a small complex matrix (row-major n x n) by Gauss-Jordan with partial pivoting.
-fn invert_small(a: &[Complex64], n: usize) -> Option<Vec<Complex64>> {
-    let mut m = a.to_vec();
-    let mut inv: Vec<Complex64> = (0..n * n)
-        .map(|i| if i / n == i % n { cz(1.0) } else { cz(0.0) })
-        .collect();
-    for col in 0..n {
-        let piv =
-            (col..n).max_by(|&i, &j| m[i * n + col].norm().total_cmp(&m[j * n + col].norm()))?;
-        if m[piv * n + col].norm() == 0.0 || !m[piv * n + col].norm().is_finite() {
-            return None;
-        }
-        for j in 0..n {
-            m.swap(col * n + j, piv * n + j);
-            inv.swap(col * n + j, piv * n + j);
-        }
-        let d = m[col * n + col];
-        for j in 0..n {
-            m[col * n + j] /= d;
-            inv[col * n + j] /= d;
-        }
-        for i in 0..n {
-            if i != col {
-                let f = m[i * n + col];
-                for j in 0..n {
-                    let (a, b) = (m[col * n + j], inv[col * n + j]);
-                    m[i * n + j] -= f * a;
-                    inv[i * n + j] -= f * b;
-                }
-            }
-        }
-    }
-    Some(inv)
+/// The inverse of a small complex matrix (row-major m x m, m = the mesh count, the size of
+/// `lu`), or `None` if it is singular or nearly so (see [`DenseLu::factor`]).
+fn invert_small(lu: &mut DenseLu<Complex64>, a: &[Complex64]) -> Option<Vec<Complex64>> {
+    lu.matrix_mut().copy_from_slice(a);
+    lu.factor().then(|| lu.inverse())
 }
 
 fn matmul(
@@ -345,6 +318,9 @@ impl<'m> Condensation<'m> {
         let mut linear_response = vec![self.plin0.clone()];
         let mut recovery = vec![self.recovery0.clone()];
         let mut excitation = vec![vec![cz(0.0); m]];
+        // One set of LU buffers for the m x m inverses of every harmonic (called at every
+        // speed of a sweep, tens of thousands of times).
+        let mut lu = DenseLu::new(m);
         for k in 1..=self.harmonics {
             let w = k as f64 * w0;
             let order = self.fundamental.times(Ratio::new(k as u64, 1));
@@ -478,8 +454,8 @@ impl<'m> Condensation<'m> {
                     format!("singular coupled receptance at harmonic {k}, {speed_rpm} rpm"),
                 )
             };
-            let a_inv = invert_small(&a_mat, m).ok_or_else(singular)?;
-            let c_inv = invert_small(&c_mat, m).ok_or_else(singular)?;
+            let a_inv = invert_small(&mut lu, &a_mat).ok_or_else(singular)?;
+            let c_inv = invert_small(&mut lu, &c_mat).ok_or_else(singular)?;
             let alpha = matmul(&a_inv, &alpha_s, m, m, m);
             let drive: Vec<Complex64> = p_free.iter().zip(&e).map(|(a, b)| a + b).collect();
             let plin = matmul(&a_inv, &drive, m, m, 1);

@@ -43,10 +43,10 @@
 //! regula falsi on the arclength from the first point; every trial point is predicted along
 //! that point's tangent and corrected as above.
 
-use super::linalg::{lu_factor_real, lu_solve_real};
 use super::newton::{solve_point, NewtonOptions};
 use super::residual::{HarmonicProblem, Workspace};
 use super::HbError;
+use crate::linalg::DenseLu;
 
 /// |d parameter / ds| (scaled) above which the corrector holds the parameter fixed.
 const FIXED_PARAMETER_RATE: f64 = 0.05;
@@ -344,9 +344,9 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         axis_lambda[n] = if reference[n] < 0.0 { -1.0 } else { 1.0 };
         let mut axis_largest = vec![0.0; size];
         axis_largest[largest] = reference[largest].signum();
-        let mut pivots = vec![0; size];
-        let mut a = vec![0.0; size * size];
+        let mut lu = DenseLu::new(size);
         for candidate in [&reference, &axis_lambda, &axis_largest] {
+            let a = lu.matrix_mut();
             for i in 0..n {
                 for j in 0..n {
                     a[i * size + j] = jac[i * n + j];
@@ -354,12 +354,12 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 a[i * size + n] = r_lambda[i] * ls / xs;
             }
             a[n * size..(n + 1) * size].copy_from_slice(candidate);
-            if !lu_factor_real(&mut a, size, &mut pivots) {
+            if !lu.factor() {
                 continue;
             }
             let mut t = vec![0.0; size];
             t[n] = 1.0;
-            lu_solve_real(&a, size, &pivots, &mut t);
+            lu.solve(&mut t);
             let len = norm(&t);
             if !(len.is_finite() && len > 0.0) {
                 continue;
@@ -461,8 +461,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         // Bordered Newton on (x without x_fixed, lambda) with the chord R_lambda.
         let mut lambda = parameter;
         let mut x = x.to_vec();
-        let mut pivots = vec![0; n];
-        let mut a = vec![0.0; n * n];
+        let mut lu = DenseLu::new(n);
         for iteration in 0..=self.opts.max_corrector_iterations {
             // A corrector that wanders to an impossible parameter (a speed <= 0) has failed.
             let p = match self.problem(lambda) {
@@ -485,6 +484,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             if iteration == self.opts.max_corrector_iterations {
                 return Ok(None);
             }
+            let a = lu.matrix_mut();
             for i in 0..n {
                 for j in 0..n {
                     a[i * n + j] = if j == fixed {
@@ -494,11 +494,11 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                     };
                 }
             }
-            if !lu_factor_real(&mut a, n, &mut pivots) {
+            if !lu.factor() {
                 return Ok(None);
             }
             let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
-            lu_solve_real(&a, n, &pivots, &mut d);
+            lu.solve(&mut d);
             for j in 0..n {
                 if j == fixed {
                     lambda += d[j];

@@ -58,7 +58,6 @@
 use num_complex::Complex64;
 
 use super::fourier;
-use super::linalg::{lu_factor_complex, lu_solve_complex};
 use super::residual::{HarmonicProblem, Workspace};
 use super::{HbError, NotConvergedReason, PointSolution, PointStatus};
 
@@ -269,7 +268,8 @@ fn iterate(
                         problem.receptance[k][i * m + j]
                     };
                     let delta = if i == j { 1.0 } else { 0.0 };
-                    ws.quasi[i * m + j] = Complex64::new(delta, 0.0) + a * ws.nu[j * (h + 1) + k];
+                    let entry = Complex64::new(delta, 0.0) + a * ws.nu[j * (h + 1) + k];
+                    ws.quasi.matrix_mut()[i * m + j] = entry;
                 }
                 let mut rhs = if k == 0 {
                     Complex64::new(problem.linear_response[0][i].re, 0.0)
@@ -294,10 +294,10 @@ fn iterate(
                 }
                 ws.rhs[i] = rhs;
             }
-            if !lu_factor_complex(&mut ws.quasi, m, &mut ws.cpivots) {
+            if !ws.quasi.factor() {
                 return (iteration - 1, Some(NotConvergedReason::SingularSystem));
             }
-            lu_solve_complex(&ws.quasi, m, &ws.cpivots, &mut ws.rhs);
+            ws.quasi.solve(&mut ws.rhs);
             for i in 0..m {
                 if k == 0 {
                     x_new[i * nh] = ws.rhs[i].re;

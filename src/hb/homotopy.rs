@@ -31,9 +31,9 @@
 // Index loops over several arrays at once read closer to the algebra here.
 #![allow(clippy::needless_range_loop)]
 
-use super::linalg::{lu_factor_real, lu_solve_real};
 use super::residual::{HarmonicProblem, Workspace};
 use crate::hb::fourier;
+use crate::linalg::DenseLu;
 
 /// Options of the amplitude homotopy.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,8 +69,8 @@ impl Default for HomotopyOptions {
 /// Buffers of the homotopy (n = m (2H+1) unknowns, n + 1 with lambda).
 #[derive(Debug, Default)]
 pub(crate) struct HomotopyBuffers {
-    ext: Vec<f64>,
-    pivots: Vec<usize>,
+    /// The bordered matrix [J, -q/s; row^T] ((n+1) x (n+1)) and its LU.
+    ext: DenseLu<f64>,
     y: Vec<f64>,
     y_prev: Vec<f64>,
     y_corr: Vec<f64>,
@@ -88,8 +88,7 @@ impl HomotopyBuffers {
     pub(crate) fn new(n: usize) -> Self {
         let n1 = n + 1;
         Self {
-            ext: vec![0.0; n1 * n1],
-            pivots: vec![0; n1],
+            ext: DenseLu::new(n1),
             y: vec![0.0; n1],
             y_prev: vec![0.0; n1],
             y_corr: vec![0.0; n1],
@@ -146,12 +145,13 @@ fn eval(
 fn factor_bordered(h: &mut HomotopyBuffers, row: &[f64], scale: f64) -> bool {
     let n = h.x.len();
     let n1 = n + 1;
+    let ext = h.ext.matrix_mut();
     for i in 0..n {
-        h.ext[i * n1..i * n1 + n].copy_from_slice(&h.jac[i * n..(i + 1) * n]);
-        h.ext[i * n1 + n] = -h.q[i] / scale;
+        ext[i * n1..i * n1 + n].copy_from_slice(&h.jac[i * n..(i + 1) * n]);
+        ext[i * n1 + n] = -h.q[i] / scale;
     }
-    h.ext[n * n1..(n + 1) * n1].copy_from_slice(row);
-    lu_factor_real(&mut h.ext, n1, &mut h.pivots)
+    ext[n * n1..(n + 1) * n1].copy_from_slice(row);
+    h.ext.factor()
 }
 
 /// Runs the homotopy; on success writes the lambda = 1 point (m) into `x_out`.
@@ -225,7 +225,7 @@ fn run(
         }
         h.tangent.iter_mut().for_each(|v| *v = 0.0);
         h.tangent[n] = 1.0;
-        lu_solve_real(&h.ext, n1, &h.pivots, &mut h.tangent);
+        h.ext.solve(&mut h.tangent);
         let norm = h.tangent.iter().map(|v| v * v).sum::<f64>().sqrt();
         let dot: f64 = h
             .tangent
@@ -350,7 +350,7 @@ fn correct(
             h.rhs[i] = -h.r[i];
         }
         h.rhs[n] = -border;
-        lu_solve_real(&h.ext, n1, &h.pivots, &mut h.rhs);
+        h.ext.solve(&mut h.rhs);
         for i in 0..n1 {
             h.y_corr[i] += h.rhs[i];
         }

@@ -38,7 +38,6 @@ pub mod exact;
 pub mod fourier;
 pub mod homotopy;
 pub mod law;
-pub mod linalg;
 pub mod newton;
 pub mod post;
 pub mod residual;

@@ -24,9 +24,9 @@
 
 use super::describing::{solve_point_describing, DescribingOptions};
 use super::homotopy::{amplitude_homotopy, HomotopyOptions};
-use super::linalg::{lu_factor_real, lu_solve_real};
 use super::residual::{HarmonicProblem, Workspace};
 use super::{HbError, NotConvergedReason, PointSolution, PointStatus};
+use crate::linalg::DenseLu;
 
 /// Options of the damped Newton solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,7 +160,6 @@ fn newton_with_homotopy(
         jac_trial: std::mem::take(&mut ws.jac_trial),
         step: std::mem::take(&mut ws.step),
         lu: std::mem::take(&mut ws.lu),
-        pivots: std::mem::take(&mut ws.pivots),
         normal: std::mem::take(&mut ws.normal),
         gradient: std::mem::take(&mut ws.gradient),
     };
@@ -245,8 +244,7 @@ struct NewtonBuffers {
     r_trial: Vec<f64>,
     jac_trial: Vec<f64>,
     step: Vec<f64>,
-    lu: Vec<f64>,
-    pivots: Vec<usize>,
+    lu: DenseLu<f64>,
     normal: Vec<f64>,
     gradient: Vec<f64>,
 }
@@ -261,7 +259,6 @@ impl NewtonBuffers {
         ws.jac_trial = self.jac_trial;
         ws.step = self.step;
         ws.lu = self.lu;
-        ws.pivots = self.pivots;
         ws.normal = self.normal;
         ws.gradient = self.gradient;
     }
@@ -321,12 +318,12 @@ fn iterate(
         }
         let mut accepted = None;
         // Newton direction with backtracking.
-        b.lu.copy_from_slice(&b.jac);
-        if lu_factor_real(&mut b.lu, n, &mut b.pivots) {
+        b.lu.matrix_mut().copy_from_slice(&b.jac);
+        if b.lu.factor() {
             for i in 0..n {
                 b.step[i] = -b.r[i];
             }
-            lu_solve_real(&b.lu, n, &b.pivots, &mut b.step);
+            b.lu.solve(&mut b.step);
             let mut t = 1.0;
             while t >= opts.min_step {
                 for i in 0..n {
@@ -360,17 +357,18 @@ fn iterate(
             let dmax = (0..n).fold(0.0f64, |s, i| s.max(b.normal[i * n + i]));
             let mut mu = 1e-3;
             for _ in 0..opts.levenberg_attempts {
-                b.lu.copy_from_slice(&b.normal);
+                let damped = b.lu.matrix_mut();
+                damped.copy_from_slice(&b.normal);
                 for i in 0..n {
                     // Marquardt scaling, floored so that a zero column still gets damped.
                     let d = b.normal[i * n + i].max(1e-12 * dmax);
-                    b.lu[i * n + i] += mu * d;
+                    damped[i * n + i] += mu * d;
                 }
-                if lu_factor_real(&mut b.lu, n, &mut b.pivots) {
+                if b.lu.factor() {
                     for i in 0..n {
                         b.step[i] = -b.gradient[i];
                     }
-                    lu_solve_real(&b.lu, n, &b.pivots, &mut b.step);
+                    b.lu.solve(&mut b.step);
                     for i in 0..n {
                         b.x_trial[i] = b.x[i] + b.step[i];
                     }

@@ -34,6 +34,7 @@ use super::fourier::{self, FourierWorkspace};
 use super::homotopy::HomotopyBuffers;
 use super::law::MeshLaw;
 use super::HbError;
+use crate::linalg::DenseLu;
 
 /// The non-linear algebraic problem of one speed point.
 #[derive(Debug, Clone, PartialEq)]
@@ -556,14 +557,13 @@ pub struct Workspace {
     pub(crate) r_trial: Vec<f64>,
     pub(crate) jac_trial: Vec<f64>,
     pub(crate) step: Vec<f64>,
-    pub(crate) lu: Vec<f64>,
-    pub(crate) pivots: Vec<usize>,
+    /// LU of the Newton and Levenberg-Marquardt matrices (n x n).
+    pub(crate) lu: DenseLu<f64>,
     pub(crate) normal: Vec<f64>,
     pub(crate) gradient: Vec<f64>,
     // Describing-function buffers (m x m complex systems).
-    pub(crate) quasi: Vec<Complex64>,
+    pub(crate) quasi: DenseLu<Complex64>,
     pub(crate) rhs: Vec<Complex64>,
-    pub(crate) cpivots: Vec<usize>,
     pub(crate) nu: Vec<Complex64>,
     // Amplitude-homotopy buffers.
     pub(crate) homotopy: HomotopyBuffers,
@@ -605,13 +605,11 @@ impl Workspace {
             r_trial: vec![0.0; n],
             jac_trial: vec![0.0; n * n],
             step: vec![0.0; n],
-            lu: vec![0.0; n * n],
-            pivots: vec![0; n],
+            lu: DenseLu::new(n),
             normal: vec![0.0; n * n],
             gradient: vec![0.0; n],
-            quasi: vec![zc; meshes * meshes],
+            quasi: DenseLu::new(meshes),
             rhs: vec![zc; meshes],
-            cpivots: vec![0; meshes],
             nu: vec![zc; meshes * (h + 1)],
             homotopy: HomotopyBuffers::new(n),
             exact: ExactScratch::default(),

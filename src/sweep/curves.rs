@@ -26,8 +26,8 @@ use crate::hb::condense::Condensation;
 use crate::hb::continuation::{
     Continuation, ContinuationError, ContinuationOptions, ContinuationPoint, Scales, TraceEnd,
 };
-use crate::hb::linalg::{lu_factor_real, lu_solve_real};
 use crate::hb::{self, fourier, ContactRegime, HarmonicProblem, MeshLaw, Workspace};
+use crate::linalg::DenseLu;
 use crate::model::Model;
 use crate::stability::{CrossingKind, Floquet, FloquetMethod, StabilityModel};
 
@@ -738,38 +738,17 @@ impl<'a, 'm> Tracer<'a, 'm> {
         speed_rpm: f64,
         coeffs: &[f64],
     ) -> Option<f64> {
-        let (_, mut a, odd) = self
+        let (_, a, odd) = self
             .odd_block(parent_fi, child_fi, speed_rpm, coeffs)
             .ok()?;
         let no = odd.len();
-        // Partial-pivoting LU by hand: the product of the pivots with the swap sign.
-        let mut sign = 1.0;
-        let mut log = 0.0;
-        for col in 0..no {
-            let piv = (col..no)
-                .max_by(|&x, &y| a[x * no + col].abs().total_cmp(&a[y * no + col].abs()))?;
-            let d = a[piv * no + col];
-            if d == 0.0 {
-                return Some(0.0);
-            }
-            if piv != col {
-                for c in 0..no {
-                    a.swap(col * no + c, piv * no + c);
-                }
-                sign = -sign;
-            }
-            sign *= d.signum();
-            log += d.abs().ln();
-            for row in col + 1..no {
-                let f = a[row * no + col] / d;
-                if f != 0.0 {
-                    for c in col..no {
-                        a[row * no + c] -= f * a[col * no + c];
-                    }
-                }
-            }
+        if no == 0 {
+            return None;
         }
-        Some(sign * (log / no as f64).exp())
+        let mut lu = DenseLu::new(no);
+        lu.matrix_mut().copy_from_slice(&a);
+        let (sign, ln_abs) = lu.sign_and_ln_abs_determinant()?;
+        Some(sign * (ln_abs / no as f64).exp())
     }
 
     /// The point between `a` and `b` where the odd block of the period-2n problem is
@@ -817,13 +796,14 @@ impl<'a, 'm> Tracer<'a, 'm> {
         for i in 0..no {
             a[i * no + i] += 1e-10 * scale;
         }
-        let mut pivots = vec![0; no];
-        if !lu_factor_real(&mut a, no, &mut pivots) {
+        let mut lu = DenseLu::new(no);
+        lu.matrix_mut().copy_from_slice(&a);
+        if !lu.factor() {
             return Ok(None);
         }
         let mut v: Vec<f64> = (0..no).map(|i| 1.0 + 0.1 * (i as f64).sin()).collect();
         for _ in 0..4 {
-            lu_solve_real(&a, no, &pivots, &mut v);
+            lu.solve(&mut v);
             let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
             if !(len.is_finite() && len > 0.0) {
                 return Ok(None);
