@@ -538,3 +538,24 @@ fn without_backlash_the_parametric_resonance_is_an_unstable_range() {
     }
     assert!(r.curves.is_empty(), "a linear model is swept stepped");
 }
+
+/// A time integration from rest inside the parametric resonance starts next to the unstable
+/// period-1 orbit, from which it drifts away only slowly; the settle test must not take the
+/// slow growth for a steady state: it reaches the period-2 motion the sweep reports.
+#[test]
+fn a_run_from_rest_in_the_parametric_resonance_reaches_the_period_two_motion() {
+    let (loaded, model) = shipped(|_| {}, 23500.0, 24500.0, 500.0);
+    let r = run(&loaded, &model);
+    let hb = r.branches[0]
+        .points
+        .iter()
+        .find(|p| p.speed_rpm == 24000.0)
+        .unwrap();
+    assert_eq!(hb.period, Some(2));
+    let hb_dslr = hb.values.as_ref().unwrap().meshes[0].dslr_max;
+    let td = steady_response(&model, 24000.0, &SimOptions::default(), None).unwrap();
+    assert_eq!(td.summary.periodicity, Periodicity::PeriodN(2));
+    let td_dslr = td.summary.meshes[0].dslr_max;
+    println!("24000 rpm from rest: DSLR {td_dslr:.5} (HB period 2: {hb_dslr:.5})");
+    assert!((td_dslr - hb_dslr).abs() < 2e-3 * hb_dslr);
+}

@@ -23,7 +23,11 @@
 //!
 //! The settle test on both the per-period maximum and the Poincaré sample accepts a period-n
 //! response as settled (a chaotic one never is); 2n consecutive repeats are asked for so that a
-//! slow monotone decay is not mistaken for a repeat at the first small difference.
+//! slow monotone decay is not mistaken for a repeat at the first small difference, and the
+//! period-to-period differences must not grow at every one of the last four periods (above a
+//! noise floor of 5 % of the tolerance; nor the lag-n ones over the window): a slowly
+//! unstable orbit, e.g. the period-1 solution inside a parametric resonance, which a start
+//! from rest sits close to, is not taken for a steady state.
 //! `settle_tolerance` (1e-5 W by default) is a hundred times below the classification tolerance
 //! (1e-3 W, as [`super::model::PERIOD_ONE_TOLERANCE`]), so what is left of the transient when
 //! it is declared settled cannot decide the classification.
@@ -479,6 +483,23 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
     (freqs, amps)
 }
 
+/// Lag differences below this fraction of the settle tolerance are integration noise, whose
+/// ups and downs say nothing about growth.
+const GROWTH_FLOOR: f64 = 0.05;
+
+/// Periods over which a steadily growing period-to-period difference stops the settle test.
+const GROWTH_WINDOW: usize = 4;
+
+/// True if the window's period-to-period differences grow at every period and end above
+/// `floor`: a slowly unstable orbit (a parametric resonance started on its unstable periodic
+/// solution, a period doubling whose multiplier is just below -1) whose differences are still
+/// small, not a transient that has died out.
+fn growing(diffs: &[f64], floor: f64) -> bool {
+    diffs.len() >= 2
+        && diffs.last().is_some_and(|&d| d > floor)
+        && diffs.windows(2).all(|w| w[1] > w[0])
+}
+
 /// Integrate one speed: transient until settled (or the limit), then the kept window.
 /// What [`run_point`] returns: the summary, the kept window's uniform samples (empty unless
 /// recorded), the Poincaré p and dp/dt, the final state and the integrator work.
@@ -524,16 +545,32 @@ fn run_point(
         k += 1;
         if k >= opts.min_transient_periods.max(1) {
             let len = k;
-            let settled_now = (1..=opts.max_subharmonic).any(|n| {
-                len >= 3 * n
-                    && (len - 2 * n..len).all(|i| {
-                        (0..m).all(|j| {
-                            let w = loads[j].abs() * opts.settle_tolerance;
-                            (hist_a[j][i] - hist_a[j][i - n]).abs() <= w
-                                && (hist_p[j][i] - hist_p[j][i - n]).abs() <= w
-                        })
+            // Largest lag-n difference over the meshes (relative to |W_j|) at periods `from..len`.
+            let lag = |n: usize, from: usize| -> Vec<f64> {
+                (from..len)
+                    .map(|i| {
+                        (0..m)
+                            .map(|j| {
+                                let a = (hist_a[j][i] - hist_a[j][i - n]).abs();
+                                let p = (hist_p[j][i] - hist_p[j][i - n]).abs();
+                                a.max(p) / loads[j].abs()
+                            })
+                            .fold(0.0, f64::max)
                     })
-            });
+                    .collect()
+            };
+            let floor = GROWTH_FLOOR * opts.settle_tolerance;
+            // A period-to-period difference that grows at every one of the last periods is an
+            // orbit being left (an alternation growing from a multiplier just outside -1
+            // repeats well at lag 2 long before it shows at lag 1's tolerance).
+            let leaving = len > GROWTH_WINDOW && growing(&lag(1, len - GROWTH_WINDOW), floor);
+            let settled_now = !leaving
+                && (1..=opts.max_subharmonic).any(|n| {
+                    len >= 3 * n && {
+                        let diffs = lag(n, len - 2 * n);
+                        diffs.iter().all(|&d| d <= opts.settle_tolerance) && !growing(&diffs, floor)
+                    }
+                });
             if settled_now {
                 settled = true;
                 break;
