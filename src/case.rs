@@ -1052,6 +1052,35 @@ fn non_negative(field: String, v: f64) -> Result<(), Invalid> {
     plausible(&field, v).map_err(|m| (field, m))
 }
 
+/// Cosine and sine coefficients of one series (an STE, a stiffness variation) under the table
+/// `at`: equal lengths, at least one harmonic, every coefficient finite.
+fn fourier_pair(
+    at: &str,
+    (cos_name, cos): (&str, &[f64]),
+    (sin_name, sin): (&str, &[f64]),
+) -> Result<(), Invalid> {
+    if cos.len() != sin.len() {
+        return Err((
+            format!("{at}.{sin_name}"),
+            format!(
+                "has {} coefficients but {cos_name} has {}: give one cosine and one sine coefficient per mesh harmonic",
+                sin.len(),
+                cos.len()
+            ),
+        ));
+    }
+    if cos.is_empty() {
+        return Err((
+            format!("{at}.{cos_name}"),
+            "needs at least one harmonic".into(),
+        ));
+    }
+    for (k, v) in cos.iter().chain(sin).enumerate() {
+        finite(format!("{at}.coefficient[{k}]"), *v)?;
+    }
+    Ok(())
+}
+
 fn finite(field: String, v: f64) -> Result<(), Invalid> {
     if !v.is_finite() {
         return Err((field, format!("must be a finite number, got {v}")));
@@ -1412,28 +1441,11 @@ impl Case {
                 sin_n_per_m,
             } = &m.mesh_stiffness_variation
             {
-                if cos_n_per_m.len() != sin_n_per_m.len() {
-                    return Err((
-                        f("mesh_stiffness_variation.sin_n_per_m"),
-                        format!(
-                            "has {} entries but cos_n_per_m has {}: give one cosine and one sine coefficient per mesh harmonic",
-                            sin_n_per_m.len(),
-                            cos_n_per_m.len()
-                        ),
-                    ));
-                }
-                if cos_n_per_m.is_empty() {
-                    return Err((
-                        f("mesh_stiffness_variation.cos_n_per_m"),
-                        "needs at least one harmonic (or use kind = \"constant\")".into(),
-                    ));
-                }
-                for (k, v) in cos_n_per_m.iter().chain(sin_n_per_m).enumerate() {
-                    finite(
-                        format!("meshes[{i}].mesh_stiffness_variation.coefficient[{k}]"),
-                        *v,
-                    )?;
-                }
+                fourier_pair(
+                    &f("mesh_stiffness_variation"),
+                    ("cos_n_per_m", cos_n_per_m),
+                    ("sin_n_per_m", sin_n_per_m),
+                )?;
             }
             if matches!(m.ste, SteSource::Ldp) && m.ldp.is_none() {
                 return Err((f("ste.kind"), "\"ldp\" needs the mesh's [meshes.ldp] table (gear geometry for the load-distribution analysis)".into()));
@@ -1486,22 +1498,7 @@ impl Case {
                     }
                 }
                 SteSource::Fourier { cos_m, sin_m } => {
-                    if cos_m.len() != sin_m.len() {
-                        return Err((
-                            f("ste.sin_m"),
-                            format!(
-                                "has {} coefficients but cos_m has {}",
-                                sin_m.len(),
-                                cos_m.len()
-                            ),
-                        ));
-                    }
-                    if cos_m.is_empty() {
-                        return Err((f("ste.cos_m"), "needs at least one harmonic".into()));
-                    }
-                    for (k, v) in cos_m.iter().chain(sin_m.iter()).enumerate() {
-                        finite(format!("meshes[{i}].ste.coefficient[{k}]"), *v)?;
-                    }
+                    fourier_pair(&f("ste"), ("cos_m", cos_m), ("sin_m", sin_m))?;
                 }
                 SteSource::Table { .. } | SteSource::Ldp | SteSource::None => {}
             }

@@ -9,11 +9,13 @@
 
 use std::path::Path;
 
+mod td_common;
+
 use gearsim::case::{self, DampingLaw, LoadedCase};
 use gearsim::hb::ContactRegime;
 use gearsim::model::Model;
 use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
-use gearsim::sim::model::{initial_state_from_hb_period, GearedSystem, Hysteresis};
+use gearsim::sim::model::Hysteresis;
 use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
 
 fn light_pair(law: DampingLaw, start: f64, stop: f64, step: f64) -> (LoadedCase, Model) {
@@ -66,13 +68,7 @@ fn contact_only_damping_matches_the_time_integration_with_tooth_separation() {
             continue;
         }
         // From the HB orbit perturbed by 0.1 %: the integration must stay on it.
-        let y = initial_state_from_hb_period(&model, p.speed_rpm, &p.coefficients, 1).unwrap();
-        let rest = GearedSystem::static_state(&model).unwrap();
-        let y0: Vec<f64> = y
-            .iter()
-            .zip(&rest)
-            .map(|(a, s)| a + 1e-3 * (a - s))
-            .collect();
+        let y0 = td_common::perturbed_hb_state(&model, p.speed_rpm, &p.coefficients, 1);
         let td = steady_response(&model, p.speed_rpm, &sim, Some(y0)).unwrap();
         let t = &td.summary.meshes[0];
         let rel = (t.dslr_max - m.dslr_max).abs() / m.dslr_max;

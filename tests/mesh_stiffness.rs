@@ -11,13 +11,15 @@
 
 use std::path::Path;
 
+mod td_common;
+
 use faer::Mat;
 use gearsim::case::{self, LoadedCase, MeshStiffnessVariation};
 use gearsim::hb::{ContactRegime, MeshLaw};
 use gearsim::model::Model;
 use gearsim::reduced::ReducedModel;
 use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
-use gearsim::sim::model::{initial_state_from_hb_period, GearedSystem, Hysteresis};
+use gearsim::sim::model::Hysteresis;
 use gearsim::stability::{FloquetMethod, StabilityModel};
 use gearsim::sweep::{self, PointStatus, SweepOptions};
 
@@ -251,15 +253,8 @@ fn varying_stiffness_matches_the_time_integration_with_tooth_separation() {
             }
             let m = &p.values.as_ref().unwrap().meshes[0];
             // From the HB orbit perturbed by 0.1 %: the integration must stay on it.
-            let y =
-                initial_state_from_hb_period(&model, p.speed_rpm, &p.coefficients, period as u64)
-                    .unwrap();
-            let rest = GearedSystem::static_state(&model).unwrap();
-            let y0: Vec<f64> = y
-                .iter()
-                .zip(&rest)
-                .map(|(a, s)| a + 1e-3 * (a - s))
-                .collect();
+            let y0 =
+                td_common::perturbed_hb_state(&model, p.speed_rpm, &p.coefficients, period as u64);
             let td = steady_response(&model, p.speed_rpm, &sim, Some(y0)).unwrap();
             let t = &td.summary.meshes[0];
             let rel = (t.dslr_max - m.dslr_max).abs() / m.dslr_max;

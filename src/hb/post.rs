@@ -271,15 +271,10 @@ pub fn summarize_mesh(
     let mean_f = f.iter().sum::<f64>() / f.len() as f64;
     let min_p = p.iter().fold(f64::INFINITY, |a, &v| a.min(v));
     let max_p = p.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v));
-    // With a constant stiffness the elastic force is monotonic in p: its extremes are
-    // those of p, exactly (not only at the samples). A varying one needs the samples.
-    let (elastic_lo, elastic_hi) = if history.elastic_force_n.len() == p.len()
-        && history
-            .elastic_force_n
-            .iter()
-            .zip(p)
-            .any(|(e, &pi)| *e != law.elastic_force_n(pi))
-    {
+    // Extremes over the elastic force samples; without them (a history built by hand) from
+    // those of p, the elastic force of a constant stiffness being monotonic in p (the same
+    // numbers: rounding keeps k (p - b) monotonic).
+    let (elastic_lo, elastic_hi) = if history.elastic_force_n.len() == p.len() {
         let e = &history.elastic_force_n;
         (
             e.iter().fold(f64::INFINITY, |a, &v| a.min(v)),

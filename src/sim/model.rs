@@ -548,7 +548,15 @@ impl GearedSystem {
         if m.stiffness_variation_n_per_m.is_empty() {
             return 0.0;
         }
-        crate::mesh::ste::evaluate(&m.stiffness_variation_n_per_m, m.mesh_rad_s * t_s)
+        // Powers of one phasor, as the STE in `excitation` (called at every rhs evaluation).
+        let z = Complex64::from_polar(1.0, m.mesh_rad_s * t_s);
+        let mut zh = z;
+        let mut dk = 0.0;
+        for k in &m.stiffness_variation_n_per_m {
+            dk += (k * zh).re;
+            zh *= z;
+        }
+        dk
     }
 
     /// Dynamic transmission error DTE_j = w_j.x of every mesh (m).

@@ -1,0 +1,21 @@
+//! Shared by the tests that check a harmonic-balance solution against a time integration.
+
+use gearsim::model::Model;
+use gearsim::sim::model::{initial_state_from_hb_period, GearedSystem};
+
+/// The state of the period-`period` HB orbit with mesh coefficients `coefficients` at
+/// `speed_rpm`, moved 0.1 % of the way further from the static state: an integration started
+/// there must come back to the orbit if it is stable (and shows it is not a start on it).
+pub fn perturbed_hb_state(
+    model: &Model,
+    speed_rpm: f64,
+    coefficients: &[f64],
+    period: u64,
+) -> Vec<f64> {
+    let y = initial_state_from_hb_period(model, speed_rpm, coefficients, period).unwrap();
+    let rest = GearedSystem::static_state(model).unwrap();
+    y.iter()
+        .zip(&rest)
+        .map(|(a, s)| a + 1e-3 * (a - s))
+        .collect()
+}
