@@ -33,6 +33,7 @@
 
 pub mod banded;
 pub mod case;
+pub mod condense;
 pub mod elements;
 pub mod error;
 pub mod hb;

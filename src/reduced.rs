@@ -116,8 +116,6 @@ pub struct ReducedModel {
     pub gyroscopic: Mat<f64>,
     /// Reduced coupling vector V^T w_j of every mesh.
     pub mesh_coupling: Vec<Vec<f64>>,
-    /// Damping switched off inside the backlash of each mesh (N s/m; 0: always acts).
-    pub gap_damping_n_s_per_m: Vec<f64>,
     /// V^T e_i of every periodic force of the model (its unit load at its dof), in the
     /// model's force order.
     pub force_vectors: Vec<Vec<f64>>,
@@ -385,11 +383,6 @@ impl ReducedModel {
             stiffness: symmetric(project(&k_total)),
             damping: project(&c_total),
             gyroscopic: project(&gyro),
-            gap_damping_n_s_per_m: model
-                .meshes
-                .iter()
-                .map(|m| m.gap_damping_n_s_per_m())
-                .collect(),
             mesh_coupling: inputs
                 .iter()
                 .take(model.meshes.len())

@@ -257,8 +257,7 @@ fn hill_and_monodromy_multipliers_agree() {
             .analyse(
                 spin,
                 w,
-                fam.laws(),
-                fam.cond.stiffness_variation(),
+                fam.elements(),
                 p.coefficients(),
                 FloquetMethod::Monodromy,
             )
@@ -267,8 +266,7 @@ fn hill_and_monodromy_multipliers_agree() {
             .analyse(
                 spin,
                 w,
-                fam.laws(),
-                fam.cond.stiffness_variation(),
+                fam.elements(),
                 p.coefficients(),
                 FloquetMethod::Hill(40),
             )
@@ -277,8 +275,7 @@ fn hill_and_monodromy_multipliers_agree() {
             .analyse(
                 spin,
                 w,
-                fam.laws(),
-                fam.cond.stiffness_variation(),
+                fam.elements(),
                 p.coefficients(),
                 FloquetMethod::Hill(80),
             )

@@ -6,7 +6,7 @@ mod hb_common;
 
 use gearsim::hb::{
     solve_point, solve_point_describing, DescribingOptions, HarmonicProblem, NewtonOptions,
-    Workspace,
+    NonlinearElement, Workspace,
 };
 use hb_common::OneDof;
 use num_complex::Complex64;
@@ -36,8 +36,12 @@ fn combined(a: &HarmonicProblem, b: &HarmonicProblem) -> HarmonicProblem {
         .collect();
     HarmonicProblem::new(
         a.harmonics,
-        vec![a.laws[0], b.laws[0]],
-        vec![a.damping_n_s_per_m[0], b.damping_n_s_per_m[0]],
+        vec![a.elements[0].clone(), {
+            // b's mesh moves to coordinate 1.
+            let mut mesh = b.mesh(0).unwrap().clone();
+            mesh.coordinate = 1;
+            NonlinearElement::Mesh(mesh)
+        }],
         a.fundamental_rad_s,
         receptance,
         linear,

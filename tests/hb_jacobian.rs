@@ -9,7 +9,7 @@
 //! per column (~1e-3) and the pseudo-random coefficients below are fixed, so the test is
 //! deterministic; round-off is eps |r| / h ~ 1e-10 relative to |J| ~ 1.
 
-use gearsim::hb::{HarmonicProblem, MeshLaw, Workspace};
+use gearsim::hb::{HarmonicProblem, MeshLaw, NonlinearElement, Workspace};
 use num_complex::Complex64;
 
 fn lcg(state: &mut u64) -> f64 {
@@ -38,13 +38,20 @@ fn random_problem(m: usize, h: usize, seed: &mut u64) -> HarmonicProblem {
         }
         linear.push(p);
     }
-    let laws = (0..m)
+    let laws: Vec<MeshLaw> = (0..m)
         .map(|j| MeshLaw::DeadZone {
             stiffness_n_per_m: 1e8 * (1.0 + j as f64),
             half_backlash_m: 1e-5 * (1.0 + 0.5 * j as f64),
         })
         .collect();
-    HarmonicProblem::new(h, laws, vec![50.0; m], 1500.0, receptance, linear).unwrap()
+    HarmonicProblem::new(
+        h,
+        NonlinearElement::meshes(&laws, &vec![50.0; m]),
+        1500.0,
+        receptance,
+        linear,
+    )
+    .unwrap()
 }
 
 /// Coefficients with p_j(t) = b_j (0.2 + 1.3 cos wt) + small random harmonics: p spans
@@ -53,7 +60,7 @@ fn crossing_coeffs(problem: &HarmonicProblem, seed: &mut u64) -> Vec<f64> {
     let h = problem.harmonics;
     let nh = 2 * h + 1;
     let mut c = vec![0.0; problem.unknown_count()];
-    for (j, law) in problem.laws.iter().enumerate() {
+    for (j, law) in problem.meshes().map(|mesh| mesh.law()).enumerate() {
         let b = law.half_backlash_m();
         c[j * nh] = 0.2 * b;
         c[j * nh + 1] = 1.3 * b;
@@ -71,7 +78,7 @@ fn check(m: usize, h: usize, seed: u64) {
     // Confirm the premise: p crosses +b and -b for every mesh.
     for j in 0..m {
         let hist = gearsim::hb::time_history(&problem, &x, j, problem.time_samples).unwrap();
-        let b = problem.laws[j].half_backlash_m();
+        let b = problem.mesh(j).unwrap().law().half_backlash_m();
         let (lo, hi) = hist
             .relative_displacement_m
             .iter()
@@ -90,7 +97,12 @@ fn check(m: usize, h: usize, seed: u64) {
     let mut rm = vec![0.0; n];
     let mut worst = 0.0f64;
     for col in 0..n {
-        let step = 1e-6 * problem.laws[col / (2 * h + 1)].half_backlash_m();
+        let step = 1e-6
+            * problem
+                .mesh(col / (2 * h + 1))
+                .unwrap()
+                .law()
+                .half_backlash_m();
         let mut xp = x.clone();
         let mut xm = x.clone();
         xp[col] += step;

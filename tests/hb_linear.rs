@@ -6,7 +6,7 @@ mod hb_common;
 
 use gearsim::hb::{
     solve_point, solve_point_describing, DescribingOptions, HarmonicProblem, MeshLaw,
-    NewtonOptions, PointStatus, Workspace,
+    NewtonOptions, NonlinearElement, PointStatus, Workspace,
 };
 use hb_common::OneDof;
 use num_complex::Complex64;
@@ -105,8 +105,14 @@ fn zero_backlash_coupled_meshes_are_the_linear_solution() {
             half_backlash_m: 0.0,
         },
     ];
-    let problem =
-        HarmonicProblem::new(h, laws, vec![10.0, 20.0, 30.0], 2000.0, receptance, linear).unwrap();
+    let problem = HarmonicProblem::new(
+        h,
+        NonlinearElement::meshes(&laws, &[10.0, 20.0, 30.0]),
+        2000.0,
+        receptance,
+        linear,
+    )
+    .unwrap();
     let mut ws = Workspace::new(&problem);
     let p_lin = problem.linear_coeffs();
     let zero = vec![0.0; p_lin.len()];

@@ -15,7 +15,7 @@ mod td_common;
 
 use faer::Mat;
 use gearsim::case::{self, LoadedCase, MeshStiffnessVariation};
-use gearsim::hb::{ContactRegime, MeshLaw};
+use gearsim::hb::{ContactRegime, MeshContact, MeshLaw, NonlinearElement};
 use gearsim::model::Model;
 use gearsim::reduced::ReducedModel;
 use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
@@ -34,7 +34,6 @@ fn mathieu(zeta: f64) -> StabilityModel {
         damping: one(2.0 * zeta),
         gyroscopic: one(0.0),
         mesh_coupling: vec![vec![1.0]],
-        gap_damping_n_s_per_m: vec![0.0],
         force_vectors: Vec::new(),
         static_force: vec![0.0],
         mass_basis: one(1.0),
@@ -52,9 +51,10 @@ fn max_multiplier(model: &StabilityModel, eps: f64, w: f64, method: FloquetMetho
         half_backlash_m: 0.0,
     };
     // One harmonic of the fundamental w: dk = eps cos(w t); p itself plays no part (b = 0).
-    let variation = vec![vec![0.0, eps, 0.0]];
+    let mut mesh = MeshContact::new(0, law, 0.0);
+    mesh.stiffness_variation_n_per_m = vec![0.0, eps, 0.0];
     model
-        .analyse(0.0, w, &[law], &variation, &[0.0; 3], method)
+        .analyse(0.0, w, &[NonlinearElement::Mesh(mesh)], &[0.0; 3], method)
         .expect("Floquet analysis")
         .max_modulus
 }

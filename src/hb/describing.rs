@@ -221,8 +221,15 @@ fn iterate(
     x_new: &mut [f64],
 ) -> (usize, Option<NotConvergedReason>) {
     let h = problem.harmonics;
-    let m = problem.mesh_count();
+    let m = problem.coordinate_count();
     let nh = fourier::coefficient_count(h);
+    // |dG/dQ| of coordinate j is at most the sum of its elements' bounds (k_j for a mesh).
+    let mut bound = vec![0.0; m];
+    for element in &problem.elements {
+        for &c in element.coordinates() {
+            bound[c] += element.stiffness_bound_n_per_m();
+        }
+    }
     let scale = problem.reference_scale_m();
     let tiny = 1e-12 * scale;
     let (mut lambda, lambda_min, lambda_max) = match opts.relaxation {
@@ -242,8 +249,8 @@ fn iterate(
         for j in 0..m {
             // |dg/dp| <= k_j, so a single-harmonic gain lies in [-k_j, 0]; a larger |G/P|
             // means the harmonic is driven by the others, not by its own amplitude.
-            let k_j = problem.laws[j].stiffness_n_per_m();
-            let gamma0 = ws.gamma[j * (2 * h + 1)].re;
+            let k_j = bound[j];
+            let gamma0 = ws.mean_slope[j];
             for k in 0..=h {
                 let p = if k == 0 {
                     Complex64::new(x[j * nh], 0.0)

@@ -28,7 +28,7 @@
 
 use num_complex::Complex64;
 
-use super::law::Pieces;
+use crate::mesh::law::Pieces;
 
 /// Scratch space of [`harmonics`] (reused, allocation-free once sized).
 #[derive(Debug, Default, Clone)]

@@ -191,7 +191,7 @@ fn run(
     // q: alternating part of p_lin (harmonic-0 entries zero).
     problem.write_linear_coeffs(&mut h.q);
     let nh = fourier::coefficient_count(problem.harmonics);
-    for j in 0..problem.mesh_count() {
+    for j in 0..problem.coordinate_count() {
         h.q[j * nh] = 0.0;
     }
     // Start: static contact solution at lambda = 0, corrected with lambda pinned.

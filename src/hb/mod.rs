@@ -1,20 +1,28 @@
-//! Harmonic balance of gear meshes with backlash (thesis ch. III, and beyond it).
+//! Harmonic balance of non-linear elements on condensed coordinates (thesis ch. III, and
+//! beyond it).
 //!
 //! At one speed point the response is periodic with fundamental w and harmonics 0..H. The
-//! linear model, condensed onto the m mesh coordinates, is given as the receptance alpha_k
-//! (m x m, complex) and the linear response p_lin_k at each harmonic k. The only non-linear
-//! part is the backlash correction force g_j(p_j) = k_j (f_b(p_j) - p_j) of each mesh
-//! (see [`law`]), so the harmonic-balance equations are
+//! linear model, condensed onto m non-linear coordinates q (one per gear mesh today: its
+//! relative displacement p along the line of action), is given as the receptance alpha_k
+//! (m x m, complex) and the linear response q_lin_k at each harmonic k. What is not linear is
+//! a set of non-linear elements ([`element`]), each a force law on one or more of the
+//! coordinates, evaluated at the phase of every time sample, giving the correction force
+//! g_e(q, q', theta) on top of the linear part the linear model already holds (for a mesh
+//! with backlash: k (f_b(p) - p), the damper switched off in the gap, dk(theta) f_b(p)). So
+//! the harmonic-balance equations are
 //!
 //! ```text
-//! P_k + alpha_k G_k(P) - p_lin_k = 0,   k = 0..H                    (cf. thesis eq. 3.20)
+//! Q_k + alpha_k G_k(Q) - q_lin_k = 0,   k = 0..H,   G = sum_e G_e      (cf. thesis eq. 3.20)
 //! ```
 //!
-//! with G_k the k-th harmonic of g(p(t)) (convention in [`fourier`]).
+//! with G_k the k-th harmonic of g(t) (convention in [`fourier`]). This module knows nothing
+//! of shafts or finite elements: the condensation that gives alpha_k and q_lin_k is
+//! [`crate::condense`], the gear-mesh physics is [`crate::mesh::law`].
 //!
 //! Pieces, each usable on its own:
 //! - [`fourier`]: coefficients <-> time samples (rustfft), derivative;
-//! - [`law`]: the dead-zone law as a value;
+//! - [`element`]: the non-linear elements (the gear mesh) and their harmonics and Jacobian
+//!   blocks, exact for piecewise-linear laws ([`exact`]), by AFT otherwise;
 //! - [`residual`]: [`HarmonicProblem`], the real residual and its exact alternating
 //!   frequency-time (AFT) Jacobian, and the [`Workspace`] that makes them allocation-free;
 //! - [`newton`]: damped Newton (line search, Levenberg-Marquardt fallback), globalised by
@@ -26,31 +34,33 @@
 //!   (rayon) and sequential branch following (up / down sweeps through a jump);
 //! - [`post`]: time histories of p, dp/dt and F, DSLR, contact regime, DTE helpers.
 //!
-//! Unknown layout (used by every function here): mesh-major real coefficients,
-//! `coeffs[j * (2H+1) + c]` with c indexing [P_0, Re P_1, Im P_1, ..., Re P_H, Im P_H] of
-//! mesh j. The residual has the same layout; the Jacobian is row-major n x n, n = m (2H+1).
+//! Unknown layout (used by every function here): coordinate-major real coefficients,
+//! `coeffs[j * (2H+1) + c]` with c indexing [Q_0, Re Q_1, Im Q_1, ..., Re Q_H, Im Q_H] of
+//! coordinate j. The residual has the same layout; the Jacobian is row-major n x n,
+//! n = m (2H+1).
 
 pub mod branch;
-pub mod condense;
 pub mod continuation;
 pub mod describing;
+pub mod element;
 pub mod exact;
 pub mod fourier;
 pub mod homotopy;
-pub mod law;
 pub mod newton;
 pub mod post;
 pub mod residual;
 
 use serde::{Deserialize, Serialize};
 
+/// The gear-mesh laws the mesh elements take (defined with the mesh, in [`crate::mesh::law`]).
+pub use crate::mesh::law::{MeshForce, MeshLaw};
 pub use branch::{
     follow_branch, solve_independent, solve_independent_at, BranchOptions, BranchPoint,
     PointSolver, Predictor, StartGuess, SweepError,
 };
 pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
+pub use element::{MeshContact, NonlinearElement};
 pub use homotopy::HomotopyOptions;
-pub use law::MeshLaw;
 pub use newton::{solve_point, NewtonOptions};
 pub use post::{
     contact_regime, mesh_time_history, peak_to_peak, rms_about_mean, summarize_mesh, time_history,
@@ -79,9 +89,10 @@ pub enum HbError {
         index: usize,
         imaginary: f64,
     },
-    /// A mesh law has non-physical parameters.
-    #[error("mesh {mesh}: {reason}")]
-    InvalidLaw { mesh: usize, reason: String },
+    /// A non-linear element has non-physical parameters (`element` indexes
+    /// [`HarmonicProblem::elements`]).
+    #[error("non-linear element {element}: {reason}")]
+    InvalidElement { element: usize, reason: String },
     /// A scalar parameter is out of its admissible range.
     #[error("{what} = {value} is out of range: {reason}")]
     OutOfRange {
@@ -89,9 +100,9 @@ pub enum HbError {
         value: f64,
         reason: String,
     },
-    /// The problem has no mesh.
-    #[error("the problem has no mesh (m = 0)")]
-    NoMesh,
+    /// The problem has no non-linear coordinate.
+    #[error("the problem has no non-linear coordinate (m = 0)")]
+    NoCoordinate,
 }
 
 /// Why a point did not converge.

@@ -30,10 +30,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::element::MeshContact;
 use super::fourier::{self, FourierWorkspace};
-use super::law::MeshLaw;
 use super::residual::HarmonicProblem;
 use super::HbError;
+use crate::mesh::law::MeshLaw;
 
 /// Time history of one mesh over one period.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -109,13 +110,13 @@ pub fn time_history(
             found: coeffs.len(),
         });
     }
-    if mesh >= problem.mesh_count() {
+    let Some(contact) = problem.mesh(mesh) else {
         return Err(HbError::OutOfRange {
             what: "mesh index".into(),
             value: mesh as f64,
-            reason: format!("the problem has {} meshes", problem.mesh_count()),
+            reason: format!("the problem has {} meshes", problem.meshes().count()),
         });
-    }
+    };
     if samples < nh {
         return Err(HbError::OutOfRange {
             what: "samples".into(),
@@ -123,36 +124,28 @@ pub fn time_history(
             reason: format!("need at least 2H+1 = {nh} samples per period"),
         });
     }
+    let j = contact.coordinate;
     mesh_time_history(
-        &problem.laws[mesh],
-        problem.damping_n_s_per_m[mesh],
-        problem.gap_damping(mesh),
-        problem
-            .stiffness_variation_n_per_m
-            .get(mesh)
-            .map_or(&[][..], |v| &v[..]),
+        contact,
         problem.fundamental_rad_s,
-        &coeffs[mesh * nh..(mesh + 1) * nh],
+        &coeffs[j * nh..(j + 1) * nh],
         samples,
     )
 }
 
-/// Time history of one mesh from its own coefficients `coeffs` (2H+1, `hb` layout, m) at
-/// fundamental `fundamental_rad_s` with force law `law`, mesh damping `damping_n_s_per_m` and
-/// the part of it switched off inside the backlash `gap_damping_n_s_per_m` (N s/m; 0: the
-/// damper always acts) and the stiffness variation `stiffness_variation_n_per_m` (N/m, the
-/// coefficients' layout; empty: constant): what [`time_history`] computes, without a whole
-/// problem (the continuation summarises points this way). `samples` >= 2H+1 is the
+/// Time history of the mesh `mesh` from the coefficients `coeffs` of its coordinate (2H+1,
+/// `hb` layout, m) at fundamental `fundamental_rad_s`, with its law, damper (switched off
+/// in the gap or not) and stiffness variation: what [`time_history`] computes, without a
+/// whole problem (the continuation summarises points this way). `samples` >= 2H+1 is the
 /// caller's to guarantee.
 pub fn mesh_time_history(
-    law: &MeshLaw,
-    damping_n_s_per_m: f64,
-    gap_damping_n_s_per_m: f64,
-    stiffness_variation_n_per_m: &[f64],
+    mesh: &MeshContact,
     fundamental_rad_s: f64,
     coeffs: &[f64],
     samples: usize,
 ) -> Result<MeshTimeHistory, HbError> {
+    let force = &mesh.force;
+    let law = &force.law;
     let nh = coeffs.len();
     let h = (nh - 1) / 2;
     let w = fundamental_rad_s;
@@ -165,26 +158,20 @@ pub fn mesh_time_history(
     f.synthesize(c, &mut p);
     f.synthesize(&dc, &mut v);
     let mut elastic: Vec<f64> = p.iter().map(|&pi| law.elastic_force_n(pi)).collect();
-    if stiffness_variation_n_per_m.len() == nh {
+    if mesh.stiffness_variation_n_per_m.len() == nh {
         let mut dk = vec![0.0; samples];
-        f.synthesize(stiffness_variation_n_per_m, &mut dk);
+        f.synthesize(&mesh.stiffness_variation_n_per_m, &mut dk);
         for ((e, &pi), dki) in elastic.iter_mut().zip(&p).zip(dk) {
-            *e += dki * law.dead_zone_m(pi);
+            *e = force.elastic_force_n(pi, dki);
         }
     }
-    let force: Vec<f64> = p
+    let total: Vec<f64> = p
         .iter()
         .zip(v.iter())
         .zip(&elastic)
-        .map(|((&pi, &vi), &ei)| {
-            let c = if pi.abs() < law.half_backlash_m() {
-                damping_n_s_per_m - gap_damping_n_s_per_m
-            } else {
-                damping_n_s_per_m
-            };
-            ei + c * vi
-        })
+        .map(|((&pi, &vi), &ei)| ei + force.damping_at_n_s_per_m(pi) * vi)
         .collect();
+    let force = total;
     let period = 2.0 * std::f64::consts::PI / w;
     let time_s = (0..samples)
         .map(|n| period * n as f64 / samples as f64)
@@ -342,8 +329,7 @@ mod tests {
         let c0 = Complex64::new(0.0, 0.0);
         let problem = HarmonicProblem::new(
             h,
-            vec![law],
-            vec![300.0],
+            crate::hb::NonlinearElement::meshes(&[law], &[300.0]),
             1000.0,
             vec![vec![Complex64::new(1e-8, 0.0)]; h + 1],
             vec![vec![c0]; h + 1],

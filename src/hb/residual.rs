@@ -29,10 +29,9 @@
 
 use num_complex::Complex64;
 
-use super::exact::{self, ExactScratch};
-use super::fourier::{self, FourierWorkspace};
+use super::element::{ElementOutput, ElementScratch, MeshContact, NonlinearElement};
+use super::fourier;
 use super::homotopy::HomotopyBuffers;
-use super::law::MeshLaw;
 use super::HbError;
 use crate::linalg::DenseLu;
 
@@ -41,27 +40,14 @@ use crate::linalg::DenseLu;
 pub struct HarmonicProblem {
     /// Highest harmonic H (harmonics 0..H are balanced).
     pub harmonics: usize,
-    /// Force law of each mesh (m entries).
-    pub laws: Vec<MeshLaw>,
-    /// Mesh damping c_j (N s/m) of each mesh; enters only the reported force
-    /// F = k f_b(p) + c dp/dt (the linear model already contains it).
-    pub damping_n_s_per_m: Vec<f64>,
-    /// Mesh damping switched off inside the backlash (N s/m) of each mesh: c_j for a mesh
-    /// whose damper acts only in contact (`damping_law = "contact_only"`), 0 for one whose
-    /// damper always acts; empty: 0 for every mesh. The correction force then carries
-    /// -c_j p' while |p| < b_j.
-    pub gap_damping_n_s_per_m: Vec<f64>,
-    /// Time-varying part of each mesh's stiffness, dk_j(t) = k_j(t) - k_j (N/m), as real
-    /// Fourier coefficients over the fundamental period in the unknowns' layout (2H+1, the
-    /// mean entry 0: the mean is the law's k_j); empty: constant stiffness for every mesh,
-    /// an empty entry: constant for that mesh. The correction force then carries
-    /// dk_j(t) f_b(p_j) (parametric excitation), evaluated by AFT.
-    pub stiffness_variation_n_per_m: Vec<Vec<f64>>,
+    /// The non-linear elements acting on the m condensed coordinates (for gear meshes: mesh
+    /// j on coordinate j).
+    pub elements: Vec<NonlinearElement>,
     /// Fundamental w (rad/s) of the periodic response.
     pub fundamental_rad_s: f64,
     /// Condensed receptance alpha_k (m/N), one m x m row-major matrix per harmonic 0..H.
     pub receptance: Vec<Vec<Complex64>>,
-    /// Linear response p_lin_k (m) of the mesh coordinates, one m-vector per harmonic 0..H.
+    /// Linear response q_lin_k (m) of the coordinates, one m-vector per harmonic 0..H.
     pub linear_response: Vec<Vec<Complex64>>,
     /// Number N of time samples per period in the AFT evaluation (>= 2 (2H+1)).
     pub time_samples: usize,
@@ -72,18 +58,14 @@ impl HarmonicProblem {
     /// [`fourier::default_sample_count`].
     pub fn new(
         harmonics: usize,
-        laws: Vec<MeshLaw>,
-        damping_n_s_per_m: Vec<f64>,
+        elements: Vec<NonlinearElement>,
         fundamental_rad_s: f64,
         receptance: Vec<Vec<Complex64>>,
         linear_response: Vec<Vec<Complex64>>,
     ) -> Result<Self, HbError> {
         let problem = Self {
             harmonics,
-            laws,
-            damping_n_s_per_m,
-            gap_damping_n_s_per_m: Vec::new(),
-            stiffness_variation_n_per_m: Vec::new(),
+            elements,
             fundamental_rad_s,
             receptance,
             linear_response,
@@ -100,72 +82,36 @@ impl HarmonicProblem {
         Ok(self)
     }
 
-    /// Number of meshes m.
-    pub fn mesh_count(&self) -> usize {
-        self.laws.len()
+    /// Number of condensed non-linear coordinates m.
+    pub fn coordinate_count(&self) -> usize {
+        self.linear_response.first().map_or(0, Vec::len)
     }
 
     /// Number of real unknowns m (2H+1).
     pub fn unknown_count(&self) -> usize {
-        self.mesh_count() * fourier::coefficient_count(self.harmonics)
+        self.coordinate_count() * fourier::coefficient_count(self.harmonics)
     }
 
-    /// Checks dimensions, finiteness, laws, damping >= 0, w > 0, real harmonic-0 data and
+    /// The gear-mesh elements, in the order of the elements.
+    pub fn meshes(&self) -> impl Iterator<Item = &MeshContact> {
+        self.elements.iter().filter_map(NonlinearElement::as_mesh)
+    }
+
+    /// The `index`-th gear-mesh element.
+    pub fn mesh(&self, index: usize) -> Option<&MeshContact> {
+        self.meshes().nth(index)
+    }
+
+    /// Checks dimensions, finiteness, elements, w > 0, real harmonic-0 data and
     /// N >= 2 (2H+1).
     pub fn validate(&self) -> Result<(), HbError> {
-        let m = self.mesh_count();
+        let m = self.coordinate_count();
         if m == 0 {
-            return Err(HbError::NoMesh);
+            return Err(HbError::NoCoordinate);
         }
         let h = self.harmonics;
-        for (j, law) in self.laws.iter().enumerate() {
-            law.validate(j)?;
-        }
-        check_len("damping_n_s_per_m", m, self.damping_n_s_per_m.len())?;
-        if !self.gap_damping_n_s_per_m.is_empty() {
-            check_len("gap_damping_n_s_per_m", m, self.gap_damping_n_s_per_m.len())?;
-            if let Some(j) = self
-                .gap_damping_n_s_per_m
-                .iter()
-                .position(|c| !(c.is_finite() && *c >= 0.0))
-            {
-                return Err(HbError::OutOfRange {
-                    what: format!("gap_damping_n_s_per_m[{j}]"),
-                    value: self.gap_damping_n_s_per_m[j],
-                    reason: "must be finite and >= 0".into(),
-                });
-            }
-        }
-        if !self.stiffness_variation_n_per_m.is_empty() {
-            check_len(
-                "stiffness_variation_n_per_m",
-                m,
-                self.stiffness_variation_n_per_m.len(),
-            )?;
-            let nh = fourier::coefficient_count(h);
-            for (j, v) in self.stiffness_variation_n_per_m.iter().enumerate() {
-                if v.is_empty() {
-                    continue;
-                }
-                check_len(&format!("stiffness_variation_n_per_m[{j}]"), nh, v.len())?;
-                check_finite_real(&format!("stiffness_variation_n_per_m[{j}]"), v)?;
-                if v[0] != 0.0 {
-                    return Err(HbError::OutOfRange {
-                        what: format!("stiffness_variation_n_per_m[{j}][0]"),
-                        value: v[0],
-                        reason: "the mean of the stiffness variation must be 0 (the mean stiffness is the law's)".into(),
-                    });
-                }
-            }
-        }
-        for (j, &c) in self.damping_n_s_per_m.iter().enumerate() {
-            if !(c.is_finite() && c >= 0.0) {
-                return Err(HbError::OutOfRange {
-                    what: format!("damping_n_s_per_m[{j}]"),
-                    value: c,
-                    reason: "mesh damping must be finite and >= 0 N s/m".into(),
-                });
-            }
+        for (e, element) in self.elements.iter().enumerate() {
+            element.validate(e, m, h)?;
         }
         let w = self.fundamental_rad_s;
         if !(w.is_finite() && w > 0.0) {
@@ -224,14 +170,13 @@ impl HarmonicProblem {
     }
 
     /// The part of [`Self::validate`] that guards indexing (no finiteness or physics
-    /// checks), cheap enough for every residual evaluation: O(H) length comparisons.
+    /// checks), cheap enough for every residual evaluation: O(H + elements) comparisons.
     pub fn check_dimensions(&self) -> Result<(), HbError> {
-        let m = self.mesh_count();
+        let m = self.coordinate_count();
         if m == 0 {
-            return Err(HbError::NoMesh);
+            return Err(HbError::NoCoordinate);
         }
         let h = self.harmonics;
-        check_len("damping_n_s_per_m", m, self.damping_n_s_per_m.len())?;
         check_len("receptance (harmonics 0..H)", h + 1, self.receptance.len())?;
         check_len(
             "linear_response (harmonics 0..H)",
@@ -247,13 +192,14 @@ impl HarmonicProblem {
         if self.time_samples < min_samples {
             return self.validate();
         }
-        if !self.stiffness_variation_n_per_m.is_empty()
-            && (self.stiffness_variation_n_per_m.len() != m
-                || self
-                    .stiffness_variation_n_per_m
-                    .iter()
-                    .any(|v| !v.is_empty() && v.len() != fourier::coefficient_count(h)))
-        {
+        let nh = fourier::coefficient_count(h);
+        let bad_element = self.elements.iter().any(|e| {
+            e.coordinates().iter().any(|&c| c >= m)
+                || e.as_mesh().is_some_and(|mesh| {
+                    mesh.has_varying_stiffness() && mesh.stiffness_variation_n_per_m.len() != nh
+                })
+        });
+        if bad_element {
             return self.validate();
         }
         Ok(())
@@ -289,30 +235,22 @@ impl HarmonicProblem {
     /// Writes [`Self::contact_coeffs`] into `out` (length m (2H+1)).
     pub fn write_contact_coeffs(&self, out: &mut [f64]) {
         self.write_linear_coeffs(out);
-        let m = self.mesh_count();
+        let m = self.coordinate_count();
         let nh = fourier::coefficient_count(self.harmonics);
-        for i in 0..m {
-            let mut shift = 0.0;
-            for j in 0..m {
-                let s = if self.linear_response[0][j].re < 0.0 {
-                    -1.0
-                } else {
-                    1.0
-                };
-                let law = &self.laws[j];
-                shift += self.receptance[0][i * m + j].re
-                    * s
-                    * law.stiffness_n_per_m()
-                    * law.half_backlash_m();
-            }
-            out[i * nh] += shift;
+        let mean: Vec<f64> = self.linear_response[0].iter().map(|z| z.re).collect();
+        let mut shift = vec![0.0; m];
+        for element in &self.elements {
+            element.add_permanent_contact_shift(&self.receptance[0], &mean, &mut shift);
+        }
+        for (i, s) in shift.iter().enumerate() {
+            out[i * nh] += s;
         }
     }
 
     /// Writes [`Self::linear_coeffs`] into `out` (length m (2H+1)).
     pub fn write_linear_coeffs(&self, out: &mut [f64]) {
         let nh = fourier::coefficient_count(self.harmonics);
-        for j in 0..self.mesh_count() {
+        for j in 0..self.coordinate_count() {
             out[j * nh] = self.linear_response[0][j].re;
             for k in 1..=self.harmonics {
                 let z = self.linear_response[k][j];
@@ -322,9 +260,10 @@ impl HarmonicProblem {
         }
     }
 
-    /// Reference scale s (m) of the convergence tests: max(||p_lin||_2, max_j b_j), with
-    /// ||p_lin||_2 the Euclidean norm of the real coefficient vector of p_lin (all meshes).
-    /// The backlash enters so that a problem with no excitation still has a length scale.
+    /// Reference scale s (m) of the convergence tests: max(||q_lin||_2, max_e l_e), with
+    /// ||q_lin||_2 the Euclidean norm of the real coefficient vector of q_lin (all
+    /// coordinates) and l_e the elements' reference lengths (a mesh's half backlash b), so
+    /// that a problem with no excitation still has a length scale.
     pub fn reference_scale_m(&self) -> f64 {
         let mut s = self.linear_response[0]
             .iter()
@@ -337,9 +276,9 @@ impl HarmonicProblem {
                 .sum::<f64>();
         }
         let b = self
-            .laws
+            .elements
             .iter()
-            .map(|l| l.half_backlash_m())
+            .map(NonlinearElement::reference_length_m)
             .fold(0.0, f64::max);
         s.sqrt().max(b)
     }
@@ -387,9 +326,10 @@ impl HarmonicProblem {
         Ok(())
     }
 
-    /// The one-sided harmonics G_0..G_H of every mesh's correction force g(p(t)) at
-    /// `coeffs` (the same evaluation as the residual: exact for piecewise-linear laws), per
-    /// mesh. For the recovery of every other dof, x_k = x_lin,k - X~_W,k G_k.
+    /// The one-sided harmonics G_0..G_H of the correction force on every coordinate at
+    /// `coeffs` (summed over the elements; the same evaluation as the residual: exact for
+    /// piecewise-linear laws), per coordinate. For the recovery of every other dof,
+    /// x_k = x_lin,k - X~_W,k G_k.
     pub fn correction_harmonics(&self, coeffs: &[f64]) -> Result<Vec<Vec<Complex64>>, HbError> {
         self.check_dimensions()?;
         check_len("coeffs", self.unknown_count(), coeffs.len())?;
@@ -397,118 +337,61 @@ impl HarmonicProblem {
         let mut ws = Workspace::new(self);
         self.evaluate_nonlinear(coeffs, &mut ws, false);
         let h = self.harmonics;
-        Ok((0..self.mesh_count())
+        Ok((0..self.coordinate_count())
             .map(|j| ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)].to_vec())
             .collect())
     }
 
-    /// Fills `ws.g_harm` (G_k, one-sided, per mesh) and, if `with_gamma`, `ws.gamma`
-    /// (two-sided Gamma_n, n = 0..2H, per mesh). `ws` must have been ensured.
-    pub(crate) fn evaluate_nonlinear(&self, coeffs: &[f64], ws: &mut Workspace, with_gamma: bool) {
+    /// Fills `ws.g_harm` (G_k, one-sided, per coordinate, summed over the elements) and, if
+    /// `with_jacobian`, every element's Jacobian block into `ws.blocks` and `ws.mean_slope`
+    /// (dG_0/dQ_0 per coordinate). `ws` must have been ensured.
+    pub(crate) fn evaluate_nonlinear(
+        &self,
+        coeffs: &[f64],
+        ws: &mut Workspace,
+        with_jacobian: bool,
+    ) {
         let h = self.harmonics;
-        let nh = fourier::coefficient_count(h);
-        let m = self.mesh_count();
-        for j in 0..m {
-            let law = self.laws[j];
-            ws.fourier
-                .synthesize(&coeffs[j * nh..(j + 1) * nh], &mut ws.p_samples);
-            if let Some(pieces) = law.pieces() {
-                let g_two = &mut ws.g_two_sided[..h + 1];
-                let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
-                exact::harmonics(
-                    &coeffs[j * nh..(j + 1) * nh],
-                    &ws.p_samples,
-                    &pieces,
-                    g_two,
-                    with_gamma.then_some(gam),
-                    &mut ws.exact,
-                );
-                let gap = self.gap_damping(j);
-                if gap > 0.0 && law.half_backlash_m() > 0.0 {
-                    let block = &mut ws.gap_block[j * nh * nh..(j + 1) * nh * nh];
-                    exact::add_gap_damping(
-                        &coeffs[j * nh..(j + 1) * nh],
-                        law.half_backlash_m(),
-                        gap * self.fundamental_rad_s,
-                        g_two,
-                        with_gamma.then_some(block),
-                        &mut ws.exact,
-                    );
+        let zero = Complex64::new(0.0, 0.0);
+        ws.g_harm.iter_mut().for_each(|g| *g = zero);
+        ws.mean_slope.iter_mut().for_each(|g| *g = 0.0);
+        let mut offset = 0;
+        for element in &self.elements {
+            let coordinates = element.coordinates();
+            let q = coordinates.len();
+            let len = element.block_len(h);
+            let block = &mut ws.blocks[offset..offset + len];
+            element.evaluate(
+                coeffs,
+                h,
+                self.fundamental_rad_s,
+                &mut ws.scratch,
+                ElementOutput {
+                    harmonics: &mut ws.g_element[..q * (h + 1)],
+                    mean_slope: &mut ws.slope_element[..q],
+                    block: with_jacobian.then_some(block),
+                },
+            );
+            for (a, &c) in coordinates.iter().enumerate() {
+                let from = &ws.g_element[a * (h + 1)..(a + 1) * (h + 1)];
+                for (g, f) in ws.g_harm[c * (h + 1)..(c + 1) * (h + 1)]
+                    .iter_mut()
+                    .zip(from)
+                {
+                    *g += f;
                 }
-            } else {
-                for s in 0..ws.p_samples.len() {
-                    let p = ws.p_samples[s];
-                    ws.g_samples[s] = law.correction_force_n(p);
-                    ws.dg_samples[s] = if with_gamma {
-                        law.correction_stiffness_n_per_m(p)
-                    } else {
-                        0.0
-                    };
+                if with_jacobian {
+                    ws.mean_slope[c] += ws.slope_element[a];
                 }
-                let g_two = &mut ws.g_two_sided[..h + 1];
-                let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
-                ws.fourier
-                    .analyze_pair(&ws.g_samples, &ws.dg_samples, g_two, gam);
             }
-            self.add_stiffness_variation(j, ws, with_gamma);
-            let g_two = &ws.g_two_sided[..h + 1];
-            let gh = &mut ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)];
-            gh[0] = Complex64::new(g_two[0].re, 0.0);
-            for k in 1..=h {
-                gh[k] = g_two[k] * 2.0;
-            }
+            offset += len;
         }
-    }
-
-    /// Adds the parametric term dk_j(t) f_b(p_j(t)) of mesh j to `ws.g_two_sided` and, if
-    /// `with_gamma`, its derivative dk_j(t) f_b'(p_j(t)) to mesh j's Gamma, by AFT on the
-    /// samples of p_j already in `ws.p_samples`. Sampled, not exact: for b = 0 the product
-    /// is band-limited to 2H and N > 3H makes it exact; at the gap edges f_b has a kink,
-    /// whose aliasing falls off like 1/N^2 (its derivative's like 1/N).
-    fn add_stiffness_variation(&self, j: usize, ws: &mut Workspace, with_gamma: bool) {
-        let Some(variation) = self
-            .stiffness_variation_n_per_m
-            .get(j)
-            .filter(|v| !v.is_empty())
-        else {
-            return;
-        };
-        let h = self.harmonics;
-        let law = self.laws[j];
-        ws.fourier.synthesize(variation, &mut ws.dk_samples);
-        for s in 0..ws.p_samples.len() {
-            let (p, dk) = (ws.p_samples[s], ws.dk_samples[s]);
-            ws.g_samples[s] = dk * law.dead_zone_m(p);
-            ws.dg_samples[s] = if with_gamma {
-                dk * law.dead_zone_slope(p)
-            } else {
-                0.0
-            };
-        }
-        let (g_extra, gam_extra) = (&mut ws.g_extra[..h + 1], &mut ws.gamma_extra[..]);
-        ws.fourier
-            .analyze_pair(&ws.g_samples, &ws.dg_samples, g_extra, gam_extra);
-        for (g, e) in ws.g_two_sided[..h + 1].iter_mut().zip(g_extra.iter()) {
-            *g += e;
-        }
-        if with_gamma {
-            let gam = &mut ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
-            for (g, e) in gam.iter_mut().zip(gam_extra.iter()) {
-                *g += e;
-            }
-        }
-    }
-
-    /// Damping switched off inside the backlash of mesh j (N s/m; 0 when the damper always
-    /// acts).
-    pub fn gap_damping(&self, j: usize) -> f64 {
-        self.gap_damping_n_s_per_m.get(j).copied().unwrap_or(0.0)
     }
 
     fn assemble_residual(&self, coeffs: &[f64], ws: &Workspace, r: &mut [f64]) {
         let h = self.harmonics;
         let nh = fourier::coefficient_count(h);
-        let m = self.mesh_count();
+        let m = self.coordinate_count();
         for i in 0..m {
             // k = 0: real equation.
             let mut s = coeffs[i * nh] - self.linear_response[0][i].re;
@@ -528,73 +411,42 @@ impl HarmonicProblem {
         }
     }
 
-    fn assemble_jacobian(&self, ws: &mut Workspace, jac: &mut [f64]) {
+    /// J = I + sum_e A_k[:, c(e)] (x) B_e: each element's block B_e (rows: the harmonics of
+    /// its force on coordinate c_a, columns: the coefficients of coordinate c_b) scattered
+    /// with A_k, the real 2x2 form of alpha_k[i, c_a], into rows of every coordinate i and
+    /// the columns of c_b.
+    fn assemble_jacobian(&self, ws: &Workspace, jac: &mut [f64]) {
         let h = self.harmonics;
         let nh = fourier::coefficient_count(h);
-        let m = self.mesh_count();
+        let m = self.coordinate_count();
         let n = m * nh;
-        // dG_j / dP_j blocks from the Toeplitz-plus-Hankel structure.
-        for j in 0..m {
-            let gam = &ws.gamma[j * (2 * h + 1)..(j + 1) * (2 * h + 1)];
-            let g = |idx: isize| -> Complex64 {
-                if idx >= 0 {
-                    gam[idx as usize]
-                } else {
-                    gam[(-idx) as usize].conj()
-                }
-            };
-            let b = &mut ws.dg_block[j * nh * nh..(j + 1) * nh * nh];
-            b[0] = g(0).re;
-            for l in 1..=h {
-                let gl = g(l as isize);
-                b[2 * l - 1] = gl.re;
-                b[2 * l] = gl.im;
-            }
-            for k in 1..=h {
-                let (re_row, im_row) = ((2 * k - 1) * nh, 2 * k * nh);
-                let gk = g(k as isize);
-                b[re_row] = 2.0 * gk.re;
-                b[im_row] = 2.0 * gk.im;
-                for l in 1..=h {
-                    let t = g(k as isize - l as isize);
-                    let hk = g((k + l) as isize);
-                    b[re_row + 2 * l - 1] = t.re + hk.re;
-                    b[re_row + 2 * l] = -t.im + hk.im;
-                    b[im_row + 2 * l - 1] = t.im + hk.im;
-                    b[im_row + 2 * l] = t.re - hk.re;
-                }
-            }
-        }
-        // The damper switched off in the gap: its own block (not Toeplitz-plus-Hankel in
-        // Gamma: it depends on p' and on where the gap begins and ends).
-        for j in 0..m {
-            if self.gap_damping(j) > 0.0 && self.laws[j].half_backlash_m() > 0.0 {
-                let (blocks, gaps) = (&mut ws.dg_block, &ws.gap_block);
-                for (d, g) in blocks[j * nh * nh..(j + 1) * nh * nh]
-                    .iter_mut()
-                    .zip(&gaps[j * nh * nh..(j + 1) * nh * nh])
-                {
-                    *d += g;
-                }
-            }
-        }
-        // J = I + A_k (x) B_j, A_k the real 2x2 form of alpha_k[i, j].
-        for i in 0..m {
-            for j in 0..m {
-                let b = &ws.dg_block[j * nh * nh..(j + 1) * nh * nh];
-                let a0 = self.receptance[0][i * m + j].re;
+        jac.iter_mut().for_each(|v| *v = 0.0);
+        let mut offset = 0;
+        for element in &self.elements {
+            let coordinates = element.coordinates();
+            let width = coordinates.len() * nh;
+            let block = &ws.blocks[offset..offset + width * width];
+            offset += width * width;
+            for i in 0..m {
                 let row = i * nh;
-                for c in 0..nh {
-                    jac[row * n + j * nh + c] = a0 * b[c];
-                }
-                for k in 1..=h {
-                    let a = self.receptance[k][i * m + j];
-                    let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
-                    let (br, bi) = ((2 * k - 1) * nh, 2 * k * nh);
-                    for c in 0..nh {
-                        let (x, y) = (b[br + c], b[bi + c]);
-                        jac[rr * n + j * nh + c] = a.re * x - a.im * y;
-                        jac[ri * n + j * nh + c] = a.im * x + a.re * y;
+                for (a, &ca) in coordinates.iter().enumerate() {
+                    let a0 = self.receptance[0][i * m + ca].re;
+                    for (bb, &cb) in coordinates.iter().enumerate() {
+                        let (col, b_col) = (cb * nh, bb * nh);
+                        let b_row = |r: usize| (a * nh + r) * width + b_col;
+                        for c in 0..nh {
+                            jac[row * n + col + c] += a0 * block[b_row(0) + c];
+                        }
+                        for k in 1..=h {
+                            let alpha = self.receptance[k][i * m + ca];
+                            let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
+                            let (br, bi) = (b_row(2 * k - 1), b_row(2 * k));
+                            for c in 0..nh {
+                                let (x, y) = (block[br + c], block[bi + c]);
+                                jac[rr * n + col + c] += alpha.re * x - alpha.im * y;
+                                jac[ri * n + col + c] += alpha.im * x + alpha.re * y;
+                            }
+                        }
                     }
                 }
             }
@@ -610,24 +462,20 @@ impl HarmonicProblem {
 /// re-planned automatically (allocating) only when a problem of another size is passed.
 #[derive(Debug)]
 pub struct Workspace {
-    pub(crate) meshes: usize,
-    pub(crate) fourier: FourierWorkspace,
-    pub(crate) p_samples: Vec<f64>,
-    pub(crate) g_samples: Vec<f64>,
-    pub(crate) dg_samples: Vec<f64>,
-    /// Samples of a mesh's stiffness variation dk(t) (N/m).
-    pub(crate) dk_samples: Vec<f64>,
-    pub(crate) g_two_sided: Vec<Complex64>,
-    /// Two-sided harmonics of the parametric term of one mesh (G and Gamma parts).
-    pub(crate) g_extra: Vec<Complex64>,
-    pub(crate) gamma_extra: Vec<Complex64>,
-    /// One-sided G_k per mesh: `g_harm[j * (H+1) + k]`.
+    /// Coordinates m and total Jacobian-block length of the problem it was made for.
+    pub(crate) coordinates: usize,
+    pub(crate) block_len: usize,
+    /// Buffers of the element evaluations (and the FFT plan).
+    pub(crate) scratch: ElementScratch,
+    /// One element's output: harmonics per coordinate and small-amplitude gains.
+    pub(crate) g_element: Vec<Complex64>,
+    pub(crate) slope_element: Vec<f64>,
+    /// One-sided G_k per coordinate: `g_harm[j * (H+1) + k]`.
     pub(crate) g_harm: Vec<Complex64>,
-    /// Two-sided Gamma_n per mesh: `gamma[j * (2H+1) + n]`, n = 0..2H.
-    pub(crate) gamma: Vec<Complex64>,
-    pub(crate) dg_block: Vec<f64>,
-    /// Jacobian block of the damping switched off in the gap, per mesh (nh x nh).
-    pub(crate) gap_block: Vec<f64>,
+    /// dG_0/dQ_0 per coordinate (the describing-function method's small-amplitude gain).
+    pub(crate) mean_slope: Vec<f64>,
+    /// Every element's Jacobian block, one after the other in the order of the elements.
+    pub(crate) blocks: Vec<f64>,
     // Newton buffers (n = m (2H+1)).
     pub(crate) x: Vec<f64>,
     pub(crate) r: Vec<f64>,
@@ -646,40 +494,44 @@ pub struct Workspace {
     pub(crate) nu: Vec<Complex64>,
     // Amplitude-homotopy buffers.
     pub(crate) homotopy: HomotopyBuffers,
-    // Exact piecewise-linear harmonics.
-    pub(crate) exact: ExactScratch,
 }
 
 impl Workspace {
     /// Workspace sized for `problem`.
     pub fn new(problem: &HarmonicProblem) -> Self {
+        let (widest, block_len) = element_sizes(problem);
         Self::with_sizes(
-            problem.mesh_count(),
+            problem.coordinate_count(),
             problem.harmonics,
             problem.time_samples,
+            widest,
+            block_len,
         )
     }
 
-    /// Workspace for m meshes, H harmonics and N time samples (N >= 2 (2H+1) is assumed).
-    pub fn with_sizes(meshes: usize, harmonics: usize, samples: usize) -> Self {
+    /// Workspace for m coordinates, H harmonics, N time samples (N >= 2 (2H+1) is assumed),
+    /// elements of at most `widest` coordinates and Jacobian blocks of `block_len` entries
+    /// in all.
+    fn with_sizes(
+        coordinates: usize,
+        harmonics: usize,
+        samples: usize,
+        widest: usize,
+        block_len: usize,
+    ) -> Self {
         let h = harmonics;
         let nh = fourier::coefficient_count(h);
-        let n = meshes * nh;
+        let n = coordinates * nh;
         let zc = Complex64::new(0.0, 0.0);
         Self {
-            meshes,
-            fourier: FourierWorkspace::new(h, samples),
-            p_samples: vec![0.0; samples],
-            g_samples: vec![0.0; samples],
-            dg_samples: vec![0.0; samples],
-            dk_samples: vec![0.0; samples],
-            g_two_sided: vec![zc; h + 1],
-            g_extra: vec![zc; h + 1],
-            gamma_extra: vec![zc; 2 * h + 1],
-            g_harm: vec![zc; meshes * (h + 1)],
-            gamma: vec![zc; meshes * (2 * h + 1)],
-            dg_block: vec![0.0; meshes * nh * nh],
-            gap_block: vec![0.0; meshes * nh * nh],
+            coordinates,
+            block_len,
+            scratch: ElementScratch::new(h, samples),
+            g_element: vec![zc; widest * (h + 1)],
+            slope_element: vec![0.0; widest],
+            g_harm: vec![zc; coordinates * (h + 1)],
+            mean_slope: vec![0.0; coordinates],
+            blocks: vec![0.0; block_len],
             x: vec![0.0; n],
             r: vec![0.0; n],
             jac: vec![0.0; n * n],
@@ -690,23 +542,43 @@ impl Workspace {
             lu: DenseLu::new(n),
             normal: vec![0.0; n * n],
             gradient: vec![0.0; n],
-            quasi: DenseLu::new(meshes),
-            rhs: vec![zc; meshes],
-            nu: vec![zc; meshes * (h + 1)],
+            quasi: DenseLu::new(coordinates),
+            rhs: vec![zc; coordinates],
+            nu: vec![zc; coordinates * (h + 1)],
             homotopy: HomotopyBuffers::new(n),
-            exact: ExactScratch::default(),
         }
     }
 
-    /// Re-plans if `problem` has another (m, H, N) than this workspace.
+    /// Re-plans if `problem` has another (m, H, N) or other element sizes than this
+    /// workspace.
     pub fn ensure(&mut self, problem: &HarmonicProblem) {
-        if self.meshes != problem.mesh_count()
-            || self.fourier.harmonics() != problem.harmonics
-            || self.fourier.samples() != problem.time_samples
+        let (widest, block_len) = element_sizes(problem);
+        if self.coordinates != problem.coordinate_count()
+            || self.scratch.fourier.harmonics() != problem.harmonics
+            || self.scratch.fourier.samples() != problem.time_samples
+            || self.block_len != block_len
+            || self.slope_element.len() < widest
         {
             *self = Self::new(problem);
         }
     }
+}
+
+/// The most coordinates of one element (at least 1) and the total length of the elements'
+/// Jacobian blocks of `problem`.
+fn element_sizes(problem: &HarmonicProblem) -> (usize, usize) {
+    let widest = problem
+        .elements
+        .iter()
+        .map(|e| e.coordinates().len())
+        .max()
+        .unwrap_or(1);
+    let block_len = problem
+        .elements
+        .iter()
+        .map(|e| e.block_len(problem.harmonics))
+        .sum();
+    (widest, block_len)
 }
 
 fn check_len(what: &str, expected: usize, found: usize) -> Result<(), HbError> {
@@ -754,35 +626,92 @@ fn check_real(what: &str, v: &[Complex64]) -> Result<(), HbError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::law::MeshLaw;
 
     /// The Toeplitz-plus-Hankel Jacobian against central differences of the exact residual
     /// (continuously differentiable: the piecewise-linear harmonics are exact integrals).
     #[test]
     fn jacobian_equals_central_differences_of_the_residual() {
-        check_jacobian(Vec::new(), 1.0);
+        check_jacobian(0.0, 1.0);
     }
 
     /// The same with the damper switched off inside the backlash (damping_law =
     /// "contact_only"): its block, end terms included, against central differences.
     #[test]
     fn jacobian_with_contact_only_damping_equals_central_differences() {
-        check_jacobian(vec![0.7], 1.3);
+        check_jacobian(0.7, 1.3);
     }
 
     /// The same with a time-varying stiffness (the parametric term by AFT): the Jacobian of
     /// the sampled map is exact while no sample crosses a gap edge within the step.
     #[test]
     fn jacobian_with_varying_stiffness_equals_central_differences() {
-        check_jacobian_with(vec![0.7], 1.3, varying_stiffness(4));
+        check_jacobian_with(0.7, 1.3, varying_stiffness(4));
     }
 
     /// dk = 0.8 cos(2 w t) + 0.5 sin(w t) - 0.3 cos(3 w t) (N/m) in the hb layout for H.
-    fn varying_stiffness(h: usize) -> Vec<Vec<f64>> {
+    fn varying_stiffness(h: usize) -> Vec<f64> {
         let mut v = vec![0.0; 2 * h + 1];
         v[2] = -0.5; // sin(w t) = Re(-i e^{i w t})
         v[3] = 0.8;
         v[5] = -0.3;
-        vec![v]
+        v
+    }
+
+    /// One mesh on coordinate 0 with the damper `gap_damping` switched off in the gap (the
+    /// mesh damping equals it: a damper acting only in contact) and the stiffness variation
+    /// `variation` (empty: constant).
+    fn one_mesh(law: MeshLaw, gap_damping: f64, variation: Vec<f64>) -> NonlinearElement {
+        let mut mesh = MeshContact::new(0, law, gap_damping);
+        mesh.force.gap_damping_n_s_per_m = gap_damping;
+        mesh.stiffness_variation_n_per_m = variation;
+        NonlinearElement::Mesh(mesh)
+    }
+
+    /// Two elements on one coordinate add: dead zones of stiffness k1 and k2 with the same
+    /// backlash are the dead zone of k1 + k2, in residual and Jacobian (the scatter of the
+    /// elements' harmonics and blocks).
+    #[test]
+    fn elements_on_one_coordinate_add_up() {
+        let h = 3;
+        let zc = Complex64::new(0.0, 0.0);
+        let dead_zone = |k: f64| MeshLaw::DeadZone {
+            stiffness_n_per_m: k,
+            half_backlash_m: 0.4,
+        };
+        let mut receptance = vec![vec![Complex64::new(0.7, -0.2)]; h + 1];
+        receptance[0] = vec![Complex64::new(0.7, 0.0)];
+        let linear_response = vec![vec![zc]; h + 1];
+        let build = |elements| {
+            HarmonicProblem::new(
+                h,
+                elements,
+                1.0,
+                receptance.clone(),
+                linear_response.clone(),
+            )
+            .unwrap()
+        };
+        let pair = build(vec![
+            one_mesh(dead_zone(1.0), 0.0, Vec::new()),
+            one_mesh(dead_zone(2.0), 0.0, Vec::new()),
+        ]);
+        let single = build(vec![one_mesh(dead_zone(3.0), 0.0, Vec::new())]);
+        let coeffs = [0.3, 0.5, -0.2, 0.1, 0.15, -0.05, 0.02];
+        let nh = 2 * h + 1;
+        let (mut r1, mut r2) = (vec![0.0; nh], vec![0.0; nh]);
+        let (mut j1, mut j2) = (vec![0.0; nh * nh], vec![0.0; nh * nh]);
+        let mut ws = Workspace::new(&pair);
+        pair.residual(&coeffs, &mut r1, Some(&mut j1), &mut ws)
+            .unwrap();
+        let mut ws = Workspace::new(&single);
+        single
+            .residual(&coeffs, &mut r2, Some(&mut j2), &mut ws)
+            .unwrap();
+        // The same integrals in another sum order: round-off of O(1).
+        for (a, b) in r1.iter().zip(&r2).chain(j1.iter().zip(&j2)) {
+            assert!((a - b).abs() < 1e-13, "{a} vs {b}");
+        }
     }
 
     /// Without backlash the parametric term dk(t) p(t) is a product of two trigonometric
@@ -796,17 +725,14 @@ mod tests {
             half_backlash_m: 0.0,
         };
         let zc = Complex64::new(0.0, 0.0);
-        let mut problem = HarmonicProblem::new(
+        let problem = HarmonicProblem::new(
             h,
-            vec![law],
-            vec![0.0],
+            vec![one_mesh(law, 0.0, varying_stiffness(h))],
             2.0,
             vec![vec![Complex64::new(1.0, 0.0)]; h + 1],
             vec![vec![zc]; h + 1],
         )
         .unwrap();
-        problem.stiffness_variation_n_per_m = varying_stiffness(h);
-        problem.validate().unwrap();
         let coeffs = [0.3, 0.5, -0.2, 0.1, 0.15, -0.05, 0.02, 0.03, 0.01];
         let g = problem.correction_harmonics(&coeffs).unwrap();
         // Two-sided coefficients: x(t) = sum_n x_n e^{i n w t}, x_n = X_n / 2 (n > 0).
@@ -820,7 +746,7 @@ mod tests {
             }
             out
         };
-        let (p2, k2) = (two(&coeffs), two(&problem.stiffness_variation_n_per_m[0]));
+        let (p2, k2) = (two(&coeffs), two(&varying_stiffness(h)));
         for (k, gk) in g[0].iter().enumerate() {
             let mut conv = zc;
             for (a, ka) in k2.iter().enumerate() {
@@ -836,14 +762,14 @@ mod tests {
         }
     }
 
-    fn check_jacobian(gap_damping_n_s_per_m: Vec<f64>, fundamental_rad_s: f64) {
+    fn check_jacobian(gap_damping_n_s_per_m: f64, fundamental_rad_s: f64) {
         check_jacobian_with(gap_damping_n_s_per_m, fundamental_rad_s, Vec::new());
     }
 
     fn check_jacobian_with(
-        gap_damping_n_s_per_m: Vec<f64>,
+        gap_damping_n_s_per_m: f64,
         fundamental_rad_s: f64,
-        stiffness_variation_n_per_m: Vec<Vec<f64>>,
+        stiffness_variation_n_per_m: Vec<f64>,
     ) {
         let h = 4;
         let n = 64;
@@ -854,14 +780,15 @@ mod tests {
         let c = Complex64::new(0.0, 0.0);
         let problem = HarmonicProblem {
             harmonics: h,
-            laws: vec![law],
-            damping_n_s_per_m: vec![0.0],
+            elements: vec![one_mesh(
+                law,
+                gap_damping_n_s_per_m,
+                stiffness_variation_n_per_m,
+            )],
             fundamental_rad_s,
             // alpha = 1 at every harmonic makes J = I + dG/dP.
             receptance: vec![vec![Complex64::new(1.0, 0.0)]; h + 1],
             linear_response: vec![vec![c]; h + 1],
-            gap_damping_n_s_per_m,
-            stiffness_variation_n_per_m,
             time_samples: n,
         };
         problem.validate().unwrap();

@@ -15,6 +15,7 @@
 //! (eq. 2.44); the mean of the STE is dropped (the static load gives the mean deflection).
 
 pub mod excitation;
+pub mod law;
 pub mod ste;
 
 use num_complex::Complex64;

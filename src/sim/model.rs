@@ -9,13 +9,13 @@
 //!   M v' = f_static + f_ext(t) - (C + Omega G + C_mesh) v - (K + K_mesh) x
 //!          - sum_j w_j g_j(p_j) - sum_j w_j (k_j e_j(t) + c_j e_j'(t))
 //!   p_j  = w_j.x + e_j(t),   e_j = e_ecc,j - e_ste,j                      (thesis eq. 2.44)
-//!   g_j(p) = k_j (f_b(p) - p)                                             (hb::law)
+//!   g_j(p) = k_j (f_b(p) - p)                                             (mesh::law)
 //! ```
 //!
 //! K_mesh = sum k_j w_j w_j^T and C_mesh = sum c_j w_j w_j^T are the mean mesh stiffness and
 //! the mesh damping (`Model::global_matrices`). This is the mesh force F_j = k_j f_b(p_j) +
 //! c_j p_j' acting on the structure as -w_j F_j, split exactly as the condensation does it
-//! (hb/condense.rs: there the linear mesh force is kappa_j (w_j.x + e_j), kappa = k + i w c,
+//! (condense.rs: there the linear mesh force is kappa_j (w_j.x + e_j), kappa = k + i w c,
 //! and g is the only non-linear term), so a harmonic-balance solution and a periodic orbit of
 //! this system solve the same equations. The excitations are the model's own: the STE as its
 //! truncated series e_ste(t) = sum_h Re(E_h exp(i h w_mesh t)) (the harmonics the case asked
@@ -34,8 +34,9 @@
 //! Hysteretic damping: the loss-factor matrix H (i H in the frequency domain) has no
 //! time-domain form. [`GearedSystem::new`] therefore refuses a model with a non-zero H;
 //! [`GearedSystem::with_options`] with [`Hysteresis::EquivalentViscousAtMeshFrequency`]
-//! replaces it by the viscous matrix H / w_mesh (w_mesh: mesh frequency of the first mesh at
-//! this speed, rad/s), which equals i H at the mesh fundamental and over-damps harmonic h by
+//! replaces it by the viscous matrix H / w_mesh (w_mesh: the lowest mesh frequency of the
+//! model at this speed, rad/s; with one mesh, its mesh frequency), which equals i H at that
+//! mesh fundamental and over-damps harmonic h by
 //! the factor h: an explicit approximation, so the two solvers then no longer solve the same
 //! equations.
 //!
@@ -52,11 +53,11 @@ use num_complex::Complex64;
 use std::f64::consts::PI;
 
 use super::ode::{Dopri5, OdeError, OdeSystem, Sample, Stats, Tolerances};
+use crate::condense::Condensation;
 use crate::error::ModelError;
-use crate::hb::condense::Condensation;
 use crate::hb::fourier;
-use crate::hb::MeshLaw;
 use crate::linalg::RealLu;
+use crate::mesh::law::MeshForce;
 use crate::modal::StaticSolver;
 use crate::model::{Model, Ratio};
 use crate::reduced::ReducedModel;
@@ -68,7 +69,8 @@ pub enum Hysteresis {
     /// A model with a non-zero H is an error (default).
     #[default]
     Reject,
-    /// Replace i H by the viscous damping H / w_mesh (w_mesh of the first mesh, rad/s).
+    /// Replace i H by the viscous damping H / w_mesh (w_mesh: the lowest mesh frequency of
+    /// the model, rad/s).
     EquivalentViscousAtMeshFrequency,
     /// Replace i H by the viscous damping that gives every undamped mode i its own
     /// hysteretic modal damping: C_h = M Phi diag(h_i / w_i) Phi^T M, h_i = phi_i^T H phi_i
@@ -104,11 +106,8 @@ struct TimeMesh {
     coupling: Vec<(usize, f64)>,
     /// M^-1 w (length n).
     minv_w: Vec<f64>,
-    law: MeshLaw,
-    stiffness_n_per_m: f64,
-    damping_n_s_per_m: f64,
-    /// Damping switched off inside the backlash (N s/m; 0: the damper always acts).
-    gap_damping_n_s_per_m: f64,
+    /// Law, mesh damping and the damping switched off inside the backlash.
+    force: MeshForce,
     /// Mesh frequency (rad/s) at this speed.
     mesh_rad_s: f64,
     /// STE harmonics E_1..E_H (m).
@@ -212,7 +211,13 @@ impl GearedSystem {
         let h_max = (0..n)
             .flat_map(|i| (0..n).map(move |j| (i, j)))
             .fold(0.0f64, |a, (i, j)| a.max(g.hysteretic[(i, j)].abs()));
-        let mesh0_rad_s = model.meshes[0].mesh_frequency.value() * spin;
+        // The lowest mesh frequency: i H is matched there (with several meshes the faster
+        // ones are over-damped by their frequency ratio, as higher harmonics are).
+        let mesh_rad_s = model
+            .meshes
+            .iter()
+            .map(|m| m.mesh_frequency.value() * spin)
+            .fold(f64::INFINITY, f64::min);
         let mut damping = &g.damping + &g.gyroscopic;
         if h_max > 0.0 {
             match opts.hysteresis {
@@ -223,7 +228,7 @@ impl GearedSystem {
                     ))
                 }
                 Hysteresis::EquivalentViscousAtMeshFrequency => {
-                    let s = 1.0 / mesh0_rad_s;
+                    let s = 1.0 / mesh_rad_s;
                     damping = Mat::from_fn(n, n, |i, j| damping[(i, j)] + s * g.hysteretic[(i, j)]);
                 }
                 Hysteresis::EquivalentViscousPerMode => {
@@ -329,13 +334,7 @@ impl GearedSystem {
                     .map(|(i, &c)| (i, c))
                     .collect(),
                 minv_w: minv_vec(w),
-                law: MeshLaw::DeadZone {
-                    stiffness_n_per_m: m.stiffness_n_per_m,
-                    half_backlash_m: m.half_backlash_m,
-                },
-                stiffness_n_per_m: m.stiffness_n_per_m,
-                damping_n_s_per_m: m.damping_n_s_per_m,
-                gap_damping_n_s_per_m: m.gap_damping_n_s_per_m(),
+                force: m.force(),
                 mesh_rad_s: m.mesh_frequency.value() * spin,
                 ste_m: m.ste_harmonics_m.clone(),
                 stiffness_variation_n_per_m: if m.has_varying_stiffness() {
@@ -524,22 +523,17 @@ impl GearedSystem {
     pub fn mesh_force_into(&self, y: &[f64], t: f64, out: &mut [f64]) {
         for (j, o) in out.iter_mut().enumerate() {
             let (p, dp) = self.mesh_p(j, y, t);
-            let m = &self.meshes[j];
-            let c = if p.abs() < m.law.half_backlash_m() {
-                m.damping_n_s_per_m - m.gap_damping_n_s_per_m
-            } else {
-                m.damping_n_s_per_m
-            };
-            *o = self.elastic_force_n(j, p, t) + c * dp;
+            let dk = self.stiffness_variation_n_per_m(j, t);
+            *o = self.meshes[j].force.force_n(p, dp, dk);
         }
     }
 
     /// Elastic force k_j(t) f_b(p) (N) of mesh j at relative displacement `p_m` (m) and
     /// time `t_s` (s): k_j(t) = k_h + dk_j(t) with a time-varying stiffness.
     pub fn elastic_force_n(&self, j: usize, p_m: f64, t_s: f64) -> f64 {
-        let m = &self.meshes[j];
-        m.law.elastic_force_n(p_m)
-            + self.stiffness_variation_n_per_m(j, t_s) * m.law.dead_zone_m(p_m)
+        self.meshes[j]
+            .force
+            .elastic_force_n(p_m, self.stiffness_variation_n_per_m(j, t_s))
     }
 
     /// dk_j(t) = k_j(t) - k_h (N/m) of mesh j at time `t_s` (s), in the STE's phase.
@@ -662,19 +656,21 @@ impl OdeSystem for GearedSystem {
             // Generalised mesh force beyond the linear k w w^T x + c w w^T v:
             // w (g(p) + k e + c e').
             // w (g(p) + k e + c e') plus, with a varying stiffness, dk(t) f_b(p).
-            let mut q =
-                m.law.correction_force_n(p) + m.stiffness_n_per_m * e + m.damping_n_s_per_m * de;
+            let (law, force) = (&m.force.law, &m.force);
+            let mut q = law.correction_force_n(p)
+                + law.stiffness_n_per_m() * e
+                + force.damping_n_s_per_m * de;
             if !m.stiffness_variation_n_per_m.is_empty() {
-                q += self.stiffness_variation_n_per_m(j, t) * m.law.dead_zone_m(p);
+                q += self.stiffness_variation_n_per_m(j, t) * law.dead_zone_m(p);
             }
             // A damper that acts only in contact: inside the backlash its whole force
             // c p' = c (w.v + e') is taken back out (the events at +-b stop the steps there).
-            if m.gap_damping_n_s_per_m > 0.0 && p.abs() < m.law.half_backlash_m() {
+            if force.gap_damping_n_s_per_m > 0.0 && p.abs() < law.half_backlash_m() {
                 let mut dp = de;
                 for &(i, c) in &m.coupling {
                     dp += c * v[i];
                 }
-                q -= m.gap_damping_n_s_per_m * dp;
+                q -= force.gap_damping_n_s_per_m * dp;
             }
             if q != 0.0 {
                 for (d, mw) in dv.iter_mut().zip(&m.minv_w) {

@@ -40,8 +40,9 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::hb::exact;
-use crate::hb::MeshLaw;
+use crate::hb::{MeshContact, NonlinearElement};
 use crate::linalg::RealLu;
+use crate::mesh::law::MeshLaw;
 use crate::reduced::ReducedModel;
 
 /// Pieces per period of the highest stiffness harmonic in the Floquet analysis of a mesh
@@ -202,9 +203,9 @@ impl StabilityModel {
 
     /// The linear time-periodic system of the perturbations of the periodic solution with
     /// mesh coefficients `coeffs` (hb layout: mesh-major, 2H+1 each, of p) at fundamental
-    /// `fundamental_rad_s`, mesh laws `laws`, stiffness variations `stiffness_variation`
-    /// (per mesh, N/m, the coefficients' layout; empty: constant), reference-shaft spin
-    /// `spin_rad_s`.
+    /// `fundamental_rad_s`, with the non-linear elements `elements` of the harmonic-balance
+    /// problem (one gear mesh on each mesh coordinate: its law, damper in the gap and
+    /// stiffness variation in the coefficients' layout), reference-shaft spin `spin_rad_s`.
     ///
     /// A varying stiffness makes gamma_j(t) = dg_j/dp + dk_j(t) f_b'(p_j) vary inside the
     /// segments: each is then cut into pieces of at most 1 / [`SUBSTEPS_PER_HARMONIC`] of
@@ -215,20 +216,30 @@ impl StabilityModel {
         &self,
         spin_rad_s: f64,
         fundamental_rad_s: f64,
-        laws: &[MeshLaw],
-        stiffness_variation: &[Vec<f64>],
+        elements: &[NonlinearElement],
         coeffs: &[f64],
     ) -> Result<PeriodicSystem, StabilityError> {
         let red = &self.reduced;
         let r = red.dimension();
-        let m = laws.len();
-        if m != red.mesh_coupling.len() || m == 0 || coeffs.len() % m != 0 {
+        let m = red.mesh_coupling.len();
+        // The segments below hold piecewise-constant mesh stiffnesses: one gear mesh per
+        // mesh coordinate, in order.
+        let meshes: Vec<&MeshContact> = elements.iter().filter_map(|e| e.as_mesh()).collect();
+        let in_order = meshes.iter().enumerate().all(|(j, mc)| mc.coordinate == j);
+        if meshes.len() != elements.len()
+            || meshes.len() != m
+            || !in_order
+            || m == 0
+            || coeffs.len() % m != 0
+        {
             return Err(StabilityError::Input(format!(
-                "{m} mesh laws for {} meshes and {} coefficients",
-                red.mesh_coupling.len(),
+                "{} non-linear elements ({} gear meshes, one per mesh coordinate in order expected) for {m} meshes and {} coefficients",
+                elements.len(),
+                meshes.len(),
                 coeffs.len()
             )));
         }
+        let laws: Vec<MeshLaw> = meshes.iter().map(|mc| mc.force.law).collect();
         if !(fundamental_rad_s > 0.0 && fundamental_rad_s.is_finite())
             || coeffs.iter().any(|c| !c.is_finite())
         {
@@ -303,14 +314,15 @@ impl StabilityModel {
         // Stiffness variations: two-sided series of dk_j.
         let variation: Vec<Option<Vec<Complex64>>> = (0..m)
             .map(|j| {
-                let v = stiffness_variation.get(j).filter(|v| v.len() == nc)?;
+                let v = Some(&meshes[j].stiffness_variation_n_per_m).filter(|v| v.len() == nc)?;
                 let mut two_sided = Vec::new();
                 exact::two_sided(v, &mut two_sided);
                 Some(two_sided)
             })
             .collect();
-        let top_harmonic = stiffness_variation
+        let top_harmonic = meshes
             .iter()
+            .map(|mc| &mc.stiffness_variation_n_per_m)
             .filter(|v| v.len() == nc)
             .filter_map(|v| {
                 (1..=h)
@@ -375,7 +387,7 @@ impl StabilityModel {
                 .zip(&two)
                 .enumerate()
                 .map(|(j, (law, c))| {
-                    let gap = red.gap_damping_n_s_per_m.get(j).copied().unwrap_or(0.0);
+                    let gap = meshes[j].force.gap_damping_n_s_per_m;
                     if gap > 0.0 && exact::value(c, mid).abs() < law.half_backlash_m() {
                         -gap
                     } else {
@@ -402,18 +414,11 @@ impl StabilityModel {
         &self,
         spin_rad_s: f64,
         fundamental_rad_s: f64,
-        laws: &[MeshLaw],
-        stiffness_variation: &[Vec<f64>],
+        elements: &[NonlinearElement],
         coeffs: &[f64],
         method: FloquetMethod,
     ) -> Result<Floquet, StabilityError> {
-        let sys = self.system(
-            spin_rad_s,
-            fundamental_rad_s,
-            laws,
-            stiffness_variation,
-            coeffs,
-        )?;
+        let sys = self.system(spin_rad_s, fundamental_rad_s, elements, coeffs)?;
         let multipliers = match method {
             FloquetMethod::Monodromy => sys.multipliers_monodromy()?,
             FloquetMethod::Hill(k) => sys.multipliers_hill(k)?,

@@ -21,12 +21,12 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::SweepError;
+use crate::condense::Condensation;
 use crate::error::ModelError;
-use crate::hb::condense::Condensation;
 use crate::hb::continuation::{
     Continuation, ContinuationError, ContinuationOptions, ContinuationPoint, Scales, TraceEnd,
 };
-use crate::hb::{self, fourier, ContactRegime, HarmonicProblem, MeshLaw, Workspace};
+use crate::hb::{self, fourier, ContactRegime, HarmonicProblem, NonlinearElement, Workspace};
 use crate::linalg::DenseLu;
 use crate::model::Model;
 use crate::stability::{CrossingKind, Floquet, FloquetMethod, StabilityModel};
@@ -43,15 +43,7 @@ pub struct Family<'m> {
     pub period: usize,
     /// The condensation at this period.
     pub cond: Condensation<'m>,
-    laws: Vec<MeshLaw>,
-    damping: Vec<f64>,
-    gap_damping: Vec<f64>,
     static_loads: Vec<f64>,
-}
-
-/// The stiffness variation of mesh j in `variation` (empty: constant).
-fn variation_of(variation: &[Vec<f64>], j: usize) -> &[f64] {
-    variation.get(j).map_or(&[][..], |v| &v[..])
 }
 
 /// Mesh quantities of a curve point.
@@ -76,20 +68,6 @@ impl<'m> Family<'m> {
         Ok(Family {
             period,
             cond,
-            laws: model
-                .meshes
-                .iter()
-                .map(|m| MeshLaw::DeadZone {
-                    stiffness_n_per_m: m.stiffness_n_per_m,
-                    half_backlash_m: m.half_backlash_m,
-                })
-                .collect(),
-            damping: model.meshes.iter().map(|m| m.damping_n_s_per_m).collect(),
-            gap_damping: model
-                .meshes
-                .iter()
-                .map(|m| m.gap_damping_n_s_per_m())
-                .collect(),
             static_loads: model.meshes.iter().map(|m| m.static_load_n).collect(),
         })
     }
@@ -109,9 +87,9 @@ impl<'m> Family<'m> {
         self.cond.harmonics()
     }
 
-    /// Mesh laws.
-    pub fn laws(&self) -> &[MeshLaw] {
-        &self.laws
+    /// The non-linear elements of this family's problems (mesh j on coordinate j).
+    pub fn elements(&self) -> &[NonlinearElement] {
+        self.cond.elements()
     }
 
     /// DSLR and regime of every mesh for the coefficients `coeffs` at `speed_rpm`.
@@ -119,18 +97,14 @@ impl<'m> Family<'m> {
         let nc = fourier::coefficient_count(self.harmonics());
         let w = self.fundamental_rad_s(speed_rpm);
         let samples = summary_samples(self.harmonics());
-        (0..self.laws.len())
-            .map(|j| {
-                let h = hb::mesh_time_history(
-                    &self.laws[j],
-                    self.damping[j],
-                    self.gap_damping[j],
-                    variation_of(self.cond.stiffness_variation(), j),
-                    w,
-                    &coeffs[j * nc..(j + 1) * nc],
-                    samples,
-                )?;
-                let s = hb::summarize_mesh(&h, &self.laws[j], self.static_loads[j])?;
+        self.elements()
+            .iter()
+            .filter_map(NonlinearElement::as_mesh)
+            .zip(&self.static_loads)
+            .map(|(mesh, &static_load_n)| {
+                let j = mesh.coordinate;
+                let h = hb::mesh_time_history(mesh, w, &coeffs[j * nc..(j + 1) * nc], samples)?;
+                let s = hb::summarize_mesh(&h, mesh.law(), static_load_n)?;
                 Ok(MeshState {
                     dslr_max: s.dslr_max,
                     dslr_min: s.dslr_min,
@@ -355,8 +329,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
             .analyse(
                 Model::reference_speed_rad_s(speed_rpm),
                 fam.fundamental_rad_s(speed_rpm),
-                fam.laws(),
-                fam.cond.stiffness_variation(),
+                fam.elements(),
                 coeffs,
                 method,
             )
@@ -699,7 +672,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
     ) -> Result<(Vec<f64>, Vec<f64>, Vec<usize>), SweepError> {
         let parent = &self.families[parent_fi];
         let child = &self.families[child_fi];
-        let m = parent.laws().len();
+        let m = parent.static_loads.len();
         let (h1, h2) = (parent.harmonics(), child.harmonics());
         let (n1, n2) = (2 * h1 + 1, 2 * h2 + 1);
         let mut x2 = vec![0.0; m * n2];

@@ -29,8 +29,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::case::{Analysis, Continuation, Method, SweepDirection};
+use crate::condense::SpeedPoint;
 use crate::error::ModelError;
-use crate::hb::condense::SpeedPoint;
 use crate::hb::fourier::{self, FourierWorkspace};
 use crate::hb::{
     self, follow_branch, summarize_mesh, time_history, BranchOptions, ContactRegime,
@@ -725,8 +725,7 @@ fn point_values(
     let nc = fourier::coefficient_count(h);
     for (j, mesh) in model.meshes.iter().enumerate() {
         let history = time_history(&point.problem, coeffs, j, samples).map_err(hb_err)?;
-        let summary =
-            summarize_mesh(&history, &point.problem.laws[j], mesh.static_load_n).map_err(hb_err)?;
+        let summary = summarize_mesh(&history, &mesh.law(), mesh.static_load_n).map_err(hb_err)?;
         let dte = dte_harmonics(point, coeffs, j);
         synthesize(&dte, &mut ws, &mut dte_t);
         let order = (h / model.mesh_harmonics).max(1);
@@ -739,7 +738,7 @@ fn point_values(
             min_force_n: summary.min_force_n,
             // Exact: mean(k f_b(p) + c p') = k P_0 + G_0 (sampled F would carry the aliasing
             // of its kinks).
-            mean_force_n: point.problem.laws[j].stiffness_n_per_m() * coeffs[j * nc] + g[j][0].re,
+            mean_force_n: mesh.stiffness_n_per_m * coeffs[j * nc] + g[j][0].re,
             regime: summary.regime,
             dte_peak_to_peak_m: hb::peak_to_peak(&dte_t),
             dte_rms_m: hb::rms_about_mean(&dte_t),

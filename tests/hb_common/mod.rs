@@ -12,7 +12,7 @@
 //! p_lin_k = alpha_k (W delta_k0 + m_e (k w)^2 E_k).
 #![allow(dead_code)]
 
-use gearsim::hb::{HarmonicProblem, MeshLaw};
+use gearsim::hb::{HarmonicProblem, MeshLaw, NonlinearElement};
 use num_complex::Complex64;
 
 /// Last period's samples (t, p, v) and the states (p, v) at period ends.
@@ -105,8 +105,7 @@ impl OneDof {
         }
         HarmonicProblem::new(
             h,
-            vec![self.law()],
-            vec![self.damping_n_s_per_m()],
+            NonlinearElement::meshes(&[self.law()], &[self.damping_n_s_per_m()]),
             w,
             receptance,
             linear,

@@ -19,10 +19,22 @@
 //! At the two kinks p = +-b the one-sided derivative of the contact side (0) is taken; for
 //! b = 0 this makes g and dg/dp vanish identically, so the linear mesh goes through the
 //! same code and is exactly linear.
+//!
+//! The whole mesh force at one instant ([`MeshForce`]) adds the damper and the time-varying
+//! part of the stiffness (issue 10):
+//!
+//! ```text
+//! F = (k_h + dk(t)) f_b(p) + c(p) p',   c(p) = c_m, or c_m - c_gap inside the gap |p| < b
+//! ```
+//!
+//! with c_gap = c_m for a damper acting only in contact (`damping_law = "contact_only"`)
+//! and 0 for one that always acts (the thesis's model). The harmonic balance
+//! (`hb::element`), the time integration (`sim`) and the Floquet analysis (`stability`) all
+//! take the law from here.
 
 use serde::{Deserialize, Serialize};
 
-use super::HbError;
+use super::MeshModel;
 
 /// A law that is linear between breakpoints: g(p) = offset[r] + slope[r] p on region r,
 /// region r lying above the first r of the ascending `breaks` (at most two breakpoints:
@@ -104,22 +116,18 @@ impl MeshLaw {
         }
     }
 
-    /// Checks that k_h is finite and > 0 and b is finite and >= 0; `mesh` names the mesh index
-    /// in the error.
-    pub fn validate(&self, mesh: usize) -> Result<(), HbError> {
+    /// Checks that k_h is finite and > 0 and b is finite and >= 0; the error says what is
+    /// wrong (the caller names the mesh).
+    pub fn validate(&self) -> Result<(), String> {
         let k = self.stiffness_n_per_m();
         let b = self.half_backlash_m();
         if !(k.is_finite() && k > 0.0) {
-            return Err(HbError::InvalidLaw {
-                mesh,
-                reason: format!("mesh stiffness must be finite and > 0 N/m, got {k}"),
-            });
+            return Err(format!(
+                "mesh stiffness must be finite and > 0 N/m, got {k}"
+            ));
         }
         if !(b.is_finite() && b >= 0.0) {
-            return Err(HbError::InvalidLaw {
-                mesh,
-                reason: format!("half backlash must be finite and >= 0 m, got {b}"),
-            });
+            return Err(format!("half backlash must be finite and >= 0 m, got {b}"));
         }
         Ok(())
     }
@@ -136,7 +144,7 @@ impl MeshLaw {
     }
 
     /// The correction force g as a piecewise-linear law (N, N/m), for the exact harmonics of
-    /// [`super::exact`]; `None` would send a law through the sampled evaluation.
+    /// `hb::exact`; `None` would send a law through the sampled evaluation.
     pub fn pieces(&self) -> Option<Pieces> {
         let k = self.stiffness_n_per_m();
         let b = self.half_backlash_m();
@@ -203,6 +211,81 @@ impl MeshLaw {
     }
 }
 
+/// The force of one gear mesh at one instant: the law, the damper and the part of the damper
+/// switched off inside the backlash (see the module doc). A value shared by the harmonic
+/// balance, the time integration and the Floquet analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeshForce {
+    /// Elastic law: k_h and b.
+    pub law: MeshLaw,
+    /// Mesh damping c_m (N s/m).
+    pub damping_n_s_per_m: f64,
+    /// Damping switched off inside the backlash (N s/m): c_m for a damper acting only in
+    /// contact, 0 for one that always acts.
+    pub gap_damping_n_s_per_m: f64,
+}
+
+impl MeshForce {
+    /// The damper acting at relative displacement `p_m` (N s/m): c_m in contact, c_m - c_gap
+    /// strictly inside the gap.
+    pub fn damping_at_n_s_per_m(&self, p_m: f64) -> f64 {
+        if p_m.abs() < self.law.half_backlash_m() {
+            self.damping_n_s_per_m - self.gap_damping_n_s_per_m
+        } else {
+            self.damping_n_s_per_m
+        }
+    }
+
+    /// Elastic force (k_h + dk) f_b(p) (N) at `p_m` (m) with the stiffness variation
+    /// `dk_n_per_m` (N/m; 0 for a constant stiffness) at that instant.
+    pub fn elastic_force_n(&self, p_m: f64, dk_n_per_m: f64) -> f64 {
+        self.law.elastic_force_n(p_m) + dk_n_per_m * self.law.dead_zone_m(p_m)
+    }
+
+    /// Whole mesh force F = (k_h + dk) f_b(p) + c(p) p' (N) at `p_m` (m), `dp_m_s` (m/s) and
+    /// the stiffness variation `dk_n_per_m` (N/m) at that instant.
+    pub fn force_n(&self, p_m: f64, dp_m_s: f64, dk_n_per_m: f64) -> f64 {
+        self.elastic_force_n(p_m, dk_n_per_m) + self.damping_at_n_s_per_m(p_m) * dp_m_s
+    }
+
+    /// Checks the law, c_m >= 0 and 0 <= c_gap <= c_m (all finite); the error says what is
+    /// wrong (the caller names the mesh).
+    pub fn validate(&self) -> Result<(), String> {
+        self.law.validate()?;
+        let (c, gap) = (self.damping_n_s_per_m, self.gap_damping_n_s_per_m);
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(format!(
+                "mesh damping must be finite and >= 0 N s/m, got {c}"
+            ));
+        }
+        if !(gap.is_finite() && (0.0..=c).contains(&gap)) {
+            return Err(format!(
+                "damping switched off in the gap must be finite, >= 0 and at most the mesh damping {c} N s/m, got {gap}"
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl MeshModel {
+    /// The elastic law of this mesh (k_h, b).
+    pub fn law(&self) -> MeshLaw {
+        MeshLaw::DeadZone {
+            stiffness_n_per_m: self.stiffness_n_per_m,
+            half_backlash_m: self.half_backlash_m,
+        }
+    }
+
+    /// The instantaneous force description of this mesh (law, damper, damper in the gap).
+    pub fn force(&self) -> MeshForce {
+        MeshForce {
+            law: self.law(),
+            damping_n_s_per_m: self.damping_n_s_per_m,
+            gap_damping_n_s_per_m: self.gap_damping_n_s_per_m(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -247,11 +330,11 @@ mod tests {
             stiffness_n_per_m: -1.0,
             half_backlash_m: 0.0,
         };
-        assert!(bad.validate(0).is_err());
+        assert!(bad.validate().is_err());
         let bad = MeshLaw::DeadZone {
             stiffness_n_per_m: 1.0,
             half_backlash_m: f64::NAN,
         };
-        assert!(bad.validate(3).is_err());
+        assert!(bad.validate().is_err());
     }
 }

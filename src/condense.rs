@@ -1,4 +1,6 @@
-//! Condensation of the linear model onto the mesh coordinates, harmonic by harmonic.
+//! Condensation of the linear model onto the non-linear coordinates (the mesh coordinates),
+//! harmonic by harmonic: what turns an assembled [`Model`] into the [`HarmonicProblem`] of
+//! each speed. It sits between the model and the solver: `hb/` knows nothing of it.
 //!
 //! At harmonic k (frequency w = k w0) each shaft block has the dynamic stiffness
 //!     D_s = K_s + i H_s + i w (C_s + Omega_s G_s) - w^2 M_s
@@ -19,9 +21,9 @@
 use faer::Mat;
 use num_complex::Complex64;
 
-use super::{HarmonicProblem, MeshLaw};
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
+use crate::hb::{HarmonicProblem, MeshContact, NonlinearElement};
 use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
 use crate::model::{Model, Ratio};
@@ -60,9 +62,9 @@ pub struct Condensation<'m> {
     harmonics: usize,
     /// Mesh-frequency multiple of the fundamental, per mesh.
     mesh_order: Vec<u64>,
-    /// k(t) - k_h of every mesh over the fundamental period (hb layout; empty: every mesh
-    /// has a constant stiffness).
-    stiffness_variation: Vec<Vec<f64>>,
+    /// The non-linear elements: mesh j on coordinate j, with its stiffness variation over
+    /// the fundamental period.
+    elements: Vec<NonlinearElement>,
     /// Static (harmonic 0) data.
     alpha0: Vec<Complex64>,
     plin0: Vec<Complex64>,
@@ -78,34 +80,33 @@ pub struct Condensation<'m> {
     bandwidth: Vec<usize>,
 }
 
-/// The mesh-harmonic series K_h of k(t) - k_h of every mesh as real coefficients of the
-/// fundamental (harmonic h of mesh j is harmonic h mesh_order[j] of the fundamental), up to
-/// harmonic `harmonics`; empty when no mesh has a varying stiffness.
-fn stiffness_variation_coefficients(
-    model: &Model,
-    mesh_order: &[u64],
-    harmonics: usize,
-) -> Vec<Vec<f64>> {
-    if !model.meshes.iter().any(|m| m.has_varying_stiffness()) {
-        return Vec::new();
-    }
+/// The non-linear element of every mesh: mesh j on coordinate j, its force law and the
+/// mesh-harmonic series K_h of k(t) - k_h as real coefficients of the fundamental (harmonic h
+/// of mesh j is harmonic h mesh_order[j] of the fundamental), up to harmonic `harmonics`.
+fn mesh_elements(model: &Model, mesh_order: &[u64], harmonics: usize) -> Vec<NonlinearElement> {
     model
         .meshes
         .iter()
         .zip(mesh_order)
-        .map(|(mesh, &order)| {
-            if !mesh.has_varying_stiffness() {
-                return Vec::new();
-            }
-            let mut c = vec![0.0; 2 * harmonics + 1];
-            for (i, k) in mesh.stiffness_variation_n_per_m.iter().enumerate() {
-                let at = (i + 1) * order as usize;
-                if at <= harmonics {
-                    c[2 * at - 1] = k.re;
-                    c[2 * at] = k.im;
+        .enumerate()
+        .map(|(j, (mesh, &order))| {
+            let mut stiffness_variation_n_per_m = Vec::new();
+            if mesh.has_varying_stiffness() {
+                let mut c = vec![0.0; 2 * harmonics + 1];
+                for (i, k) in mesh.stiffness_variation_n_per_m.iter().enumerate() {
+                    let at = (i + 1) * order as usize;
+                    if at <= harmonics {
+                        c[2 * at - 1] = k.re;
+                        c[2 * at] = k.im;
+                    }
                 }
+                stiffness_variation_n_per_m = c;
             }
-            c
+            NonlinearElement::Mesh(MeshContact {
+                coordinate: j,
+                force: mesh.force(),
+                stiffness_variation_n_per_m,
+            })
         })
         .collect()
 }
@@ -309,7 +310,7 @@ impl<'m> Condensation<'m> {
             observed,
             fundamental,
             harmonics,
-            stiffness_variation: stiffness_variation_coefficients(model, &mesh_order, harmonics),
+            elements: mesh_elements(model, &mesh_order, harmonics),
             mesh_order,
             alpha0,
             plin0,
@@ -333,11 +334,11 @@ impl<'m> Condensation<'m> {
         &self.mesh_order
     }
 
-    /// The time-varying part k_j(t) - k_j of every mesh stiffness as real coefficients over
-    /// the fundamental period (the hb layout of [`HarmonicProblem::stiffness_variation_n_per_m`];
-    /// empty when every stiffness is constant).
-    pub fn stiffness_variation(&self) -> &[Vec<f64>] {
-        &self.stiffness_variation
+    /// The non-linear elements of every speed's problem: mesh j on coordinate j, with its
+    /// force law and stiffness variation over the fundamental period (the same at every
+    /// speed).
+    pub fn elements(&self) -> &[NonlinearElement] {
+        &self.elements
     }
 
     /// The observed dof (global indices), in the order of the recovery vectors.
@@ -514,34 +515,14 @@ impl<'m> Condensation<'m> {
             });
             excitation.push(e);
         }
-        let laws = model
-            .meshes
-            .iter()
-            .map(|mesh| MeshLaw::DeadZone {
-                stiffness_n_per_m: mesh.stiffness_n_per_m,
-                half_backlash_m: mesh.half_backlash_m,
-            })
-            .collect();
-        let damping = model
-            .meshes
-            .iter()
-            .map(|mesh| mesh.damping_n_s_per_m)
-            .collect();
         let mut problem = HarmonicProblem::new(
             self.harmonics,
-            laws,
-            damping,
+            self.elements.clone(),
             w0,
             receptance,
             linear_response,
         )
         .map_err(|e| ModelError::numerics("harmonic problem", e.to_string()))?;
-        problem.gap_damping_n_s_per_m = model
-            .meshes
-            .iter()
-            .map(|mesh| mesh.gap_damping_n_s_per_m())
-            .collect();
-        problem.stiffness_variation_n_per_m = self.stiffness_variation.clone();
         if self.time_samples > 0 {
             problem = problem
                 .with_time_samples(self.time_samples)
