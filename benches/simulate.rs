@@ -49,7 +49,7 @@ fn benches(c: &mut Criterion) {
             .expect("integrates")
         })
     });
-    let mut hb = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut hb = SweepOptions::from_analysis(&loaded.case().analysis);
     hb.speeds_rpm = speeds.clone();
     hb.directions = vec![Direction::Up];
     hb.time_history_speeds_rpm.clear();

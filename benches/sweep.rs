@@ -10,8 +10,10 @@ use gearsim::model::Model;
 use gearsim::sweep::{run, SweepOptions};
 
 fn kubo(edit: impl FnOnce(&mut gearsim::case::Case)) -> Model {
-    let mut loaded = case::load(Path::new("cases/kubo.toml")).expect("shipped case loads");
-    edit(&mut loaded.case);
+    let loaded = case::load(Path::new("cases/kubo.toml"))
+        .expect("shipped case loads")
+        .edit(edit)
+        .expect("edited case is valid");
     Model::from_case(&loaded).expect("model builds")
 }
 
@@ -19,7 +21,7 @@ fn options() -> SweepOptions {
     let mut opts = SweepOptions::from_analysis(
         &case::load(Path::new("cases/kubo.toml"))
             .unwrap()
-            .case
+            .case()
             .analysis,
     );
     opts.time_history_speeds_rpm.clear();

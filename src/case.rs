@@ -7,13 +7,15 @@
 //! Reading is two steps: serde parses the text (syntax, types, unknown keys: errors carry the
 //! line and column), then [`Case::validate`] checks the physics (positive lengths, existing
 //! references, contact ratio >= 1, non-empty speed range ...). Errors name the file, the field
-//! path (`meshes[0].driver`) and, where it can be found, the line.
+//! path (`meshes[0].driver`) and, where it can be found, the line. A case that passed is a
+//! [`LoadedCase`], the only input of [`crate::model::Model::from_case`]; it is changed only by
+//! [`LoadedCase::edit`], which validates it again.
 
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use crate::error::CaseError;
+use crate::error::{CaseError, FieldError};
 
 /// A whole case: materials, shafts and what sits on them, meshes and the analysis settings.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -755,7 +757,7 @@ impl Default for Continuation {
 
 impl Continuation {
     /// Checks every setting; the error names the field under `analysis.continuation`.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let f = |k: &str| format!("analysis.continuation.{k}");
         for (k, v) in [
             ("initial_step", self.initial_step),
@@ -769,7 +771,7 @@ impl Continuation {
             positive(f(k), v)?;
         }
         if self.min_step > self.max_step {
-            return Err((
+            return Err(FieldError::new(
                 f("min_step"),
                 format!(
                     "must not exceed max_step ({} > {})",
@@ -778,7 +780,7 @@ impl Continuation {
             ));
         }
         if self.initial_step < self.min_step || self.initial_step > self.max_step {
-            return Err((
+            return Err(FieldError::new(
                 f("initial_step"),
                 format!(
                     "must lie between min_step {} and max_step {}, got {}",
@@ -787,7 +789,7 @@ impl Continuation {
             ));
         }
         if self.max_speed_step > 1.0 {
-            return Err((
+            return Err(FieldError::new(
                 f("max_speed_step"),
                 format!(
                     "is a fraction of the speed range, at most 1, got {}",
@@ -796,13 +798,13 @@ impl Continuation {
             ));
         }
         if self.max_turn_deg >= 180.0 {
-            return Err((
+            return Err(FieldError::new(
                 f("max_turn_deg"),
                 format!("must be below 180, got {}", self.max_turn_deg),
             ));
         }
         if ![1, 2, 4, 8].contains(&self.max_period) {
-            return Err((
+            return Err(FieldError::new(
                 f("max_period"),
                 format!(
                     "must be 1, 2, 4 or 8 (periods reached by doublings), got {}",
@@ -811,14 +813,14 @@ impl Continuation {
             ));
         }
         if self.hill_harmonics > 400 {
-            return Err((
+            return Err(FieldError::new(
                 f("hill_harmonics"),
                 format!("must be at most 400, got {}", self.hill_harmonics),
             ));
         }
         if let Some(k) = self.participation_factor {
             if !(k.is_finite() && k >= 0.0) {
-                return Err((
+                return Err(FieldError::new(
                     f("participation_factor"),
                     format!("must be finite and >= 0, got {k}"),
                 ));
@@ -878,17 +880,85 @@ impl Analysis {
     }
 }
 
-/// A case as read from a file: the data plus where it came from (for messages and relative paths).
+/// A validated case: the data plus where it came from (for messages and relative paths).
+///
+/// The only input of [`crate::model::Model::from_case`], and made only by validation
+/// ([`load`], [`parse`], [`LoadedCase::new`], [`LoadedCase::edit`]): its fields are private and
+/// the case is read through [`LoadedCase::case`], so a case cannot be changed after it was
+/// checked. To change one, [`LoadedCase::edit`] edits a copy and validates it again.
 #[derive(Debug, Clone)]
 pub struct LoadedCase {
-    pub case: Case,
+    case: Case,
     /// The file it was read from.
-    pub path: PathBuf,
+    path: PathBuf,
     /// Its text (to point at lines in error messages).
-    pub text: String,
+    text: String,
 }
 
 impl LoadedCase {
+    /// Validate `case` ([`Case::validate`]) and keep it with the file `path` its relative paths
+    /// (STE tables) resolve from and the `text` it was read from (hashed into manifests; for a
+    /// case made in code, its TOML or an empty string).
+    pub fn new(
+        case: Case,
+        path: impl Into<PathBuf>,
+        text: impl Into<String>,
+    ) -> Result<LoadedCase, FieldError> {
+        case.validate()?;
+        Ok(LoadedCase {
+            case,
+            path: path.into(),
+            text: text.into(),
+        })
+    }
+
+    /// The validated case (read only).
+    pub fn case(&self) -> &Case {
+        &self.case
+    }
+
+    /// The file it was read from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The text it was read from (the case file's text; for an edited case, that of the case
+    /// before the edit).
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The case, given up for editing (validate it again with [`LoadedCase::new`]).
+    pub fn into_case(self) -> Case {
+        self.case
+    }
+
+    /// Edit the case and validate it again. The path and text stay those of the file
+    /// (relative paths resolve as before). An edit that makes the case invalid is a
+    /// [`CaseError::Invalid`] naming the file and the field, without a line (the edited value
+    /// is not in the file).
+    ///
+    /// ```
+    /// use gearsim::case;
+    /// let loaded = case::load(std::path::Path::new("cases/kubo.toml")).unwrap();
+    /// let half_load = loaded.edit(|c| c.meshes[0].static_load_n /= 2.0).unwrap();
+    /// assert_eq!(half_load.case().meshes[0].static_load_n, 2295.0 / 2.0);
+    /// let err = half_load.edit(|c| c.meshes[0].backlash_m = -1e-4).unwrap_err();
+    /// assert!(err.to_string().starts_with("cases/kubo.toml: meshes[0].backlash_m: "));
+    /// ```
+    pub fn edit(mut self, edit: impl FnOnce(&mut Case)) -> Result<LoadedCase, CaseError> {
+        edit(&mut self.case);
+        match self.case.validate() {
+            Ok(()) => Ok(self),
+            Err(FieldError { path, problem }) => Err(CaseError::Invalid {
+                file: self.path,
+                line: None,
+                field: path,
+                message: problem,
+            }),
+        }
+    }
+
     /// Name of the case: the file stem (`kubo` for `cases/kubo.toml`).
     pub fn name(&self) -> String {
         self.path
@@ -916,7 +986,8 @@ pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
     parse(&text, path)
 }
 
-/// Parse and validate case text; `path` is used in messages and for relative paths.
+/// Parse and validate case text; `path` is used in messages and for relative paths. An invalid
+/// case is a [`CaseError::Invalid`] with the line of the field when it can be found in `text`.
 pub fn parse(text: &str, path: &Path) -> Result<LoadedCase, CaseError> {
     let case: Case = crate::input::from_toml(text).map_err(|e| CaseError::Syntax {
         file: path.to_path_buf(),
@@ -924,21 +995,19 @@ pub fn parse(text: &str, path: &Path) -> Result<LoadedCase, CaseError> {
         column: e.column,
         message: e.to_string(),
     })?;
-    let loaded = LoadedCase {
-        case,
-        path: path.to_path_buf(),
-        text: text.to_string(),
-    };
-    loaded.case.check().map_err(|(field, message)| {
-        let line = locate(text, &field);
-        CaseError::Invalid {
-            file: path.to_path_buf(),
-            line,
-            field,
-            message,
-        }
-    })?;
-    Ok(loaded)
+    LoadedCase::new(case, path, text).map_err(
+        |FieldError {
+             path: field,
+             problem,
+         }| {
+            CaseError::Invalid {
+                file: path.to_path_buf(),
+                line: locate(text, &field),
+                field,
+                message: problem,
+            }
+        },
+    )
 }
 
 /// Best-effort line of a field path such as `meshes[1].driver` or `shafts[0].segments[2].length_m`:
@@ -999,8 +1068,6 @@ fn locate(text: &str, field: &str) -> Option<usize> {
         .map(|i| i + 1)
 }
 
-type Invalid = (String, String);
-
 /// Plausible magnitudes of a gear-system quantity, by the unit suffix of its field name:
 /// (smallest positive value, largest magnitude, what it is). Far outside these the model is
 /// not a gearbox (a 1e300 N/m bearing, a 1e-300 m shaft) and the solvers fail without saying
@@ -1038,18 +1105,24 @@ fn plausible(field: &str, v: f64) -> Result<(), String> {
     Ok(())
 }
 
-fn positive(field: String, v: f64) -> Result<(), Invalid> {
+fn positive(field: String, v: f64) -> Result<(), FieldError> {
     if !(v.is_finite() && v > 0.0) {
-        return Err((field, format!("must be a positive number, got {v}")));
+        return Err(FieldError::new(
+            field,
+            format!("must be a positive number, got {v}"),
+        ));
     }
-    plausible(&field, v).map_err(|m| (field, m))
+    plausible(&field, v).map_err(|m| FieldError::new(field, m))
 }
 
-fn non_negative(field: String, v: f64) -> Result<(), Invalid> {
+fn non_negative(field: String, v: f64) -> Result<(), FieldError> {
     if !(v.is_finite() && v >= 0.0) {
-        return Err((field, format!("must be zero or positive, got {v}")));
+        return Err(FieldError::new(
+            field,
+            format!("must be zero or positive, got {v}"),
+        ));
     }
-    plausible(&field, v).map_err(|m| (field, m))
+    plausible(&field, v).map_err(|m| FieldError::new(field, m))
 }
 
 /// Cosine and sine coefficients of one series (an STE, a stiffness variation) under the table
@@ -1058,9 +1131,9 @@ fn fourier_pair(
     at: &str,
     (cos_name, cos): (&str, &[f64]),
     (sin_name, sin): (&str, &[f64]),
-) -> Result<(), Invalid> {
+) -> Result<(), FieldError> {
     if cos.len() != sin.len() {
-        return Err((
+        return Err(FieldError::new(
             format!("{at}.{sin_name}"),
             format!(
                 "has {} coefficients but {cos_name} has {}: give one cosine and one sine coefficient per mesh harmonic",
@@ -1070,9 +1143,9 @@ fn fourier_pair(
         ));
     }
     if cos.is_empty() {
-        return Err((
+        return Err(FieldError::new(
             format!("{at}.{cos_name}"),
-            "needs at least one harmonic".into(),
+            "needs at least one harmonic",
         ));
     }
     for (k, v) in cos.iter().chain(sin).enumerate() {
@@ -1081,21 +1154,27 @@ fn fourier_pair(
     Ok(())
 }
 
-fn finite(field: String, v: f64) -> Result<(), Invalid> {
+fn finite(field: String, v: f64) -> Result<(), FieldError> {
     if !v.is_finite() {
-        return Err((field, format!("must be a finite number, got {v}")));
+        return Err(FieldError::new(
+            field,
+            format!("must be a finite number, got {v}"),
+        ));
     }
-    plausible(&field, v).map_err(|m| (field, m))
+    plausible(&field, v).map_err(|m| FieldError::new(field, m))
 }
 
-fn unique<'a>(what: &str, names: impl Iterator<Item = &'a String>) -> Result<(), Invalid> {
+fn unique<'a>(what: &str, names: impl Iterator<Item = &'a String>) -> Result<(), FieldError> {
     let mut seen = HashSet::new();
     for (i, n) in names.enumerate() {
         if n.trim().is_empty() {
-            return Err((format!("{what}[{i}].name"), "must not be empty".into()));
+            return Err(FieldError::new(
+                format!("{what}[{i}].name"),
+                "must not be empty",
+            ));
         }
         if !seen.insert(n.clone()) {
-            return Err((
+            return Err(FieldError::new(
                 format!("{what}[{i}].name"),
                 format!("\"{n}\" is defined twice"),
             ));
@@ -1115,16 +1194,16 @@ impl Case {
         self.gears.iter().position(|g| g.name == name)
     }
 
-    fn check_location(&self, field: &str, shaft: &str, node: usize) -> Result<(), Invalid> {
+    fn check_location(&self, field: &str, shaft: &str, node: usize) -> Result<(), FieldError> {
         let s = self.shaft_index(shaft).ok_or_else(|| {
-            (
+            FieldError::new(
                 format!("{field}.shaft"),
                 format!("shaft \"{shaft}\" is not defined"),
             )
         })?;
         let n = self.shafts[s].node_count();
         if node >= n {
-            return Err((
+            return Err(FieldError::new(
                 format!("{field}.node"),
                 format!(
                     "node {node} is past the end of shaft \"{shaft}\", which has nodes 0..={}",
@@ -1135,15 +1214,15 @@ impl Case {
         Ok(())
     }
 
-    /// Physical and referential checks: the first problem found, with its field path.
-    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
-        self.check().map_err(crate::error::FieldError::from)
-    }
-
-    /// [`Self::validate`] as (field path, message) pairs, the form the checks build.
-    fn check(&self) -> Result<(), Invalid> {
+    /// Physical and referential checks: the first problem found, with its field path. A case
+    /// that passes becomes a [`LoadedCase`] ([`LoadedCase::new`], [`parse`], [`load`]), the
+    /// only input of [`crate::model::Model::from_case`].
+    pub fn validate(&self) -> Result<(), FieldError> {
         if self.materials.is_empty() {
-            return Err(("materials".into(), "at least one material is needed".into()));
+            return Err(FieldError::new(
+                "materials",
+                "at least one material is needed",
+            ));
         }
         unique("materials", self.materials.iter().map(|m| &m.name))?;
         for (i, m) in self.materials.iter().enumerate() {
@@ -1154,21 +1233,21 @@ impl Case {
             non_negative(f("loss_factor"), m.loss_factor)?;
             match (m.shear_modulus_pa, m.poisson_ratio) {
                 (Some(_), Some(_)) => {
-                    return Err((
+                    return Err(FieldError::new(
                         f("poisson_ratio"),
-                        "give shear_modulus_pa or poisson_ratio, not both".into(),
+                        "give shear_modulus_pa or poisson_ratio, not both",
                     ))
                 }
                 (None, None) => {
-                    return Err((
+                    return Err(FieldError::new(
                         f("shear_modulus_pa"),
-                        "give shear_modulus_pa or poisson_ratio".into(),
+                        "give shear_modulus_pa or poisson_ratio",
                     ))
                 }
                 (Some(g), None) => positive(f("shear_modulus_pa"), g)?,
                 (None, Some(nu)) => {
                     if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
-                        return Err((
+                        return Err(FieldError::new(
                             f("poisson_ratio"),
                             format!("must lie in (-1, 0.5), got {nu}"),
                         ));
@@ -1177,7 +1256,7 @@ impl Case {
             }
         }
         if self.shafts.is_empty() {
-            return Err(("shafts".into(), "at least one shaft is needed".into()));
+            return Err(FieldError::new("shafts", "at least one shaft is needed"));
         }
         unique("shafts", self.shafts.iter().map(|s| &s.name))?;
         for (i, s) in self.shafts.iter().enumerate() {
@@ -1189,7 +1268,7 @@ impl Case {
                 positive(f("outer_diameter_m"), seg.outer_diameter_m)?;
                 non_negative(f("inner_diameter_m"), seg.inner_diameter_m)?;
                 if seg.inner_diameter_m >= seg.outer_diameter_m {
-                    return Err((
+                    return Err(FieldError::new(
                         f("inner_diameter_m"),
                         format!(
                             "inner diameter {} m must be less than the outer diameter {} m",
@@ -1199,7 +1278,7 @@ impl Case {
                 }
                 finite(f("axial_load_n"), seg.axial_load_n)?;
                 let Some(material) = self.materials.iter().find(|m| m.name == seg.material) else {
-                    return Err((
+                    return Err(FieldError::new(
                         f("material"),
                         format!("material \"{}\" is not defined", seg.material),
                     ));
@@ -1215,7 +1294,7 @@ impl Case {
                         std::f64::consts::PI.powi(2) * material.youngs_modulus_pa * second_moment
                             / shaft_length.powi(2);
                     if -seg.axial_load_n >= euler {
-                        return Err((
+                        return Err(FieldError::new(
                             f("axial_load_n"),
                             format!(
                                 "a compression of {} N is above the Euler buckling load pi^2 E I / L^2 = {euler:.4e} N of the shaft (length {shaft_length} m, pinned at both ends, this segment's E I): the shaft buckles",
@@ -1259,33 +1338,33 @@ impl Case {
             let by_properties = d.mass_kg.is_some() || d.polar_inertia_kg_m2.is_some();
             match (geometric, by_properties) {
                 (true, true) => {
-                    return Err((
+                    return Err(FieldError::new(
                         f("mass_kg"),
-                        "give either geometry (outer_diameter_m, thickness_m, density_kg_per_m3) or properties (mass_kg, polar_inertia_kg_m2), not both".into(),
+                        "give either geometry (outer_diameter_m, thickness_m, density_kg_per_m3) or properties (mass_kg, polar_inertia_kg_m2), not both",
                     ))
                 }
                 (false, false) => {
-                    return Err((
+                    return Err(FieldError::new(
                         f("outer_diameter_m"),
-                        "give geometry (outer_diameter_m, thickness_m, density_kg_per_m3) or properties (mass_kg, polar_inertia_kg_m2)".into(),
+                        "give geometry (outer_diameter_m, thickness_m, density_kg_per_m3) or properties (mass_kg, polar_inertia_kg_m2)",
                     ))
                 }
                 (true, false) => {
-                    let od = d.outer_diameter_m.ok_or_else(|| (f("outer_diameter_m"), "is required with the geometric form".to_string()))?;
-                    let t = d.thickness_m.ok_or_else(|| (f("thickness_m"), "is required with the geometric form".to_string()))?;
-                    let rho = d.density_kg_per_m3.ok_or_else(|| (f("density_kg_per_m3"), "is required with the geometric form".to_string()))?;
+                    let od = d.outer_diameter_m.ok_or_else(|| FieldError::new(f("outer_diameter_m"), "is required with the geometric form"))?;
+                    let t = d.thickness_m.ok_or_else(|| FieldError::new(f("thickness_m"), "is required with the geometric form"))?;
+                    let rho = d.density_kg_per_m3.ok_or_else(|| FieldError::new(f("density_kg_per_m3"), "is required with the geometric form"))?;
                     positive(f("outer_diameter_m"), od)?;
                     positive(f("thickness_m"), t)?;
                     positive(f("density_kg_per_m3"), rho)?;
                     let id = d.inner_diameter_m.unwrap_or(0.0);
                     non_negative(f("inner_diameter_m"), id)?;
                     if id >= od {
-                        return Err((f("inner_diameter_m"), format!("inner diameter {id} m must be less than the outer diameter {od} m")));
+                        return Err(FieldError::new(f("inner_diameter_m"), format!("inner diameter {id} m must be less than the outer diameter {od} m")));
                     }
                 }
                 (false, true) => {
-                    let m = d.mass_kg.ok_or_else(|| (f("mass_kg"), "is required with the property form".to_string()))?;
-                    let ip = d.polar_inertia_kg_m2.ok_or_else(|| (f("polar_inertia_kg_m2"), "is required with the property form".to_string()))?;
+                    let m = d.mass_kg.ok_or_else(|| FieldError::new(f("mass_kg"), "is required with the property form"))?;
+                    let ip = d.polar_inertia_kg_m2.ok_or_else(|| FieldError::new(f("polar_inertia_kg_m2"), "is required with the property form"))?;
                     non_negative(f("mass_kg"), m)?;
                     positive(f("polar_inertia_kg_m2"), ip)?;
                     if let Some(id) = d.diametral_inertia_kg_m2 {
@@ -1307,33 +1386,36 @@ impl Case {
             let f = |k: &str| format!("gears[{i}].{k}");
             self.check_location(&format!("gears[{i}]"), &g.shaft, g.node)?;
             if g.teeth < 3 {
-                return Err((f("teeth"), format!("must be at least 3, got {}", g.teeth)));
+                return Err(FieldError::new(
+                    f("teeth"),
+                    format!("must be at least 3, got {}", g.teeth),
+                ));
             }
             positive(f("pitch_diameter_m"), g.pitch_diameter_m)?;
             positive(f("face_width_m"), g.face_width_m)?;
             non_negative(f("bore_diameter_m"), g.bore_diameter_m)?;
             if g.bore_diameter_m >= g.pitch_diameter_m {
-                return Err((
+                return Err(FieldError::new(
                     f("bore_diameter_m"),
-                    "must be less than the pitch diameter".into(),
+                    "must be less than the pitch diameter",
                 ));
             }
             match (g.pressure_angle_deg, g.base_diameter_m) {
                 (Some(_), Some(_)) => {
-                    return Err((
+                    return Err(FieldError::new(
                         f("base_diameter_m"),
-                        "give pressure_angle_deg or base_diameter_m, not both".into(),
+                        "give pressure_angle_deg or base_diameter_m, not both",
                     ))
                 }
                 (None, None) => {
-                    return Err((
+                    return Err(FieldError::new(
                         f("pressure_angle_deg"),
-                        "give pressure_angle_deg or base_diameter_m".into(),
+                        "give pressure_angle_deg or base_diameter_m",
                     ))
                 }
                 (Some(a), None) => {
                     if !(a.is_finite() && a > 0.0 && a < 45.0) {
-                        return Err((
+                        return Err(FieldError::new(
                             f("pressure_angle_deg"),
                             format!("must lie in (0, 45) deg, got {a}"),
                         ));
@@ -1342,7 +1424,7 @@ impl Case {
                 (None, Some(db)) => {
                     positive(f("base_diameter_m"), db)?;
                     if db >= g.pitch_diameter_m {
-                        return Err((
+                        return Err(FieldError::new(
                             f("base_diameter_m"),
                             format!(
                                 "base diameter {db} m must be less than the pitch diameter {} m",
@@ -1355,16 +1437,16 @@ impl Case {
             let has_override = g.polar_inertia_kg_m2.is_some() || g.mass_kg.is_some();
             if has_override {
                 let ip = g.polar_inertia_kg_m2.ok_or_else(|| {
-                    (
+                    FieldError::new(
                         f("polar_inertia_kg_m2"),
-                        "is required when mass_kg is given".to_string(),
+                        "is required when mass_kg is given",
                     )
                 })?;
                 positive(f("polar_inertia_kg_m2"), ip)?;
                 let m = g.mass_kg.ok_or_else(|| {
-                    (
+                    FieldError::new(
                         f("mass_kg"),
-                        "is required when polar_inertia_kg_m2 is given".to_string(),
+                        "is required when polar_inertia_kg_m2 is given",
                     )
                 })?;
                 non_negative(f("mass_kg"), m)?;
@@ -1373,9 +1455,9 @@ impl Case {
                 }
             } else {
                 let rho = g.density_kg_per_m3.ok_or_else(|| {
-                    (
+                    FieldError::new(
                         f("density_kg_per_m3"),
-                        "is required unless mass_kg and polar_inertia_kg_m2 are given".to_string(),
+                        "is required unless mass_kg and polar_inertia_kg_m2 are given",
                     )
                 })?;
                 positive(f("density_kg_per_m3"), rho)?;
@@ -1386,22 +1468,28 @@ impl Case {
             finite(f("unbalance_phase_deg"), g.unbalance_phase_deg)?;
         }
         if self.meshes.is_empty() {
-            return Err(("meshes".into(), "at least one gear mesh is needed".into()));
+            return Err(FieldError::new(
+                "meshes",
+                "at least one gear mesh is needed",
+            ));
         }
         unique("meshes", self.meshes.iter().map(|m| &m.name))?;
         for (i, m) in self.meshes.iter().enumerate() {
             let f = |k: &str| format!("meshes[{i}].{k}");
-            let d = self
-                .gear_index(&m.driver)
-                .ok_or_else(|| (f("driver"), format!("gear \"{}\" is not defined", m.driver)))?;
-            let g = self
-                .gear_index(&m.driven)
-                .ok_or_else(|| (f("driven"), format!("gear \"{}\" is not defined", m.driven)))?;
+            let d = self.gear_index(&m.driver).ok_or_else(|| {
+                FieldError::new(f("driver"), format!("gear \"{}\" is not defined", m.driver))
+            })?;
+            let g = self.gear_index(&m.driven).ok_or_else(|| {
+                FieldError::new(f("driven"), format!("gear \"{}\" is not defined", m.driven))
+            })?;
             if d == g {
-                return Err((f("driven"), "a gear cannot mesh with itself".into()));
+                return Err(FieldError::new(
+                    f("driven"),
+                    "a gear cannot mesh with itself",
+                ));
             }
             if self.gears[d].shaft == self.gears[g].shaft {
-                return Err((
+                return Err(FieldError::new(
                     f("driven"),
                     format!(
                         "gears \"{}\" and \"{}\" sit on the same shaft",
@@ -1415,10 +1503,10 @@ impl Case {
                     Some("mesh_stiffness_variation.kind = \"ldp\"")
                 }
                 (MeshStiffnessVariation::Ldp, _) => {
-                    return Err((f("mesh_stiffness_variation.kind"), "\"ldp\" needs ste.kind = \"ldp\": the secant stiffness and the unloaded transmission error that goes with it come from the same load-distribution analysis".into()))
+                    return Err(FieldError::new(f("mesh_stiffness_variation.kind"), "\"ldp\" needs ste.kind = \"ldp\": the secant stiffness and the unloaded transmission error that goes with it come from the same load-distribution analysis"))
                 }
                 (MeshStiffnessVariation::Table { .. }, SteSource::Ldp) => {
-                    return Err((f("mesh_stiffness_variation.kind"), "a stiffness table with ste.kind = \"ldp\" mixes two stiffness sources; use mesh_stiffness_variation.kind = \"ldp\" for the analysis's own secant stiffness".into()))
+                    return Err(FieldError::new(f("mesh_stiffness_variation.kind"), "a stiffness table with ste.kind = \"ldp\" mixes two stiffness sources; use mesh_stiffness_variation.kind = \"ldp\" for the analysis's own secant stiffness"))
                 }
                 (MeshStiffnessVariation::Table { .. }, _) => {
                     Some("the mesh stiffness table (its mean)")
@@ -1429,10 +1517,10 @@ impl Case {
             match (m.mesh_stiffness_n_per_m, mean_from) {
                 (Some(k), None) => positive(f("mesh_stiffness_n_per_m"), k)?,
                 (None, None) => {
-                    return Err((f("mesh_stiffness_n_per_m"), "is required (or take it from the load-distribution analysis with ste.kind = \"ldp\")".into()))
+                    return Err(FieldError::new(f("mesh_stiffness_n_per_m"), "is required (or take it from the load-distribution analysis with ste.kind = \"ldp\")"))
                 }
                 (Some(_), Some(source)) => {
-                    return Err((f("mesh_stiffness_n_per_m"), format!("is given twice: {source} computes the mean mesh stiffness; remove this field")))
+                    return Err(FieldError::new(f("mesh_stiffness_n_per_m"), format!("is given twice: {source} computes the mean mesh stiffness; remove this field")))
                 }
                 (None, Some(_)) => {}
             }
@@ -1448,23 +1536,23 @@ impl Case {
                 )?;
             }
             if matches!(m.ste, SteSource::Ldp) && m.ldp.is_none() {
-                return Err((f("ste.kind"), "\"ldp\" needs the mesh's [meshes.ldp] table (gear geometry for the load-distribution analysis)".into()));
+                return Err(FieldError::new(f("ste.kind"), "\"ldp\" needs the mesh's [meshes.ldp] table (gear geometry for the load-distribution analysis)"));
             }
             if let Some(l) = &m.ldp {
                 crate::ldp::LoadDistributionModel::new(l).map_err(|e| match &e {
                     crate::ldp::LdpError::InvalidInput { field, message } => {
-                        (f(&format!("ldp.{field}")), message.clone())
+                        FieldError::new(f(&format!("ldp.{field}")), message.clone())
                     }
                     // Too short a path of contact: the centre distance pulls the teeth apart.
                     crate::ldp::LdpError::ContactRatioBelowOne { .. } => {
-                        (f("ldp.operating_centre_distance_m"), e.to_string())
+                        FieldError::new(f("ldp.operating_centre_distance_m"), e.to_string())
                     }
-                    _ => (f("ldp"), e.to_string()),
+                    _ => FieldError::new(f("ldp"), e.to_string()),
                 })?;
             }
             non_negative(f("damping_ratio"), m.damping_ratio)?;
             if m.damping_ratio > 2.0 {
-                return Err((
+                return Err(FieldError::new(
                     f("damping_ratio"),
                     format!(
                         "{} is above 2: gear meshes have 0.03-0.17 (a ratio, not a percentage)",
@@ -1474,7 +1562,7 @@ impl Case {
             }
             non_negative(f("backlash_m"), m.backlash_m)?;
             if m.backlash_m > MAX_BACKLASH_M {
-                return Err((
+                return Err(FieldError::new(
                     f("backlash_m"),
                     format!(
                         "{} m is above {MAX_BACKLASH_M} m (10 mm; gears of module 50 have about 2 mm): give the backlash in metres",
@@ -1491,10 +1579,10 @@ impl Case {
                 } => {
                     non_negative(f("ste.peak_to_peak_m"), *peak_to_peak_m)?;
                     if !(contact_ratio.is_finite() && *contact_ratio >= 1.0) {
-                        return Err((f("ste.contact_ratio"), format!("contact ratio {contact_ratio} is below 1: the teeth would lose contact once per mesh")));
+                        return Err(FieldError::new(f("ste.contact_ratio"), format!("contact ratio {contact_ratio} is below 1: the teeth would lose contact once per mesh")));
                     }
                     if *contact_ratio >= 2.0 {
-                        return Err((f("ste.contact_ratio"), format!("the rectangular wave describes 1 < contact ratio < 2 (one or two pairs in contact), got {contact_ratio}; give Fourier coefficients or a table instead")));
+                        return Err(FieldError::new(f("ste.contact_ratio"), format!("the rectangular wave describes 1 < contact ratio < 2 (one or two pairs in contact), got {contact_ratio}; give Fourier coefficients or a table instead")));
                     }
                 }
                 SteSource::Fourier { cos_m, sin_m } => {
@@ -1518,9 +1606,9 @@ impl Case {
                 t.amplitude_n_m,
             )?;
             if t.order == 0 {
-                return Err((
+                return Err(FieldError::new(
                     format!("torque_fluctuations[{i}].order"),
-                    "must be at least 1".into(),
+                    "must be at least 1",
                 ));
             }
         }
@@ -1529,8 +1617,8 @@ impl Case {
         positive("analysis.speed_step_rpm".into(), a.speed_step_rpm)?;
         finite("analysis.speed_stop_rpm".into(), a.speed_stop_rpm)?;
         if a.speed_stop_rpm < a.speed_start_rpm {
-            return Err((
-                "analysis.speed_stop_rpm".into(),
+            return Err(FieldError::new(
+                "analysis.speed_stop_rpm",
                 format!(
                     "the speed range is empty: stop {} rpm is below start {} rpm",
                     a.speed_stop_rpm, a.speed_start_rpm
@@ -1539,8 +1627,8 @@ impl Case {
         }
         let count = a.speed_count();
         if !(count.is_finite() && count <= MAX_SPEED_POINTS as f64) {
-            return Err((
-                "analysis.speed_step_rpm".into(),
+            return Err(FieldError::new(
+                "analysis.speed_step_rpm",
                 format!(
                     "gives {count:.3e} speed points from {:.6e} to {:.6e} rpm, above the limit of {MAX_SPEED_POINTS}: use a larger step or a narrower range",
                     a.speed_start_rpm, a.speed_stop_rpm
@@ -1548,8 +1636,8 @@ impl Case {
             ));
         }
         if a.harmonics == 0 || a.harmonics > 200 {
-            return Err((
-                "analysis.harmonics".into(),
+            return Err(FieldError::new(
+                "analysis.harmonics",
                 format!("must lie in 1..=200, got {}", a.harmonics),
             ));
         }
@@ -1557,8 +1645,8 @@ impl Case {
         // Above 1 % every start "converges" and the sweep reports its guesses (the thesis
         // recommends 0.01 for the describing function; Newton's default is 1e-8).
         if a.tolerance > MAX_TOLERANCE {
-            return Err((
-                "analysis.tolerance".into(),
+            return Err(FieldError::new(
+                "analysis.tolerance",
                 format!(
                     "{} is above {MAX_TOLERANCE}: the relative residual of an accepted point would be meaningless",
                     a.tolerance
@@ -1566,22 +1654,22 @@ impl Case {
             ));
         }
         if a.max_iterations == 0 {
-            return Err((
-                "analysis.max_iterations".into(),
-                "must be at least 1".into(),
+            return Err(FieldError::new(
+                "analysis.max_iterations",
+                "must be at least 1",
             ));
         }
         for (k, r) in a.relaxation.iter().enumerate() {
             if !(r.is_finite() && *r > 0.0 && *r <= 1.0) {
-                return Err((
+                return Err(FieldError::new(
                     format!("analysis.relaxation[{k}]"),
                     format!("must lie in (0, 1], got {r}"),
                 ));
             }
         }
         if a.time_samples != 0 && (!a.time_samples.is_power_of_two() || a.time_samples < 16) {
-            return Err((
-                "analysis.time_samples".into(),
+            return Err(FieldError::new(
+                "analysis.time_samples",
                 format!(
                     "must be 0 (automatic) or a power of two >= 16, got {}",
                     a.time_samples
@@ -1589,8 +1677,8 @@ impl Case {
             ));
         }
         if a.time_samples > MAX_TIME_SAMPLES {
-            return Err((
-                "analysis.time_samples".into(),
+            return Err(FieldError::new(
+                "analysis.time_samples",
                 format!(
                     "{} is above the limit of {MAX_TIME_SAMPLES} (200 harmonics need 1024; the memory grows with it): use 0 (automatic) or a smaller power of two",
                     a.time_samples
@@ -1598,8 +1686,8 @@ impl Case {
             ));
         }
         if a.time_history_speeds_rpm.len() > MAX_TIME_HISTORY_SPEEDS {
-            return Err((
-                "analysis.time_history_speeds_rpm".into(),
+            return Err(FieldError::new(
+                "analysis.time_history_speeds_rpm",
                 format!(
                     "has {} speeds, above the limit of {MAX_TIME_HISTORY_SPEEDS} (each writes its own files)",
                     a.time_history_speeds_rpm.len()
@@ -1609,7 +1697,7 @@ impl Case {
         for (k, s) in a.time_history_speeds_rpm.iter().enumerate() {
             positive(format!("analysis.time_history_speeds_rpm[{k}]"), *s)?;
             if a.time_history_speeds_rpm[..k].contains(s) {
-                return Err((
+                return Err(FieldError::new(
                     format!("analysis.time_history_speeds_rpm[{k}]"),
                     format!("{s} rpm is listed twice"),
                 ));

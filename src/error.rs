@@ -36,9 +36,13 @@ pub struct FieldError {
     pub problem: String,
 }
 
-impl From<(String, String)> for FieldError {
-    fn from((path, problem): (String, String)) -> Self {
-        FieldError { path, problem }
+impl FieldError {
+    /// The problem `problem` at the field path `path`.
+    pub fn new(path: impl Into<String>, problem: impl Into<String>) -> Self {
+        FieldError {
+            path: path.into(),
+            problem: problem.into(),
+        }
     }
 }
 

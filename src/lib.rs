@@ -23,7 +23,7 @@
 //! let modes = modal::analyse(&model, 12).unwrap();
 //! assert!(modes.modes.iter().any(|m| (m.frequency_hz - 4781.0).abs() < 50.0));
 //! // 5. Harmonic balance at three speeds, up and down.
-//! let mut opts = sweep::SweepOptions::from_analysis(&loaded.case.analysis);
+//! let mut opts = sweep::SweepOptions::from_analysis(&loaded.case().analysis);
 //! opts.speeds_rpm = vec![6000.0, 11600.0, 14000.0];
 //! let result = sweep::run(&model, &opts, &|| {}).unwrap();
 //! let peak = result.branches[0].points[1].values.as_ref().unwrap().meshes[0].dslr_max;

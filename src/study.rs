@@ -7,11 +7,11 @@
 //! made by editing the base case's `toml::Value` tree at field paths such as
 //! `meshes[0].static_load_n` or `meshes[0].ldp.pinion.tip_relief` (tables by key, arrays by
 //! index; a missing key in an existing table is created, so optional fields can be set; an
-//! index past the end of an array is an error), then deserialising it to [`Case`] and running
-//! [`Case::validate`]. So every field of the case file can be varied, and variants that change
-//! the gear geometry go through the load-distribution analysis again (`ste.kind = "ldp"`):
-//! their STE and mean mesh stiffness follow the module, centre distance or relief, as LDP did
-//! for the thesis.
+//! index past the end of an array is an error), then deserialising it to [`Case`] and
+//! validating it into a [`LoadedCase`] ([`LoadedCase::new`]). So every field of the case file
+//! can be varied, and variants that change the gear geometry go through the load-distribution
+//! analysis again (`ste.kind = "ldp"`): their STE and mean mesh stiffness follow the module,
+//! centre distance or relief, as LDP did for the thesis.
 //!
 //! Variants are the cartesian product of the vary entries (the first entry varies slowest);
 //! fields that must move together (a module change: LDP module of both members, pitch and base
@@ -563,9 +563,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
                 format!("{e} (base {})", base_path.display()),
             )
         })?;
-        case.validate()
-            .map_err(|e| variant_err(&e.path, e.to_string()))?;
         let text = toml::to_string(&tree).unwrap_or_default();
+        let case = LoadedCase::new(case, base_path.clone(), text)
+            .map_err(|e| variant_err(&e.path, e.to_string()))?;
         variants.push(Variant {
             parameter_values: entries
                 .iter()
@@ -578,11 +578,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
                 .map(|(e, &k)| e.text[k].clone())
                 .collect(),
             label,
-            case: LoadedCase {
-                case,
-                path: base_path.clone(),
-                text,
-            },
+            case,
         });
     }
     for (i, r) in spec.regression.iter().enumerate() {
@@ -998,12 +994,12 @@ pub fn run(study: &Study, progress: &(dyn Fn() + Sync)) -> Result<StudyResult, S
         .par_iter()
         .map(|v| {
             let model = Model::from_case(&v.case).map_err(|e| run_err(v, e.to_string()))?;
-            let opts = SweepOptions::from_analysis(&v.case.case.analysis);
+            let opts = SweepOptions::from_analysis(&v.case.case().analysis);
             let sweep = crate::sweep::run(&model, &opts, progress)
                 .map_err(|e| run_err(v, e.to_string()))?;
             let ldp =
-                ldp_curves(&v.case.case).map_err(|e| run_err(v, format!("meshes[0].ldp: {e}")))?;
-            let mut summary = summarize(&v.case.case, &sweep, &ldp);
+                ldp_curves(v.case.case()).map_err(|e| run_err(v, format!("meshes[0].ldp: {e}")))?;
+            let mut summary = summarize(v.case.case(), &sweep, &ldp);
             let modes =
                 crate::modal::analyse(&model, 24).map_err(|e| run_err(v, format!("modes: {e}")))?;
             if let Some(m) = modes
@@ -1049,7 +1045,7 @@ pub fn total_speed_points(study: &Study) -> usize {
     study
         .variants
         .iter()
-        .map(|v| v.case.case.analysis.speeds_rpm().len())
+        .map(|v| v.case.case().analysis.speeds_rpm().len())
         .sum()
 }
 

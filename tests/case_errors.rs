@@ -220,6 +220,45 @@ fn base_case_is_valid() {
     gearsim::model::Model::from_case(&loaded).unwrap_or_else(|e| panic!("{e}"));
 }
 
+/// A validated case changes only through `edit`, which validates again: a bad edit names the
+/// file and the field but no line (the edited value is not in the file), and a case built in
+/// code is validated by `LoadedCase::new` with the bare field error.
+#[test]
+fn an_edit_is_validated_again() {
+    let loaded = parse(BASE).unwrap_or_else(|e| panic!("{e}"));
+    let err = loaded
+        .clone()
+        .edit(|c| c.meshes[0].damping_ratio = -0.1)
+        .unwrap_err();
+    match &err {
+        CaseError::Invalid { line, field, .. } => {
+            assert_eq!(*line, None);
+            assert_eq!(field, "meshes[0].damping_ratio");
+        }
+        other => panic!("expected an invalid-field error, got {other:?}"),
+    }
+    assert_eq!(
+        err.to_string(),
+        format!("{FILE}: meshes[0].damping_ratio: must be zero or positive, got -0.1")
+    );
+    let edited = loaded
+        .clone()
+        .edit(|c| c.meshes[0].damping_ratio = 0.08)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(edited.case().meshes[0].damping_ratio, 0.08);
+    assert_eq!(edited.path(), Path::new(FILE));
+    assert_eq!(edited.text(), BASE);
+    gearsim::model::Model::from_case(&edited).unwrap_or_else(|e| panic!("{e}"));
+    let mut case = loaded.into_case();
+    case.analysis.harmonics = 0;
+    let err = LoadedCase::new(case, FILE, "").unwrap_err();
+    assert_eq!(err.path, "analysis.harmonics");
+    assert_eq!(
+        err.to_string(),
+        "analysis.harmonics: must lie in 1..=200, got 0"
+    );
+}
+
 #[test]
 fn io_error_names_the_file() {
     let err = case::load(Path::new("no/such/case.toml")).unwrap_err();

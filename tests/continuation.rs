@@ -18,15 +18,16 @@ use gearsim::stability::FloquetMethod;
 use gearsim::sweep::{self, Direction, PointKind, PointStatus, SweepOptions, SweepResult};
 
 fn light_pair(edit: impl FnOnce(&mut gearsim::case::Case)) -> (LoadedCase, Model) {
-    let mut loaded = case::load(Path::new("cases/light_pair.toml")).expect("shipped case");
-    edit(&mut loaded.case);
-    loaded.case.validate().expect("valid case");
+    let loaded = case::load(Path::new("cases/light_pair.toml"))
+        .expect("shipped case")
+        .edit(edit)
+        .expect("valid case");
     let model = Model::from_case(&loaded).expect("model");
     (loaded, model)
 }
 
 fn run(loaded: &LoadedCase, model: &Model) -> SweepResult {
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
     sweep::run(model, &opts, &|| {}).expect("sweep runs")
 }
@@ -335,7 +336,7 @@ fn folds_lie_where_a_fine_stepped_sweep_jumps() {
         .fold(f64::NAN, f64::min);
     assert!(up_fold.is_finite() && down_fold.is_finite(), "{folds:?}");
     let stepped = |from: f64, to: f64, dir: Direction| -> Vec<(f64, f64)> {
-        let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+        let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
         opts.continuation.enabled = false;
         opts.continuation.stability = gearsim::case::StabilityMethod::None;
         opts.time_history_speeds_rpm.clear();
@@ -400,9 +401,13 @@ fn folds_lie_where_a_fine_stepped_sweep_jumps() {
 fn narrow_resonance_is_resolved_not_clipped_by_the_grid() {
     // Kubo's motor torsional mode (543 Hz, zeta 0.005) meets the mesh frequency near 1 303
     // rpm: a peak a few rpm wide between the 50 rpm grid speeds.
-    let mut loaded = case::load(Path::new("cases/kubo.toml")).unwrap();
-    loaded.case.analysis.speed_start_rpm = 1000.0;
-    loaded.case.analysis.speed_stop_rpm = 2000.0;
+    let loaded = case::load(Path::new("cases/kubo.toml"))
+        .unwrap()
+        .edit(|c| {
+            c.analysis.speed_start_rpm = 1000.0;
+            c.analysis.speed_stop_rpm = 2000.0;
+        })
+        .unwrap();
     let model = Model::from_case(&loaded).unwrap();
     let r = run(&loaded, &model);
     let (speed, peak) = branch(&r, Direction::Up).max_dslr(0).unwrap();
@@ -412,7 +417,7 @@ fn narrow_resonance_is_resolved_not_clipped_by_the_grid() {
         .filter_map(|p| p.values.as_ref().map(|v| v.meshes[0].dslr_max))
         .fold(0.0, f64::max);
     // Reference: a stepped sweep on a 0.05 rpm grid over the peak.
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.continuation.enabled = false;
     opts.continuation.stability = gearsim::case::StabilityMethod::None;
     opts.time_history_speeds_rpm.clear();
@@ -484,7 +489,7 @@ fn a_point_whose_solve_fails_is_a_reported_status_not_a_stop() {
         c.analysis.speed_stop_rpm = 9000.0;
         c.analysis.speed_step_rpm = 100.0;
     });
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
     opts.solver = gearsim::hb::PointSolver::Newton(gearsim::hb::NewtonOptions {
         max_iterations: 1,
@@ -567,7 +572,7 @@ fn run_down_follows_the_branch_a_time_integrated_run_down_stays_on() {
         );
     }
     // The middle branch at 5 900 rpm: above the lowest branch's DSLR by far.
-    let mut stepped_opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut stepped_opts = SweepOptions::from_analysis(&loaded.case().analysis);
     stepped_opts.continuation.enabled = false;
     stepped_opts.time_history_speeds_rpm.clear();
     let stepped = sweep::run(&model, &stepped_opts, &|| {}).unwrap();
@@ -600,11 +605,15 @@ fn tooth_separation_variant(start: f64, stop: f64, step: f64) -> (LoadedCase, Mo
         .iter()
         .find(|v| v.parameter_values == [0.1, 0.08])
         .expect("variant b = 0.1 mm, zeta = 0.08");
-    let mut loaded = v.case.clone();
-    loaded.case.analysis.speed_start_rpm = start;
-    loaded.case.analysis.speed_stop_rpm = stop;
-    loaded.case.analysis.speed_step_rpm = step;
-    loaded.case.validate().expect("valid case");
+    let loaded = v
+        .case
+        .clone()
+        .edit(|c| {
+            c.analysis.speed_start_rpm = start;
+            c.analysis.speed_stop_rpm = stop;
+            c.analysis.speed_step_rpm = step;
+        })
+        .expect("valid case");
     let model = Model::from_case(&loaded).expect("model");
     (loaded, model)
 }

@@ -119,7 +119,7 @@ fn golden_case(name: &str) {
     }
     let loaded = case::load(&path).expect("shipped case loads");
     let model = Model::from_case(&loaded).expect("model builds");
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
     let result = run(&model, &opts, &|| {}).expect("sweep runs");
     let dir = std::env::temp_dir().join(format!("gearsim_golden_{name}_{}", std::process::id()));
@@ -129,8 +129,8 @@ fn golden_case(name: &str) {
         .filter(|p| p.extension().is_some_and(|e| e == "csv"))
         .collect();
     check(name, &csv);
-    let modal = gearsim::modal::analyse(&model, loaded.case.analysis.modes).expect("modes");
-    let a = &loaded.case.analysis;
+    let modal = gearsim::modal::analyse(&model, loaded.case().analysis.modes).expect("modes");
+    let a = &loaded.case().analysis;
     let campbell = gearsim::modal::campbell(&model, &[a.speed_start_rpm, a.speed_stop_rpm], 6)
         .expect("campbell");
     let written =

@@ -215,7 +215,7 @@ fn check_case(text: &str, speeds_rpm: &[f64], output_samples: usize) {
     let loaded = case::parse(text, Path::new("linear_kubo.toml")).unwrap();
     let model = Model::from_case(&loaded).unwrap();
     assert!(model.meshes.iter().all(|m| m.half_backlash_m == 0.0));
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.speeds_rpm = speeds_rpm.to_vec();
     opts.directions = vec![Direction::Independent, Direction::Up];
     opts.output_samples = output_samples;

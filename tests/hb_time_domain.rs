@@ -99,7 +99,7 @@ struct Check {
 fn harmonic_balance_matches_time_integration_where_teeth_separate() {
     let loaded = case::parse(&case_text(), Path::new("two_rigid_gears.toml")).unwrap();
     let model = Model::from_case(&loaded).unwrap();
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     // Fine output sampling, so that the sampled maximum of F is not what limits the comparison
     // (4096 samples per mesh period resolve the 20th harmonic with 200 points).
     opts.output_samples = 4096;
@@ -276,7 +276,7 @@ fn linear_time_response_with_shaft_orders_equals_the_harmonic_balance() {
     let loaded = case::parse(&text, Path::new("two_rigid_gears_linear.toml")).unwrap();
     let model = Model::from_case(&loaded).unwrap();
     let speed = 9000.0;
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.speeds_rpm = vec![speed];
     opts.directions = vec![Direction::Independent];
     opts.time_history_speeds_rpm = vec![speed];

@@ -19,12 +19,15 @@ use gearsim::sim::model::Hysteresis;
 use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
 
 fn light_pair(law: DampingLaw, start: f64, stop: f64, step: f64) -> (LoadedCase, Model) {
-    let mut loaded = case::load(Path::new("cases/light_pair.toml")).expect("shipped case");
-    loaded.case.meshes[0].damping_law = law;
-    loaded.case.analysis.speed_start_rpm = start;
-    loaded.case.analysis.speed_stop_rpm = stop;
-    loaded.case.analysis.speed_step_rpm = step;
-    loaded.case.validate().expect("valid case");
+    let loaded = case::load(Path::new("cases/light_pair.toml"))
+        .expect("shipped case")
+        .edit(|c| {
+            c.meshes[0].damping_law = law;
+            c.analysis.speed_start_rpm = start;
+            c.analysis.speed_stop_rpm = stop;
+            c.analysis.speed_step_rpm = step;
+        })
+        .expect("valid case");
     let model = Model::from_case(&loaded).expect("model");
     (loaded, model)
 }
@@ -32,7 +35,7 @@ fn light_pair(law: DampingLaw, start: f64, stop: f64, step: f64) -> (LoadedCase,
 #[test]
 fn contact_only_damping_matches_the_time_integration_with_tooth_separation() {
     let (loaded, model) = light_pair(DampingLaw::ContactOnly, 8000.0, 20000.0, 500.0);
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
     let r = sweep::run(&model, &opts, &|| {}).expect("sweep runs");
     let (_, always_model) = light_pair(DampingLaw::Always, 8000.0, 20000.0, 500.0);

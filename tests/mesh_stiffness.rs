@@ -150,19 +150,22 @@ fn shipped(
     stop: f64,
     step: f64,
 ) -> (LoadedCase, Model) {
-    let mut loaded = case::load(Path::new("cases/varying_stiffness.toml")).expect("shipped case");
-    loaded.case.analysis.speed_start_rpm = start;
-    loaded.case.analysis.speed_stop_rpm = stop;
-    loaded.case.analysis.speed_step_rpm = step;
-    loaded.case.analysis.time_history_speeds_rpm.clear();
-    edit(&mut loaded.case);
-    loaded.case.validate().expect("valid case");
+    let loaded = case::load(Path::new("cases/varying_stiffness.toml"))
+        .expect("shipped case")
+        .edit(|c| {
+            c.analysis.speed_start_rpm = start;
+            c.analysis.speed_stop_rpm = stop;
+            c.analysis.speed_step_rpm = step;
+            c.analysis.time_history_speeds_rpm.clear();
+            edit(c);
+        })
+        .expect("valid case");
     let model = Model::from_case(&loaded).expect("model");
     (loaded, model)
 }
 
 fn run(loaded: &LoadedCase, model: &Model) -> sweep::SweepResult {
-    let opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let opts = SweepOptions::from_analysis(&loaded.case().analysis);
     sweep::run(model, &opts, &|| {}).expect("sweep runs")
 }
 
@@ -193,11 +196,11 @@ fn quasi_static_deflection_is_the_loaded_ste_of_the_load_distribution_analysis()
     let r = run(&loaded, &model);
     let point = &r.branches[0].points[0];
     assert_eq!(point.status(), PointStatus::Converged);
-    let mesh = &loaded.case.meshes[0];
+    let mesh = &loaded.case().meshes[0];
     let ldp = gearsim::mesh::excitation::ldp_analysis(
         mesh.ldp.as_ref().unwrap(),
         mesh.static_load_n,
-        loaded.case.analysis.harmonics,
+        loaded.case().analysis.harmonics,
     )
     .unwrap();
     // The unloaded TE of unmodified involutes is zero: the whole STE comes from k(t).
@@ -339,12 +342,10 @@ fn a_vanishing_variation_gives_the_constant_stiffness_results() {
 #[test]
 fn stiffness_variation_errors_name_the_field() {
     let bad = |edit: &dyn Fn(&mut case::Case), field: &str| {
-        let mut loaded =
-            case::load(Path::new("cases/varying_stiffness.toml")).expect("shipped case");
-        edit(&mut loaded.case);
-        let message = match loaded.case.validate() {
+        let loaded = case::load(Path::new("cases/varying_stiffness.toml")).expect("shipped case");
+        let message = match loaded.edit(edit) {
             Err(e) => e.to_string(),
-            Ok(()) => match Model::from_case(&loaded) {
+            Ok(loaded) => match Model::from_case(&loaded) {
                 Err(e) => e.to_string(),
                 Ok(_) => panic!("accepted a bad case (expected an error at {field})"),
             },
@@ -414,7 +415,7 @@ fn parametric_resonance_lies_where_the_mathieu_estimate_puts_it() {
     let mesh = &model.meshes[0];
     let k = mesh.stiffness_n_per_m;
     let eps = mesh.stiffness_variation_n_per_m[0].norm() / k;
-    let zeta = loaded.case.meshes[0].damping_ratio;
+    let zeta = loaded.case().meshes[0].damping_ratio;
     let wn = (k / mesh.equivalent_mass_kg).sqrt();
     let half_width = ((eps / 2.0).powi(2) - (2.0 * zeta).powi(2)).sqrt();
     let rpm = |w: f64| w / (2.0 * std::f64::consts::PI) / mesh.driver_teeth as f64 * 60.0;
@@ -448,7 +449,7 @@ fn parametric_resonance_lies_where_the_mathieu_estimate_puts_it() {
 #[test]
 fn the_ste_table_of_the_load_distribution_analysis_reproduces_kind_ldp() {
     let (la, ma) = shipped(|_| {}, 8000.0, 26000.0, 2000.0);
-    let mesh = &la.case.meshes[0];
+    let mesh = &la.case().meshes[0];
     let mut input = mesh.ldp.clone().unwrap();
     input.analysis.loads_n = vec![mesh.static_load_n];
     let result = gearsim::ldp::analyze(&input).unwrap();

@@ -1124,7 +1124,7 @@ fn campbell_leaves_out_rigid_body_modes() {
     // rigid motions of Kubo's model (zero eigenvalues, a defective pair of the state matrix)
     // must not appear as frequencies of 1e-13 .. 1e-3 Hz. Kubo's lowest elastic mode is 543 Hz.
     let (loaded, model) = shipped("kubo.toml");
-    let a = &loaded.case.analysis;
+    let a = &loaded.case().analysis;
     let speeds = [
         a.speed_start_rpm,
         0.5 * (a.speed_start_rpm + a.speed_stop_rpm),
@@ -1155,7 +1155,7 @@ fn shipped_cases_load_and_their_gear_pair_mode_is_near_the_two_dof_value() {
         }
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         let (loaded, model) = shipped(&name);
-        let result = modal::analyse(&model, loaded.case.analysis.modes).unwrap();
+        let result = modal::analyse(&model, loaded.case().analysis.modes).unwrap();
         let mode = mesh_mode(&result);
         let f2 = two_dof_hz(&model);
         // cases/three_branches.toml puts its gears on bearing springs of 3.9 k_h along the
@@ -1180,7 +1180,7 @@ fn shipped_cases_load_and_their_gear_pair_mode_is_near_the_two_dof_value() {
         // The speed range covers its harmonic-1 resonance.
         let z = model.meshes[0].driver_teeth as f64;
         let n1 = 60.0 * mode.frequency_hz / z;
-        let a = &loaded.case.analysis;
+        let a = &loaded.case().analysis;
         assert!(
             a.speed_start_rpm < n1 && n1 < a.speed_stop_rpm,
             "{name}: resonance {n1} rpm outside {}..{} rpm",

@@ -751,21 +751,31 @@ fn stage2(seeds: &[Seed], m: Option<&Mutation>, seed_file: &str) -> (&'static st
     let step = std::cell::Cell::new("parse");
     let notes = std::cell::RefCell::new(Vec::<String>::new());
     let r = catch_unwind(AssertUnwindSafe(|| {
-        let mut loaded = match gearsim::case::parse(&text, Path::new("cases/mutated.toml")) {
+        let loaded = match gearsim::case::parse(&text, Path::new("cases/mutated.toml")) {
             Ok(l) => l,
             Err(e) => {
                 notes.borrow_mut().push(format!("rejected: {e}"));
                 return;
             }
         };
-        {
-            let a = &mut loaded.case.analysis;
+        // Fewer speeds and no time histories keep stage 2 short; a coarser step of a valid
+        // range stays valid, so the edit's re-validation is not expected to fail.
+        let loaded = match loaded.edit(|c| {
+            let a = &mut c.analysis;
             if a.speeds_rpm().len() > STAGE2_SPEEDS && a.speed_stop_rpm > a.speed_start_rpm {
                 a.speed_step_rpm =
                     (a.speed_stop_rpm - a.speed_start_rpm) / (STAGE2_SPEEDS - 1) as f64;
             }
             a.time_history_speeds_rpm.clear();
-        }
+        }) {
+            Ok(l) => l,
+            Err(e) => {
+                notes
+                    .borrow_mut()
+                    .push(format!("shortened case rejected: {e}"));
+                return;
+            }
+        };
         step.set("model");
         let model = match gearsim::model::Model::from_case(&loaded) {
             Ok(model) => model,
@@ -774,7 +784,7 @@ fn stage2(seeds: &[Seed], m: Option<&Mutation>, seed_file: &str) -> (&'static st
                 return;
             }
         };
-        let a = loaded.case.analysis.clone();
+        let a = loaded.case().analysis.clone();
         step.set("sweep");
         let mut opts = gearsim::sweep::SweepOptions::from_analysis(&a);
         opts.time_history_speeds_rpm.clear();

@@ -399,8 +399,10 @@ fn steady_state_converges_as_the_tolerance_is_tightened() {
 /// (coexisting responses, or one that has not settled in the window).
 #[test]
 fn munro_at_a_quarter_load_gives_a_bifurcation_result() {
-    let mut loaded = case::load(Path::new("cases/munro.toml")).unwrap();
-    loaded.case.meshes[0].static_load_n /= 4.0;
+    let loaded = case::load(Path::new("cases/munro.toml"))
+        .unwrap()
+        .edit(|c| c.meshes[0].static_load_n /= 4.0)
+        .unwrap();
     let model = Model::from_case(&loaded).unwrap();
     let speeds = [4000.0, 4250.0, 4500.0];
     // The gear-pair mode (2.44 kHz, zeta 0.0175) decays by exp(-0.11) per mesh period near the

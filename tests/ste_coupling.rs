@@ -27,13 +27,13 @@ fn ldp_case() -> String {
 fn ldp_source_feeds_the_sweep_with_its_stiffness_and_harmonics() {
     let loaded = case::parse(&ldp_case(), Path::new("kubo_ldp.toml")).expect("ldp case parses");
     let model = Model::from_case(&loaded).expect("model");
-    let input = loaded.case.meshes[0].ldp.as_ref().unwrap();
+    let input = loaded.case().meshes[0].ldp.as_ref().unwrap();
     let (k, e) = ldp_excitation(input, 2295.0, 10).unwrap();
     assert_eq!(model.meshes[0].stiffness_n_per_m, k);
     assert_eq!(model.meshes[0].ste_harmonics_m, e);
     // ISO 6336 ballpark for this pair (2.68e8 N/m): the analysis is within 15 % of it.
     assert!((k / 2.68e8 - 1.0).abs() < 0.15, "{k}");
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.speeds_rpm = vec![6000.0, 10000.0, 12000.0];
     opts.time_history_speeds_rpm.clear();
     let r = run(&model, &opts, &|| {}).expect("sweep");
@@ -86,7 +86,7 @@ fn table_written_by_ste_reproduces_the_ldp_source() {
     let dir = std::env::temp_dir().join(format!("gearsim_ste_table_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let loaded = case::parse(&kubo_text(), Path::new("cases/kubo.toml")).unwrap();
-    let input = loaded.case.meshes[0].ldp.clone().unwrap();
+    let input = loaded.case().meshes[0].ldp.clone().unwrap();
     let result = gearsim::ldp::analyze(&input).unwrap();
     gearsim::output::ste::write_ste(&dir, "test_pair", &result).unwrap();
     let table = dir.join("ste_test_pair_table_2295N.csv");

@@ -30,7 +30,7 @@ fn reduced(name: &str, start: f64, stop: f64, step: f64) -> study::Study {
     let s = study::parse(&text, &path).unwrap_or_else(|e| panic!("{e}"));
     // Variants that set their own speed range would undo the reduction.
     for v in &s.variants {
-        assert_eq!(v.case.case.analysis.speed_start_rpm, start);
+        assert_eq!(v.case.case().analysis.speed_start_rpm, start);
     }
     s
 }

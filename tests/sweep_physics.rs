@@ -33,7 +33,7 @@ fn edit(text: &str, from: &str, to: &str) -> String {
 fn run(text: &str, name: &str) -> (Model, SweepResult) {
     let loaded = case::parse(text, Path::new(name)).unwrap();
     let model = Model::from_case(&loaded).unwrap();
-    let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
     let result = sweep::run(&model, &opts, &|| {}).unwrap();
     check_mean_force(&model, &result, name);

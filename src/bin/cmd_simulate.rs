@@ -112,16 +112,12 @@ fn has_loss_factor(model: &Model) -> bool {
 pub fn run(args: Args) -> Result<()> {
     let path = args.file.as_path();
     let loaded = case::load(path)?;
-    loaded
-        .case
-        .validate()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let model = Model::from_case(&loaded)
         .with_context(|| format!("{}: cannot build the model", path.display()))?;
     let dir = args
         .out
         .clone()
-        .or_else(|| loaded.case.analysis.output_dir.clone())
+        .or_else(|| loaded.case().analysis.output_dir.clone())
         .unwrap_or_else(|| Path::new("out").join(loaded.name()));
     let folder = crate::begin_output(&dir)?;
     let mut opts = SimOptions {
@@ -135,7 +131,7 @@ pub fn run(args: Args) -> Result<()> {
         ..SimOptions::default()
     };
     if args.reduced {
-        let a = &loaded.case.analysis;
+        let a = &loaded.case().analysis;
         let red = gearsim::reduced::ReducedModel::new(
             &model,
             &gearsim::reduced::ReductionOptions::for_speeds(
@@ -181,7 +177,7 @@ pub fn run(args: Args) -> Result<()> {
         let elapsed = start.elapsed().as_secs_f64();
         let files = output::simulate::write_steady(folder.path(), &model.title, &mesh_names, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
-        let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
+        let files = crate::commit_output(folder, "simulate", (path, loaded.text()), true, &files)?;
         let s = &r.summary;
         println!(
             "{speed:.0} rpm ({:.1} Hz mesh): {}, transient {} periods ({}), {} periods kept; {} steps ({:.0} per period), {elapsed:.2} s",
@@ -218,7 +214,7 @@ pub fn run(args: Args) -> Result<()> {
         let elapsed = start.elapsed().as_secs_f64();
         let files = output::simulate::write_ramp(folder.path(), &model.title, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
-        let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
+        let files = crate::commit_output(folder, "simulate", (path, loaded.text()), true, &files)?;
         println!(
             "ramp {from:.0} -> {to:.0} rpm in {} s: {} periods, {} steps, {elapsed:.2} s",
             args.duration,
@@ -237,7 +233,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let speeds = match &args.speeds {
         Some(t) => parse_speeds(t)?,
-        None => loaded.case.analysis.speeds_rpm(),
+        None => loaded.case().analysis.speeds_rpm(),
     };
     let directions = if args.bifurcation {
         vec![Direction::Up]
@@ -252,7 +248,7 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
     let hb = if args.sweep {
-        let mut hb_opts = SweepOptions::from_analysis(&loaded.case.analysis);
+        let mut hb_opts = SweepOptions::from_analysis(&loaded.case().analysis);
         hb_opts.speeds_rpm = speeds.clone();
         hb_opts.directions = vec![Direction::Up, Direction::Down];
         hb_opts.time_history_speeds_rpm.clear();
@@ -270,7 +266,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let files = output::simulate::write_stepped_sweep(folder.path(), &td, hb.as_ref())
         .with_context(|| format!("{}: writing the outputs", path.display()))?;
-    let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
+    let files = crate::commit_output(folder, "simulate", (path, loaded.text()), true, &files)?;
     summarize(&td, elapsed);
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())

@@ -85,7 +85,7 @@ enum Command {
 }
 
 fn output_dir(loaded: &LoadedCase, out: Option<PathBuf>) -> PathBuf {
-    out.or_else(|| loaded.case.analysis.output_dir.clone())
+    out.or_else(|| loaded.case().analysis.output_dir.clone())
         .unwrap_or_else(|| Path::new("out").join(loaded.name()))
 }
 
@@ -174,12 +174,7 @@ fn load_with(
     path: &Path,
     edit: impl FnOnce(&mut gearsim::case::Case),
 ) -> Result<(LoadedCase, Model)> {
-    let mut loaded = case::load(path)?;
-    edit(&mut loaded.case);
-    loaded
-        .case
-        .validate()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let loaded = case::load(path)?.edit(edit)?;
     let model = Model::from_case(&loaded)
         .with_context(|| format!("{}: cannot build the model", path.display()))?;
     Ok((loaded, model))
@@ -187,7 +182,7 @@ fn load_with(
 
 fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16) -> Result<()> {
     let (loaded, model) = load(path)?;
-    let a = &loaded.case.analysis;
+    let a = &loaded.case().analysis;
     let result = modal::analyse(&model, a.modes)?;
     let n = usize::from(campbell_points.max(2));
     let speeds: Vec<f64> = (0..n)
@@ -199,7 +194,7 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16) -> Result<()> 
     let folder = begin_output(&dir)?;
     let campbell = modal::campbell(&model, &speeds, a.modes)?;
     let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
-    let files = commit_output(folder, "modes", (path, &loaded.text), true, &files)?;
+    let files = commit_output(folder, "modes", (path, loaded.text()), true, &files)?;
     println!("{}", model.title);
     println!(
         "{} dof, {} rigid-body mode(s):",
@@ -259,7 +254,7 @@ fn run_sweep(
             c.analysis.continuation.enabled = false;
         }
     })?;
-    let opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case.analysis);
+    let opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case().analysis);
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
     let bar = progress_bar(opts.speeds_rpm.len() as u64, "speed points");
@@ -283,7 +278,7 @@ fn run_sweep(
         let found = gearsim::sweep::confirm::confirm(
             &model,
             &result,
-            loaded.case.analysis.continuation.max_period,
+            loaded.case().analysis.continuation.max_period,
         )
         .with_context(|| {
             format!(
@@ -314,7 +309,7 @@ fn run_sweep(
     let files = commit_output(
         folder,
         "sweep",
-        (path, &loaded.text),
+        (path, loaded.text()),
         failed.is_none(),
         &files,
     )?;
@@ -531,7 +526,7 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let folder = begin_output(&dir)?;
     let mut staged = Vec::new();
     let mut any = false;
-    for (i, mesh) in loaded.case.meshes.iter().enumerate() {
+    for (i, mesh) in loaded.case().meshes.iter().enumerate() {
         let Some(input) = &mesh.ldp else { continue };
         any = true;
         let result = gearsim::ldp::analyze(input)
@@ -558,7 +553,7 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
             path.display()
         );
     }
-    let files = commit_output(folder, "ste", (path, &loaded.text), true, &staged)?;
+    let files = commit_output(folder, "ste", (path, loaded.text()), true, &staged)?;
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())
 }

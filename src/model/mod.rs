@@ -216,9 +216,9 @@ fn deg(x: f64) -> f64 {
 }
 
 impl Model {
-    /// Assemble the model of a loaded case.
+    /// Assemble the model of a validated case (see [`LoadedCase`]: only validation makes one).
     pub fn from_case(loaded: &LoadedCase) -> Result<Model, ModelError> {
-        build(&loaded.case, |p| {
+        build(loaded.case(), |p| {
             let path = loaded.resolve(p);
             read_ste_table(&path)
         })
