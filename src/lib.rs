@@ -43,6 +43,7 @@ pub mod mesh;
 pub mod modal;
 pub mod model;
 pub mod output;
+pub mod ratio;
 pub mod reduced;
 pub mod sim;
 pub mod stability;

@@ -6,6 +6,12 @@
 //! meshes, so M, C, G, H and K are block diagonal per shaft and the meshes add rank-one terms
 //! k_h w w^T and c_m w w^T. G is stored per shaft per unit spin of that shaft; the shaft spin
 //! is its signed speed ratio times the reference (driver) speed.
+//!
+//! Assembly (`build`, from a validated [`LoadedCase`] only) runs in three steps: element
+//! conversion (case -> element structs scattered into the shaft blocks, dof map), kinematics
+//! (shaft speed ratios through the meshes; each mesh's coupling vector, equivalent mass and
+//! damping asked of [`crate::mesh::kinematics`], its excitation of [`crate::mesh::excitation`])
+//! and loads (static mesh torques, unbalance, torque fluctuations).
 
 pub mod dofs;
 
@@ -23,56 +29,9 @@ use crate::elements::gear::{DiskElement, GearBody};
 use crate::elements::segment::SegmentElement;
 use crate::elements::{Contribution, Element};
 use crate::error::ModelError;
-use crate::mesh::{KinematicExcitation, MeshModel};
+use crate::mesh::{kinematics, MeshModel};
+pub use crate::ratio::Ratio;
 pub use dofs::{Dof, DofMap, Motion, DOF_PER_NODE};
-
-/// A positive rational number num/den (speeds and frequencies as multiples of the reference
-/// shaft speed are rational because tooth counts are integers).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Ratio {
-    pub num: u64,
-    pub den: u64,
-}
-
-fn gcd(a: u64, b: u64) -> u64 {
-    if b == 0 {
-        a
-    } else {
-        gcd(b, a % b)
-    }
-}
-
-impl Ratio {
-    /// num/den in lowest terms.
-    pub fn new(num: u64, den: u64) -> Self {
-        let g = gcd(num, den).max(1);
-        Ratio {
-            num: num / g,
-            den: den / g,
-        }
-    }
-    /// The value as a float.
-    pub fn value(self) -> f64 {
-        self.num as f64 / self.den as f64
-    }
-    /// Product.
-    pub fn times(self, other: Ratio) -> Ratio {
-        Ratio::new(self.num * other.num, self.den * other.den)
-    }
-    /// Greatest common divisor of two rationals: the largest r with a/r and b/r integers.
-    pub fn gcd(self, other: Ratio) -> Ratio {
-        let den = self.den / gcd(self.den, other.den) * other.den;
-        let a = self.num * (den / self.den);
-        let b = other.num * (den / other.den);
-        Ratio::new(gcd(a, b), den)
-    }
-    /// self / other when that is a whole number.
-    pub fn divide_exact(self, other: Ratio) -> Option<u64> {
-        let num = self.num * other.den;
-        let den = self.den * other.num;
-        (num % den == 0).then_some(num / den)
-    }
-}
 
 /// Dense matrices of one shaft block (size 6 * nodes).
 #[derive(Debug, Clone)]
@@ -320,19 +279,66 @@ pub fn ldp_excitation(
         .map(|a| (a.mean_secant_stiffness_n_per_m, a.loaded_ste_m))
 }
 
-/// Assemble from a validated case. `read_table` reads an STE table file into named columns.
-pub fn build(
+/// Assemble from a validated case, in three steps: the elements ([`convert_elements`]), the
+/// kinematics of the gear train ([`shaft_models`], [`mesh_models`]) and the loads
+/// ([`static_force`], [`periodic_forces`]). `read_table` reads an STE table file into named
+/// columns.
+fn build(
     case: &Case,
     read_table: impl Fn(&std::path::Path) -> Result<Vec<(String, Vec<f64>)>, String>,
 ) -> Result<Model, ModelError> {
+    let Elements {
+        dofs,
+        blocks,
+        bearings,
+        gears,
+    } = convert_elements(case)?;
+    let (reference_shaft, shafts) = shaft_models(case, &dofs, &gears, blocks)?;
+    let meshes = mesh_models(case, &dofs, &gears, &shafts, &read_table)?;
+    let static_force = static_force(case, &dofs, &gears, &shafts, &meshes)?;
+    let forces = periodic_forces(case, &dofs, &gears, &shafts, &meshes)?;
+    Ok(Model {
+        title: case.title.clone(),
+        dofs,
+        shafts,
+        bearings,
+        gears,
+        meshes,
+        static_force,
+        forces,
+        reference_shaft,
+        mesh_harmonics: case.analysis.harmonics,
+    })
+}
+
+/// The case's elements converted to element structs and scattered into one block per shaft.
+struct Elements {
+    /// The dof map of every shaft's nodes.
+    dofs: DofMap,
+    /// Matrices per shaft, in case order (segments, bearings, disks, inertias, gear bodies).
+    blocks: Vec<ShaftBlock>,
+    bearings: Vec<BearingModel>,
+    gears: Vec<GearModel>,
+}
+
+/// The index of the shaft named `name`; the error names `field`.
+fn shaft_of(case: &Case, name: &str, field: &str) -> Result<usize, ModelError> {
+    case.shaft_index(name)
+        .ok_or_else(|| ModelError::input(field, format!("shaft \"{name}\" is not defined")))
+}
+
+/// The index of the gear named `name`; the error names `field`.
+fn gear_of(case: &Case, name: &str, field: String) -> Result<usize, ModelError> {
+    case.gear_index(name)
+        .ok_or_else(|| ModelError::input(field, format!("gear \"{name}\" is not defined")))
+}
+
+/// Element conversion: the dof map, and the case's shaft segments (Timoshenko beams),
+/// bearings, disks, inertias and gear bodies as element structs scattered into their shaft's
+/// block; the bearings and gears kept for the later steps (force recovery, meshes).
+fn convert_elements(case: &Case) -> Result<Elements, ModelError> {
     let node_counts: Vec<usize> = case.shafts.iter().map(|s| s.node_count()).collect();
     let dofs = DofMap::new(&node_counts);
-    let shaft_of = |name: &str, field: &str| {
-        case.shaft_index(name)
-            .ok_or_else(|| ModelError::input(field, format!("shaft \"{name}\" is not defined")))
-    };
-
-    // Elements per shaft.
     let mut blocks: Vec<ShaftBlock> = node_counts
         .iter()
         .map(|&n| ShaftBlock::zeros(DOF_PER_NODE * n))
@@ -369,7 +375,7 @@ pub fn build(
     }
     let mut bearings = Vec::new();
     for (i, b) in case.bearings.iter().enumerate() {
-        let s = shaft_of(&b.shaft, &format!("bearings[{i}].shaft"))?;
+        let s = shaft_of(case, &b.shaft, &format!("bearings[{i}].shaft"))?;
         let k = [
             [b.kxx_n_per_m, b.kxy_n_per_m],
             [b.kyx_n_per_m, b.kyy_n_per_m],
@@ -400,7 +406,7 @@ pub fn build(
         });
     }
     for (i, d) in case.disks.iter().enumerate() {
-        let s = shaft_of(&d.shaft, &format!("disks[{i}].shaft"))?;
+        let s = shaft_of(case, &d.shaft, &format!("disks[{i}].shaft"))?;
         let disk = match (d.outer_diameter_m, d.thickness_m, d.density_kg_per_m3) {
             (Some(od), Some(t), Some(rho)) => {
                 RigidDisk::from_geometry(od, d.inner_diameter_m.unwrap_or(0.0), t, rho)
@@ -415,7 +421,7 @@ pub fn build(
         blocks[s].add(&DiskElement { node: d.node, disk }.contribution());
     }
     for (i, d) in case.inertias.iter().enumerate() {
-        let s = shaft_of(&d.shaft, &format!("inertias[{i}].shaft"))?;
+        let s = shaft_of(case, &d.shaft, &format!("inertias[{i}].shaft"))?;
         let disk = RigidDisk::from_properties(
             d.mass_kg,
             d.polar_inertia_kg_m2,
@@ -426,7 +432,7 @@ pub fn build(
     }
     let mut gears = Vec::new();
     for (i, g) in case.gears.iter().enumerate() {
-        let s = shaft_of(&g.shaft, &format!("gears[{i}].shaft"))?;
+        let s = shaft_of(case, &g.shaft, &format!("gears[{i}].shaft"))?;
         let disk = match (g.mass_kg, g.polar_inertia_kg_m2) {
             (Some(m), Some(ip)) => RigidDisk::from_properties(m, ip, g.diametral_inertia_kg_m2),
             _ => RigidDisk::from_geometry(
@@ -457,13 +463,27 @@ pub fn build(
         });
         blocks[s].add(&GearBody { node: g.node, disk }.contribution());
     }
+    Ok(Elements {
+        dofs,
+        blocks,
+        bearings,
+        gears,
+    })
+}
 
-    // Shaft speeds from the meshes: breadth-first from the driver of the first mesh.
-    let gear_idx = |name: &str, field: String| {
-        case.gear_index(name)
-            .ok_or_else(|| ModelError::input(field, format!("gear \"{name}\" is not defined")))
-    };
-    let reference_shaft = gears[gear_idx(&case.meshes[0].driver, "meshes[0].driver".into())?].shaft;
+/// Kinematics of the gear train: the signed speed ratio of every shaft, found breadth-first
+/// from the driver of the first mesh (the reference shaft, ratio +1) through the meshes
+/// (pitch-line speeds match: W_b z_b = W_a z_a; an external mesh reverses the spin). Returns
+/// the reference shaft and the shaft models, each owning its block. A shaft reached at two
+/// speeds, or not reached at all, is an error.
+fn shaft_models(
+    case: &Case,
+    dofs: &DofMap,
+    gears: &[GearModel],
+    blocks: Vec<ShaftBlock>,
+) -> Result<(usize, Vec<ShaftModel>), ModelError> {
+    let reference_shaft =
+        gears[gear_of(case, &case.meshes[0].driver, "meshes[0].driver".into())?].shaft;
     let nshaft = case.shafts.len();
     let mut ratio: Vec<Option<(i8, Ratio)>> = vec![None; nshaft];
     ratio[reference_shaft] = Some((1, Ratio::new(1, 1)));
@@ -471,8 +491,8 @@ pub fn build(
     while let Some(s) = queue.pop_front() {
         let (sign_s, r_s) = ratio[s].expect("queued shafts have a speed");
         for (mi, m) in case.meshes.iter().enumerate() {
-            let gd = &gears[gear_idx(&m.driver, format!("meshes[{mi}].driver"))?];
-            let gg = &gears[gear_idx(&m.driven, format!("meshes[{mi}].driven"))?];
+            let gd = &gears[gear_of(case, &m.driver, format!("meshes[{mi}].driver"))?];
+            let gg = &gears[gear_of(case, &m.driven, format!("meshes[{mi}].driven"))?];
             let flip: i8 = if m.internal { 1 } else { -1 };
             for (a, b) in [(gd, gg), (gg, gd)] {
                 if a.shaft != s {
@@ -525,84 +545,90 @@ pub fn build(
             block,
         });
     }
+    Ok((reference_shaft, shafts))
+}
 
-    // Meshes.
+/// Kinematics of the meshes: each case mesh's gears handed to [`crate::mesh::kinematics`]
+/// (coupling vector, equivalent mass, damping, mesh frequency, eccentricities) and its
+/// excitation to [`crate::mesh::excitation::resolve`] (mean stiffness, STE, stiffness
+/// variation).
+fn mesh_models(
+    case: &Case,
+    dofs: &DofMap,
+    gears: &[GearModel],
+    shafts: &[ShaftModel],
+    read_table: &impl Fn(&std::path::Path) -> Result<Vec<(String, Vec<f64>)>, String>,
+) -> Result<Vec<MeshModel>, ModelError> {
     let harmonics = case.analysis.harmonics;
+    let mesh_gear = |gi: usize| {
+        let (g, cg) = (&gears[gi], &case.gears[gi]);
+        kinematics::MeshGear {
+            dof_ux: dofs.index(g.shaft, g.node, Dof::Ux),
+            dof_uy: dofs.index(g.shaft, g.node, Dof::Uy),
+            dof_rz: dofs.index(g.shaft, g.node, Dof::Rz),
+            base_radius_m: g.base_radius_m,
+            polar_inertia_kg_m2: g.polar_inertia_kg_m2,
+            teeth: g.teeth,
+            shaft_speed: shafts[g.shaft].speed,
+            eccentricity_m: cg.eccentricity_m,
+            eccentricity_phase_deg: cg.eccentricity_phase_deg,
+        }
+    };
     let mut meshes = Vec::new();
     for (mi, m) in case.meshes.iter().enumerate() {
-        let gd = &gears[gear_idx(&m.driver, format!("meshes[{mi}].driver"))?];
-        let gg = &gears[gear_idx(&m.driven, format!("meshes[{mi}].driven"))?];
-        let (nx, ny) = (
-            deg(m.line_of_action_deg).cos(),
-            deg(m.line_of_action_deg).sin(),
-        );
-        let s = if m.internal { -1.0 } else { 1.0 };
-        // A driver turning in -z touches on the other side of the line of centres: the
-        // rotational terms change sign with its spin (sigma).
-        let sigma = shafts[gd.shaft].speed_ratio.signum();
-        let mut coupling = vec![
-            (dofs.index(gd.shaft, gd.node, Dof::Ux), nx),
-            (dofs.index(gd.shaft, gd.node, Dof::Uy), ny),
-            (
-                dofs.index(gd.shaft, gd.node, Dof::Rz),
-                sigma * gd.base_radius_m,
-            ),
-            (dofs.index(gg.shaft, gg.node, Dof::Ux), -nx),
-            (dofs.index(gg.shaft, gg.node, Dof::Uy), -ny),
-            (
-                dofs.index(gg.shaft, gg.node, Dof::Rz),
-                sigma * s * gg.base_radius_m,
-            ),
-        ];
-        coupling.retain(|&(_, c)| c.abs() > 1e-15);
-        let (ip, ig) = (gd.polar_inertia_kg_m2, gg.polar_inertia_kg_m2);
-        let (rp, rg) = (gd.base_radius_m, gg.base_radius_m);
-        let equivalent_mass_kg = ip * ig / (rp * rp * ig + rg * rg * ip);
-        let excitation = crate::mesh::excitation::resolve(m, mi, harmonics, &read_table)?;
+        let gd = gear_of(case, &m.driver, format!("meshes[{mi}].driver"))?;
+        let gg = gear_of(case, &m.driven, format!("meshes[{mi}].driven"))?;
+        let (driver, driven) = (mesh_gear(gd), mesh_gear(gg));
+        let geometry = kinematics::MeshGeometry {
+            line_of_action_deg: m.line_of_action_deg,
+            internal: m.internal,
+            driver_spin_sign: shafts[gears[gd].shaft].speed_ratio.signum(),
+        };
+        let equivalent_mass_kg = kinematics::equivalent_mass_kg(&driver, &driven);
+        let excitation = crate::mesh::excitation::resolve(m, mi, harmonics, read_table)?;
         let k = excitation.mean_stiffness_n_per_m;
-        let damping_n_s_per_m = 2.0 * m.damping_ratio * (k * equivalent_mass_kg).sqrt();
-        let shaft_speed_d = shafts[gd.shaft].speed;
-        let shaft_speed_g = shafts[gg.shaft].speed;
-        let mut eccentricities = Vec::new();
-        let cg_d = &case.gears[case.gear_index(&m.driver).unwrap_or(0)];
-        let cg_g = &case.gears[case.gear_index(&m.driven).unwrap_or(0)];
-        // eps sin(W t + phi) = Re(-i eps e^{i phi} e^{i W t}).
-        for (cg, speed, sign) in [(cg_d, shaft_speed_d, 1.0), (cg_g, shaft_speed_g, -1.0)] {
-            if cg.eccentricity_m > 0.0 {
-                eccentricities.push(KinematicExcitation {
-                    frequency: speed,
-                    amplitude_m: Complex64::new(0.0, -sign * cg.eccentricity_m)
-                        * Complex64::from_polar(1.0, deg(cg.eccentricity_phase_deg)),
-                });
-            }
-        }
         meshes.push(MeshModel {
             name: m.name.clone(),
             driver: m.driver.clone(),
             driven: m.driven.clone(),
-            coupling,
+            coupling: kinematics::coupling(&geometry, &driver, &driven),
             stiffness_n_per_m: k,
-            damping_n_s_per_m,
+            damping_n_s_per_m: kinematics::damping_n_s_per_m(
+                m.damping_ratio,
+                k,
+                equivalent_mass_kg,
+            ),
             damping_law: m.damping_law,
             half_backlash_m: m.backlash_m / 2.0,
             static_load_n: m.static_load_n,
-            driver_base_radius_m: rp,
-            driven_base_radius_m: rg,
-            driver_teeth: gd.teeth,
-            driven_teeth: gg.teeth,
+            driver_base_radius_m: driver.base_radius_m,
+            driven_base_radius_m: driven.base_radius_m,
+            driver_teeth: driver.teeth,
+            driven_teeth: driven.teeth,
             equivalent_mass_kg,
-            mesh_frequency: shaft_speed_d.times(Ratio::new(gd.teeth as u64, 1)),
+            mesh_frequency: kinematics::mesh_frequency(&driver),
             ste_harmonics_m: excitation.ste_harmonics_m,
             stiffness_variation_n_per_m: excitation.stiffness_variation_n_per_m,
-            eccentricities,
+            eccentricities: kinematics::eccentricity_excitations(&driver, &driven),
         });
     }
+    Ok(meshes)
+}
 
-    // Static torques: each mesh puts W * (dp/drz) on its gears' shafts; the drive input and
-    // output take them, every other shaft must balance by itself.
+/// Static loads: each mesh puts W * (dp/drz) on its gears' shafts (N m); the drive input
+/// (default: the first mesh's driver gear) and output (default: the last mesh's driven gear)
+/// take them, every other shaft must balance by itself. Returns the static generalised
+/// force, length `dofs.len()`.
+fn static_force(
+    case: &Case,
+    dofs: &DofMap,
+    gears: &[GearModel],
+    shafts: &[ShaftModel],
+    meshes: &[MeshModel],
+) -> Result<Vec<f64>, ModelError> {
     let n = dofs.len();
-    let mut shaft_torque = vec![0.0; nshaft];
-    for m in &meshes {
+    let mut shaft_torque = vec![0.0; case.shafts.len()];
+    for m in meshes {
         for &(i, c) in &m.coupling {
             let (s, _, d) = dofs.locate(i);
             if d == Dof::Rz {
@@ -617,11 +643,11 @@ pub fn build(
         (g.shaft, g.node)
     };
     let input = match &case.drive.input {
-        Some(l) => (shaft_of(&l.shaft, "drive.input.shaft")?, l.node),
+        Some(l) => (shaft_of(case, &l.shaft, "drive.input.shaft")?, l.node),
         None => at_gear(&first.driver),
     };
     let output = match &case.drive.output {
-        Some(l) => (shaft_of(&l.shaft, "drive.output.shaft")?, l.node),
+        Some(l) => (shaft_of(case, &l.shaft, "drive.output.shaft")?, l.node),
         None => at_gear(&last.driven),
     };
     if input.0 == output.0 {
@@ -647,8 +673,19 @@ pub fn build(
             ));
         }
     }
+    Ok(static_force)
+}
 
-    // Periodic forces: unbalance (rotating with the shaft) and torque fluctuations.
+/// Periodic loads: the gears' mass unbalances (rotating with their shaft, amplitude in kg m,
+/// squared shaft speed applied by the solver) and the torque fluctuations (at an order of
+/// their shaft's speed or of the first mesh's frequency).
+fn periodic_forces(
+    case: &Case,
+    dofs: &DofMap,
+    gears: &[GearModel],
+    shafts: &[ShaftModel],
+    meshes: &[MeshModel],
+) -> Result<Vec<PeriodicForce>, ModelError> {
     let mut forces = Vec::new();
     for (g, cg) in gears.iter().zip(&case.gears) {
         if cg.unbalance_kg_m > 0.0 {
@@ -673,7 +710,7 @@ pub fn build(
         }
     }
     for (i, t) in case.torque_fluctuations.iter().enumerate() {
-        let s = shaft_of(&t.shaft, &format!("torque_fluctuations[{i}].shaft"))?;
+        let s = shaft_of(case, &t.shaft, &format!("torque_fluctuations[{i}].shaft"))?;
         let base = match t.reference {
             FrequencyReference::Shaft => shafts[s].speed,
             FrequencyReference::Mesh => meshes[0].mesh_frequency,
@@ -686,17 +723,5 @@ pub fn build(
             shaft: s,
         });
     }
-
-    Ok(Model {
-        title: case.title.clone(),
-        dofs,
-        shafts,
-        bearings,
-        gears,
-        meshes,
-        static_force,
-        forces,
-        reference_shaft,
-        mesh_harmonics: harmonics,
-    })
+    Ok(forces)
 }
