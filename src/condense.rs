@@ -26,7 +26,8 @@ use crate::error::ModelError;
 use crate::hb::{HarmonicProblem, MeshContact, NonlinearElement};
 use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
-use crate::model::{Model, Ratio};
+use crate::model::Model;
+use crate::ratio::Ratio;
 
 /// Responses at the observed dof for one harmonic: x = x_lin - x_w G (x_w row-major obs x m).
 #[derive(Debug, Clone)]

@@ -59,7 +59,8 @@ use crate::hb::fourier;
 use crate::linalg::RealLu;
 use crate::mesh::law::MeshForce;
 use crate::modal::StaticSolver;
-use crate::model::{Model, Ratio};
+use crate::model::Model;
+use crate::ratio::Ratio;
 use crate::reduced::ReducedModel;
 use std::sync::Arc;
 
