@@ -397,7 +397,7 @@ fn branch_rejects_non_monotonic_speeds_and_passes_builder_errors() {
     );
     assert!(matches!(
         err,
-        Err(gearsim::hb::SweepError::NotMonotonic { index: 2, .. })
+        Err(gearsim::hb::BranchError::NotMonotonic { index: 2, .. })
     ));
     #[derive(Debug, thiserror::Error)]
     #[error("no model at {0} rad/s")]
@@ -412,7 +412,7 @@ fn branch_rejects_non_monotonic_speeds_and_passes_builder_errors() {
     let err = follow_branch(&[1e4, 1.1e4], failing, &solver, &BranchOptions::default());
     assert!(matches!(
         err,
-        Err(gearsim::hb::SweepError::Problem { parameter, .. }) if parameter == 1.1e4
+        Err(gearsim::hb::BranchError::Problem { parameter, .. }) if parameter == 1.1e4
     ));
 }
 

@@ -76,7 +76,7 @@ impl PointSolver {
 /// Errors of the drivers: the problem builder failed, the input was invalid, or the
 /// parameter list is unusable. (Non-convergence is a per-point status, not an error.)
 #[derive(Debug, thiserror::Error)]
-pub enum SweepError<E: std::error::Error + 'static> {
+pub enum BranchError<E: std::error::Error + 'static> {
     /// `problem_at(parameter)` failed.
     #[error("building the problem at parameter {parameter} failed: {source}")]
     Problem {
@@ -120,7 +120,7 @@ pub fn solve_independent_at<E, F>(
     parameters: &[f64],
     problem_at: F,
     solver: &PointSolver,
-) -> Vec<Result<PointSolution, SweepError<E>>>
+) -> Vec<Result<PointSolution, BranchError<E>>>
 where
     E: std::error::Error + Send + 'static,
     F: Fn(f64) -> Result<HarmonicProblem, E> + Sync,
@@ -131,11 +131,11 @@ where
             || None::<Workspace>,
             |ws, &parameter| {
                 let problem = problem_at(parameter)
-                    .map_err(|source| SweepError::Problem { parameter, source })?;
+                    .map_err(|source| BranchError::Problem { parameter, source })?;
                 let ws = ws.get_or_insert_with(|| Workspace::new(&problem));
                 solver
                     .solve(&problem, None, ws)
-                    .map_err(|source| SweepError::Solver { parameter, source })
+                    .map_err(|source| BranchError::Solver { parameter, source })
             },
         )
         .collect()
@@ -227,7 +227,7 @@ pub fn follow_branch<E, F>(
     problem_at: F,
     solver: &PointSolver,
     opts: &BranchOptions,
-) -> Result<Vec<BranchPoint>, SweepError<E>>
+) -> Result<Vec<BranchPoint>, BranchError<E>>
 where
     E: std::error::Error + 'static,
     F: Fn(f64) -> Result<HarmonicProblem, E>,
@@ -240,22 +240,22 @@ where
                     <= 0.0)
             || (index == 1 && value == parameters[0]);
         if bad {
-            return Err(SweepError::NotMonotonic { index, value });
+            return Err(BranchError::NotMonotonic { index, value });
         }
     }
     let build = |parameter: f64| {
-        problem_at(parameter).map_err(|source| SweepError::Problem { parameter, source })
+        problem_at(parameter).map_err(|source| BranchError::Problem { parameter, source })
     };
     let solve = |p: &HarmonicProblem, init: Option<&[f64]>, ws: &mut Workspace, parameter| {
         solver
             .solve(p, init, ws)
-            .map_err(|source| SweepError::Solver { parameter, source })
+            .map_err(|source| BranchError::Solver { parameter, source })
     };
     let local_solver = solver.local();
     let solve_local = |p: &HarmonicProblem, init: Option<&[f64]>, ws: &mut Workspace, parameter| {
         local_solver
             .solve(p, init, ws)
-            .map_err(|source| SweepError::Solver { parameter, source })
+            .map_err(|source| BranchError::Solver { parameter, source })
     };
     let mut out = Vec::with_capacity(parameters.len());
     let mut history: Vec<(f64, Vec<f64>)> = Vec::with_capacity(2);

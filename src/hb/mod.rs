@@ -45,8 +45,8 @@ pub mod residual;
 use serde::{Deserialize, Serialize};
 
 pub use branch::{
-    follow_branch, solve_independent, solve_independent_at, BranchOptions, BranchPoint,
-    PointSolver, Predictor, StartGuess, SweepError,
+    follow_branch, solve_independent, solve_independent_at, BranchError, BranchOptions,
+    BranchPoint, PointSolver, Predictor, StartGuess,
 };
 pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
 pub use homotopy::HomotopyOptions;
