@@ -26,7 +26,8 @@
 //! let mut opts = sweep::SweepOptions::from_analysis(&loaded.case.analysis);
 //! opts.speeds_rpm = vec![6000.0, 11600.0, 14000.0];
 //! let result = sweep::run(&model, &opts, &|| {}).unwrap();
-//! let peak = result.branches[0].points[1].values.as_ref().unwrap().meshes[0].dslr_max;
+//! let mesh = result.mesh_index("test_pair").unwrap();
+//! let peak = result.branches[0].points[1].values().unwrap().meshes[mesh].dslr_max;
 //! assert!(peak > 2.0 && peak < 2.3);
 //! // 6. Writers: gearsim::output::sweep::write_sweep(dir, &result) writes CSV and SVG.
 //! ```

@@ -585,27 +585,38 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             },
         });
     }
+    // The summary columns: per-mesh ones named after the meshes when there are several
+    // (every variant has the base case's meshes).
+    let mesh_names: Vec<String> = variants
+        .first()
+        .map(|v| v.case.case.meshes.iter().map(|m| m.name.clone()).collect())
+        .unwrap_or_default();
+    let columns: Vec<String> = SUMMARY_NUMERIC
+        .iter()
+        .flat_map(|c| {
+            if is_mesh_column(c) && mesh_names.len() != 1 {
+                mesh_names
+                    .iter()
+                    .map(|m| mesh_column(m, mesh_names.len(), c))
+                    .collect()
+            } else {
+                vec![c.to_string()]
+            }
+        })
+        .collect();
     for (i, r) in spec.regression.iter().enumerate() {
-        let known = |c: &str| entries.iter().any(|e| e.label == c) || SUMMARY_NUMERIC.contains(&c);
-        if !known(&r.x) {
-            return Err(invalid(
-                &format!("regression[{i}].x"),
-                format!(
-                    "\"{}\" is neither a vary label nor a summary column ({})",
-                    r.x,
-                    SUMMARY_NUMERIC.join(", ")
-                ),
-            ));
-        }
-        if !known(&r.y) {
-            return Err(invalid(
-                &format!("regression[{i}].y"),
-                format!(
-                    "\"{}\" is neither a vary label nor a summary column ({})",
-                    r.y,
-                    SUMMARY_NUMERIC.join(", ")
-                ),
-            ));
+        let known =
+            |c: &str| entries.iter().any(|e| e.label == c) || columns.iter().any(|k| k == c);
+        for (axis, name) in [("x", &r.x), ("y", &r.y)] {
+            if !known(name) {
+                return Err(invalid(
+                    &format!("regression[{i}].{axis}"),
+                    format!(
+                        "\"{name}\" is neither a vary label nor a summary column ({})",
+                        columns.join(", ")
+                    ),
+                ));
+            }
         }
     }
     Ok(Study {
@@ -621,7 +632,8 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
     })
 }
 
-/// Numeric summary columns (usable in regressions).
+/// Numeric summary columns (usable in regressions). All but [`SYSTEM_SUMMARY_NUMERIC`] are per
+/// mesh: for a case with several meshes they are `<mesh>_<column>`, one per mesh.
 pub const SUMMARY_NUMERIC: [&str; 11] = [
     "mesh_mode_resonance_rpm",
     "max_dslr",
@@ -636,7 +648,27 @@ pub const SUMMARY_NUMERIC: [&str; 11] = [
     "ste_h1_m",
 ];
 
-/// STE and mesh stiffness over one mesh cycle of a variant's first mesh (from its LDP table, at
+/// The numeric summary columns of the whole system; the others of [`SUMMARY_NUMERIC`] are per
+/// mesh ([`MeshSummary`]).
+pub const SYSTEM_SUMMARY_NUMERIC: [&str; 2] =
+    ["mesh_mode_resonance_rpm", "max_bearing_dynamic_force_n"];
+
+/// `name` is a per-mesh numeric summary column (by its unprefixed name).
+pub fn is_mesh_column(name: &str) -> bool {
+    SUMMARY_NUMERIC.contains(&name) && !SYSTEM_SUMMARY_NUMERIC.contains(&name)
+}
+
+/// Name of per-mesh column `column` of mesh `mesh` among `mesh_count` meshes: the column itself
+/// for a single mesh, `<mesh>_<column>` for several.
+pub fn mesh_column(mesh: &str, mesh_count: usize, column: &str) -> String {
+    if mesh_count == 1 {
+        column.to_string()
+    } else {
+        format!("{mesh}_{column}")
+    }
+}
+
+/// STE and mesh stiffness over one mesh cycle of one mesh of a variant (from its LDP table, at
 /// the mesh's static load).
 #[derive(Debug, Clone)]
 pub struct LdpCurves {
@@ -651,24 +683,74 @@ pub struct LdpCurves {
     pub operating_pressure_angle_deg: f64,
 }
 
-/// Summary of one variant (first mesh).
+/// Summary of one mesh of a variant, over every branch of its sweep.
 #[derive(Debug, Clone)]
-pub struct VariantSummary {
+pub struct MeshSummary {
+    /// The mesh's name in the case.
+    pub name: String,
+    /// Largest max DSLR of the motion (stable periodic solutions, and the time integration
+    /// where there is no stable periodic motion), and its speed (rpm).
     pub max_dslr: f64,
     pub max_dslr_speed_rpm: f64,
-    /// Speed of the max DSLR (the main resonance, where the sweep covers it).
+    /// Speed of the max DSLR (the main resonance, where the sweep covers it) (rpm).
     pub resonance_speed_rpm: f64,
+    /// Smallest min DSLR of the motion.
     pub min_dslr: f64,
-    /// Lowest speed where min DSLR reaches 0 (teeth separate); NaN if never.
+    /// Lowest speed where min DSLR reaches 0 (teeth separate) (rpm); NaN if never.
     pub separation_onset_rpm: f64,
+    /// Contact regime at the max DSLR (None: there the motion is not periodic).
     pub regime_at_max: Option<ContactRegime>,
+    /// Largest DTE peak-to-peak of the periodic solutions (m).
     pub max_dte_peak_to_peak_m: f64,
-    pub max_bearing_dynamic_force_n: f64,
-    pub max_force_bearing: String,
+    /// Mean mesh stiffness (N/m): the LDP table's with `ste = "ldp"`, else the case's.
     pub mean_mesh_stiffness_n_per_m: f64,
-    /// NaN when the mesh has no LDP table.
+    /// STE peak-to-peak and first-harmonic amplitude of the LDP table (m); NaN without one.
     pub ste_peak_to_peak_m: f64,
     pub ste_h1_m: f64,
+}
+
+impl MeshSummary {
+    fn new(name: String) -> Self {
+        MeshSummary {
+            name,
+            max_dslr: f64::NAN,
+            max_dslr_speed_rpm: f64::NAN,
+            resonance_speed_rpm: f64::NAN,
+            min_dslr: f64::NAN,
+            separation_onset_rpm: f64::NAN,
+            regime_at_max: None,
+            max_dte_peak_to_peak_m: f64::NAN,
+            mean_mesh_stiffness_n_per_m: f64::NAN,
+            ste_peak_to_peak_m: f64::NAN,
+            ste_h1_m: f64::NAN,
+        }
+    }
+
+    /// Value of a per-mesh numeric column ([`is_mesh_column`]) by its unprefixed name.
+    pub fn column(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "max_dslr" => self.max_dslr,
+            "max_dslr_speed_rpm" => self.max_dslr_speed_rpm,
+            "resonance_speed_rpm" => self.resonance_speed_rpm,
+            "min_dslr" => self.min_dslr,
+            "separation_onset_rpm" => self.separation_onset_rpm,
+            "max_dte_peak_to_peak_m" => self.max_dte_peak_to_peak_m,
+            "mean_mesh_stiffness_n_per_m" => self.mean_mesh_stiffness_n_per_m,
+            "ste_peak_to_peak_m" => self.ste_peak_to_peak_m,
+            "ste_h1_m" => self.ste_h1_m,
+            _ => return None,
+        })
+    }
+}
+
+/// Summary of one variant: every mesh's (named, in case order) and the system's.
+#[derive(Debug, Clone)]
+pub struct VariantSummary {
+    /// Per mesh, in the case's order.
+    pub meshes: Vec<MeshSummary>,
+    /// Largest dynamic bearing force of the stable periodic solutions (N), and its bearing.
+    pub max_bearing_dynamic_force_n: f64,
+    pub max_force_bearing: String,
     /// Points where nothing converged (solver failures).
     pub not_converged_points: usize,
     /// Points without stable periodic motion (traced sweeps): their DSLR is the time
@@ -678,28 +760,30 @@ pub struct VariantSummary {
     /// left out of the maxima, the motion does not happen.
     pub unstable_points: usize,
     /// Linear gear-pair (mesh) mode: the elastic mode with the largest mesh strain-energy
-    /// share, at the mean mesh stiffness (Hz), and the driver speed at which the mesh
-    /// frequency meets it, 60 f / z (the thesis's "torsional resonance", Table 5.8).
+    /// share (of all meshes together), at the mean mesh stiffness (Hz), and the driver speed
+    /// at which the fundamental of the excitation meets it, 60 f / (fundamental per driver
+    /// revolution): for a single mesh 60 f / z, the thesis's "torsional resonance" (Table
+    /// 5.8). Whole-system quantities.
     pub mesh_mode_hz: f64,
     pub mesh_mode_resonance_rpm: f64,
 }
 
 impl VariantSummary {
-    /// Value of a numeric summary column by name.
+    /// Value of a numeric summary column by name: a system column, a per-mesh column by its
+    /// own name for a single mesh, or `<mesh>_<column>` (see [`mesh_column`]).
     pub fn column(&self, name: &str) -> Option<f64> {
-        Some(match name {
-            "max_dslr" => self.max_dslr,
-            "max_dslr_speed_rpm" => self.max_dslr_speed_rpm,
-            "resonance_speed_rpm" => self.resonance_speed_rpm,
-            "min_dslr" => self.min_dslr,
-            "separation_onset_rpm" => self.separation_onset_rpm,
-            "max_dte_peak_to_peak_m" => self.max_dte_peak_to_peak_m,
-            "max_bearing_dynamic_force_n" => self.max_bearing_dynamic_force_n,
-            "mean_mesh_stiffness_n_per_m" => self.mean_mesh_stiffness_n_per_m,
-            "ste_peak_to_peak_m" => self.ste_peak_to_peak_m,
-            "ste_h1_m" => self.ste_h1_m,
-            "mesh_mode_resonance_rpm" => self.mesh_mode_resonance_rpm,
-            _ => return None,
+        match name {
+            "max_bearing_dynamic_force_n" => return Some(self.max_bearing_dynamic_force_n),
+            "mesh_mode_resonance_rpm" => return Some(self.mesh_mode_resonance_rpm),
+            _ => {}
+        }
+        let n = self.meshes.len();
+        self.meshes.iter().find_map(|m| {
+            SUMMARY_NUMERIC
+                .iter()
+                .filter(|c| is_mesh_column(c))
+                .find(|c| mesh_column(&m.name, n, c) == name)
+                .and_then(|c| m.column(c))
         })
     }
 }
@@ -711,7 +795,8 @@ pub struct VariantResult {
     pub parameter_values: Vec<f64>,
     pub parameter_text: Vec<String>,
     pub sweep: SweepResult,
-    pub ldp: Option<LdpCurves>,
+    /// Per mesh (case order), its load-distribution curves (None: no LDP table).
+    pub ldp: Vec<Option<LdpCurves>>,
     pub summary: VariantSummary,
 }
 
@@ -851,8 +936,9 @@ impl Fit {
     }
 }
 
-fn ldp_curves(case: &Case) -> Result<Option<LdpCurves>, String> {
-    let Some(mesh) = case.meshes.first() else {
+/// The load-distribution curves of mesh `j` of `case` (None: it has no LDP table).
+fn ldp_curves(case: &Case, j: usize) -> Result<Option<LdpCurves>, String> {
+    let Some(mesh) = case.meshes.get(j) else {
         return Ok(None);
     };
     let Some(input) = &mesh.ldp else {
@@ -901,20 +987,15 @@ fn exceeds(value: f64, best: f64) -> bool {
     best.is_nan() || value > best
 }
 
-fn summarize(case: &Case, sweep: &SweepResult, ldp: &Option<LdpCurves>) -> VariantSummary {
+fn summarize(case: &Case, sweep: &SweepResult, ldp: &[Option<LdpCurves>]) -> VariantSummary {
     let mut s = VariantSummary {
-        max_dslr: f64::NAN,
-        max_dslr_speed_rpm: f64::NAN,
-        resonance_speed_rpm: f64::NAN,
-        min_dslr: f64::NAN,
-        separation_onset_rpm: f64::NAN,
-        regime_at_max: None,
-        max_dte_peak_to_peak_m: f64::NAN,
+        meshes: sweep
+            .mesh_names
+            .iter()
+            .map(|n| MeshSummary::new(n.clone()))
+            .collect(),
         max_bearing_dynamic_force_n: f64::NAN,
         max_force_bearing: String::new(),
-        mean_mesh_stiffness_n_per_m: f64::NAN,
-        ste_peak_to_peak_m: f64::NAN,
-        ste_h1_m: f64::NAN,
         not_converged_points: 0,
         not_periodic_points: 0,
         unstable_points: 0,
@@ -923,9 +1004,7 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &Option<LdpCurves>) -> Varia
     };
     for b in &sweep.branches {
         for p in &b.points {
-            // The DSLR extremes of the motion at this speed: the periodic solution's, or the
-            // time integration's where there is no stable periodic motion.
-            let (dslr_max, dslr_min, regime) = match p.status() {
+            match p.status() {
                 PointStatus::NotConverged => {
                     s.not_converged_points += 1;
                     continue;
@@ -934,36 +1013,37 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &Option<LdpCurves>) -> Varia
                     s.unstable_points += 1;
                     continue;
                 }
-                status => {
-                    if status == PointStatus::NotPeriodic {
-                        s.not_periodic_points += 1;
-                    }
-                    let Some((hi, lo)) = p.motion_dslr(0) else {
-                        continue;
-                    };
-                    let regime = p
-                        .stable_values()
-                        .and_then(|v| v.meshes.first())
-                        .map(|m| m.regime);
-                    (hi, lo, regime)
+                PointStatus::NotPeriodic => s.not_periodic_points += 1,
+                PointStatus::Converged => {}
+            }
+            for (j, m) in s.meshes.iter_mut().enumerate() {
+                // The DSLR extremes of the motion at this speed: the periodic solution's, or
+                // the time integration's where there is no stable periodic motion.
+                let Some((dslr_max, dslr_min)) = p.motion_dslr(j) else {
+                    continue;
+                };
+                let regime = p
+                    .stable_values()
+                    .and_then(|v| v.meshes.get(j))
+                    .map(|m| m.regime);
+                if exceeds(dslr_max, m.max_dslr) {
+                    m.max_dslr = dslr_max;
+                    m.max_dslr_speed_rpm = p.speed_rpm;
+                    m.regime_at_max = regime;
                 }
-            };
-            if exceeds(dslr_max, s.max_dslr) {
-                s.max_dslr = dslr_max;
-                s.max_dslr_speed_rpm = p.speed_rpm;
-                s.regime_at_max = regime;
+                if exceeds(-dslr_min, -m.min_dslr) {
+                    m.min_dslr = dslr_min;
+                }
+                if dslr_min <= 1e-9 && exceeds(-p.speed_rpm, -m.separation_onset_rpm) {
+                    m.separation_onset_rpm = p.speed_rpm;
+                }
+                if let Some(mp) = p.values().and_then(|v| v.meshes.get(j)) {
+                    if exceeds(mp.dte_peak_to_peak_m, m.max_dte_peak_to_peak_m) {
+                        m.max_dte_peak_to_peak_m = mp.dte_peak_to_peak_m;
+                    }
+                }
             }
-            if exceeds(-dslr_min, -s.min_dslr) {
-                s.min_dslr = dslr_min;
-            }
-            if dslr_min <= 1e-9 && exceeds(-p.speed_rpm, -s.separation_onset_rpm) {
-                s.separation_onset_rpm = p.speed_rpm;
-            }
-            let Some(v) = &p.values else { continue };
-            let Some(m) = v.meshes.first() else { continue };
-            if exceeds(m.dte_peak_to_peak_m, s.max_dte_peak_to_peak_m) {
-                s.max_dte_peak_to_peak_m = m.dte_peak_to_peak_m;
-            }
+            let Some(v) = p.values() else { continue };
             for (bi, bp) in v.bearings.iter().enumerate() {
                 if exceeds(bp.dynamic_force_n, s.max_bearing_dynamic_force_n) {
                     s.max_bearing_dynamic_force_n = bp.dynamic_force_n;
@@ -972,16 +1052,20 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &Option<LdpCurves>) -> Varia
             }
         }
     }
-    s.resonance_speed_rpm = s.max_dslr_speed_rpm;
-    if let Some(l) = ldp {
-        s.ste_peak_to_peak_m = l.ste_peak_to_peak_m;
-        s.ste_h1_m = l.harmonic_amplitudes_m.first().copied().unwrap_or(f64::NAN);
+    for (j, m) in s.meshes.iter_mut().enumerate() {
+        m.resonance_speed_rpm = m.max_dslr_speed_rpm;
+        let l = ldp.get(j).and_then(|l| l.as_ref());
+        if let Some(l) = l {
+            m.ste_peak_to_peak_m = l.ste_peak_to_peak_m;
+            m.ste_h1_m = l.harmonic_amplitudes_m.first().copied().unwrap_or(f64::NAN);
+        }
+        if let Some(mesh) = case.meshes.get(j) {
+            m.mean_mesh_stiffness_n_per_m = match (&mesh.ste, l) {
+                (SteSource::Ldp, Some(l)) => l.mean_mesh_stiffness_n_per_m,
+                _ => mesh.mesh_stiffness_n_per_m.unwrap_or(f64::NAN),
+            };
+        }
     }
-    let mesh = &case.meshes[0];
-    s.mean_mesh_stiffness_n_per_m = match (&mesh.ste, ldp) {
-        (SteSource::Ldp, Some(l)) => l.mean_mesh_stiffness_n_per_m,
-        _ => mesh.mesh_stiffness_n_per_m.unwrap_or(f64::NAN),
-    };
     s
 }
 
@@ -1001,8 +1085,12 @@ pub fn run(study: &Study, progress: &(dyn Fn() + Sync)) -> Result<StudyResult, S
             let opts = SweepOptions::from_analysis(&v.case.case.analysis);
             let sweep = crate::sweep::run(&model, &opts, progress)
                 .map_err(|e| run_err(v, e.to_string()))?;
-            let ldp =
-                ldp_curves(&v.case.case).map_err(|e| run_err(v, format!("meshes[0].ldp: {e}")))?;
+            let ldp = (0..v.case.case.meshes.len())
+                .map(|j| {
+                    ldp_curves(&v.case.case, j)
+                        .map_err(|e| run_err(v, format!("meshes[{j}].ldp: {e}")))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
             let mut summary = summarize(&v.case.case, &sweep, &ldp);
             let modes =
                 crate::modal::analyse(&model, 24).map_err(|e| run_err(v, format!("modes: {e}")))?;

@@ -65,7 +65,7 @@ fn perturbed_state(model: &Model, p: &gearsim::sweep::SpeedResult, eps: f64) -> 
         model,
         p.speed_rpm,
         &p.coefficients,
-        p.period.unwrap_or(1) as u64,
+        p.period().unwrap_or(1) as u64,
     )
     .expect("state from HB");
     let rest = GearedSystem::static_state(model).expect("static state");
@@ -101,7 +101,7 @@ fn period_doubling_range_and_period_two_branch_match_time_integration() {
         } else {
             1
         };
-        assert_eq!(p.period, Some(want), "up sweep at {} rpm", p.speed_rpm);
+        assert_eq!(p.period(), Some(want), "up sweep at {} rpm", p.speed_rpm);
         assert_eq!(p.status(), PointStatus::Converged);
     }
     // Against the time integration: from the HB state perturbed by 1 %, every check point
@@ -112,16 +112,17 @@ fn period_doubling_range_and_period_two_branch_match_time_integration() {
     println!("speed_rpm period_hb td_periodicity dslr_hb dslr_td rel");
     for speed in [15000.0, 15400.0, 16400.0, 17600.0, 18800.0, 19400.0] {
         let p = point(&r, Direction::Up, speed);
-        let hb = p.values.as_ref().unwrap().meshes[0].dslr_max;
+        let hb = p.values().unwrap().meshes[0].dslr_max;
         let y0 = perturbed_state(&model, p, 0.01);
         let td = steady_response(&model, speed, &sim, Some(y0)).unwrap();
         let td_max = td.summary.meshes[0].dslr_max;
         let rel = (td_max - hb).abs() / hb;
         println!(
             "{speed} {:?} {:?} {hb:.6} {td_max:.6} {rel:.2e}",
-            p.period, td.summary.periodicity
+            p.period(),
+            td.summary.periodicity
         );
-        let expected = if p.period == Some(2) {
+        let expected = if p.period() == Some(2) {
             Periodicity::PeriodN(2)
         } else {
             Periodicity::Period1
@@ -132,7 +133,7 @@ fn period_doubling_range_and_period_two_branch_match_time_integration() {
         // The elastic force k f_b(p) alone (issue 10, item 3): the same agreement, and while
         // the teeth only separate (no back-flank contact) it never goes below zero, where the
         // total force with the damper's c p' does.
-        let m = &p.values.as_ref().unwrap().meshes[0];
+        let m = &p.values().unwrap().meshes[0];
         let tm = &td.summary.meshes[0];
         let rel_e = (tm.elastic_dslr_max - m.elastic_dslr_max).abs() / m.elastic_dslr_max;
         println!(
@@ -188,12 +189,11 @@ fn unstable_solutions_are_left_by_the_time_integration_and_stable_ones_kept() {
             }
             let f = p.floquet.as_ref().unwrap();
             let hb = p.meshes[0].dslr_max;
-            let sr = gearsim::sweep::SpeedResult {
-                speed_rpm: p.speed_rpm,
-                coefficients: p.coefficients().to_vec(),
-                period: Some(1),
-                ..point(&r, Direction::Up, 6000.0).clone()
-            };
+            // A period-1 point (6000 rpm) carrying this curve point's solution.
+            let mut sr = point(&r, Direction::Up, 6000.0).clone();
+            assert_eq!(sr.period(), Some(1));
+            sr.speed_rpm = p.speed_rpm;
+            sr.coefficients = p.coefficients().to_vec();
             // 0.1 %: small enough to stay near a stable orbit, large enough to grow out of an
             // unstable one within the transient allowed.
             let y0 = perturbed_state(&model, &sr, 1e-3);
@@ -350,7 +350,7 @@ fn folds_lie_where_a_fine_stepped_sweep_jumps() {
             .map(|p| {
                 (
                     p.speed_rpm,
-                    p.values.as_ref().map_or(f64::NAN, |v| v.meshes[0].dslr_max),
+                    p.values().map_or(f64::NAN, |v| v.meshes[0].dslr_max),
                 )
             })
             .collect()
@@ -409,7 +409,7 @@ fn narrow_resonance_is_resolved_not_clipped_by_the_grid() {
     let grid_max = branch(&r, Direction::Up)
         .points
         .iter()
-        .filter_map(|p| p.values.as_ref().map(|v| v.meshes[0].dslr_max))
+        .filter_map(|p| p.values().map(|v| v.meshes[0].dslr_max))
         .fold(0.0, f64::max);
     // Reference: a stepped sweep on a 0.05 rpm grid over the peak.
     let mut opts = SweepOptions::from_analysis(&loaded.case.analysis);
@@ -422,11 +422,7 @@ fn narrow_resonance_is_resolved_not_clipped_by_the_grid() {
     let (fine_speed, fine_peak) = fine.branches[0]
         .points
         .iter()
-        .filter_map(|p| {
-            p.values
-                .as_ref()
-                .map(|v| (p.speed_rpm, v.meshes[0].dslr_max))
-        })
+        .filter_map(|p| p.values().map(|v| (p.speed_rpm, v.meshes[0].dslr_max)))
         .fold((0.0, 0.0), |a, x| if x.1 > a.1 { x } else { a });
     println!("traced peak {peak:.5} at {speed:.2} rpm; 0.05 rpm sweep {fine_peak:.5} at {fine_speed:.2} rpm; 50 rpm grid max {grid_max:.5}");
     assert!((speed - fine_speed).abs() < 0.5);
@@ -496,9 +492,9 @@ fn a_point_whose_solve_fails_is_a_reported_status_not_a_stop() {
     for b in &r.branches {
         assert_eq!(b.points.len(), 11);
         for p in &b.points {
-            if !p.converged {
+            if !p.is_periodic() {
                 assert_eq!(p.status(), PointStatus::NotConverged);
-                assert!(p.values.is_none());
+                assert!(p.values().is_none());
             }
         }
     }
@@ -526,14 +522,7 @@ fn run_down_follows_the_branch_a_time_integrated_run_down_stays_on() {
             .count()
     };
     assert_eq!(stable_at(6000.0), 3);
-    let down = |s: f64| {
-        point(&r, Direction::Down, s)
-            .values
-            .as_ref()
-            .unwrap()
-            .meshes[0]
-            .dslr_max
-    };
+    let down = |s: f64| point(&r, Direction::Down, s).values().unwrap().meshes[0].dslr_max;
     // The time-integrated run-down: 6 200 -> 5 800 rpm in 50 rpm steps, the state carried,
     // from 6 200 rpm, above the folds, where the upper branch is the only solution.
     let speeds: Vec<f64> = (0..=8).map(|i| 5800.0 + 50.0 * i as f64).collect();
@@ -572,8 +561,7 @@ fn run_down_follows_the_branch_a_time_integrated_run_down_stays_on() {
     stepped_opts.time_history_speeds_rpm.clear();
     let stepped = sweep::run(&model, &stepped_opts, &|| {}).unwrap();
     let lowest = point(&stepped, Direction::Down, 5900.0)
-        .values
-        .as_ref()
+        .values()
         .unwrap()
         .meshes[0]
         .dslr_max;
@@ -633,8 +621,8 @@ fn no_stable_periodic_motion_is_reported_where_the_full_model_never_settles() {
     // per-mode viscous equivalent: 1 %).
     let p = point(&r, Direction::Up, 12400.0);
     assert_eq!(p.status(), PointStatus::Converged);
-    assert_eq!(p.period, Some(1));
-    let hb = p.values.as_ref().unwrap().meshes[0].dslr_max;
+    assert_eq!(p.period(), Some(1));
+    let hb = p.values().unwrap().meshes[0].dslr_max;
     let td = steady_response(&model, 12400.0, &full, None).expect("integrates");
     assert_eq!(td.summary.periodicity, Periodicity::Period1);
     let rel = (td.summary.meshes[0].dslr_max - hb).abs() / hb;
@@ -653,8 +641,8 @@ fn no_stable_periodic_motion_is_reported_where_the_full_model_never_settles() {
         assert_eq!(p.status(), PointStatus::NotPeriodic, "{d:?} 14200 rpm");
     }
     let sweep_td = point(&r, Direction::Up, 14200.0)
-        .time_domain
-        .clone()
+        .time_domain()
+        .cloned()
         .unwrap();
     let td = steady_response(&model, 14200.0, &full, None).expect("integrates");
     println!(

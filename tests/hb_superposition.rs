@@ -249,11 +249,11 @@ fn check_case(text: &str, speeds_rpm: &[f64], output_samples: usize) {
             let pt = &b.points[si];
             assert_eq!(pt.speed_rpm, speed);
             assert!(
-                pt.converged,
+                pt.is_periodic(),
                 "{speed} rpm did not converge ({:?})",
                 b.direction
             );
-            let values = pt.values.as_ref().unwrap();
+            let values = pt.values().unwrap();
             for (j, mesh) in model.meshes.iter().enumerate() {
                 let mp = &values.meshes[j];
                 // Harmonic coefficients of p.

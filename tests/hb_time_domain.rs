@@ -113,10 +113,7 @@ fn harmonic_balance_matches_time_integration_where_teeth_separate() {
     };
     let (up, down) = (branch(Direction::Up), branch(Direction::Down));
     let dslr = |p: &gearsim::sweep::SpeedResult| {
-        p.values
-            .as_ref()
-            .map(|v| v.meshes[0].dslr_max)
-            .unwrap_or(f64::NAN)
+        p.values().map(|v| v.meshes[0].dslr_max).unwrap_or(f64::NAN)
     };
 
     // The jump: speeds where both sweeps converged and their dslr_max differ by more than 5 %.
@@ -124,7 +121,9 @@ fn harmonic_balance_matches_time_integration_where_teeth_separate() {
         .points
         .iter()
         .zip(&down.points)
-        .filter(|(u, d)| u.converged && d.converged && (dslr(u) - dslr(d)).abs() > 0.05 * dslr(u))
+        .filter(|(u, d)| {
+            u.is_periodic() && d.is_periodic() && (dslr(u) - dslr(d)).abs() > 0.05 * dslr(u)
+        })
         .map(|(u, _)| u.speed_rpm)
         .collect();
     println!(
@@ -191,11 +190,11 @@ fn harmonic_balance_matches_time_integration_where_teeth_separate() {
             .find(|p| p.speed_rpm == c.speed_rpm)
             .expect("checked speeds are sweep points");
         assert!(
-            point.converged,
+            point.is_periodic(),
             "HB did not converge at {} rpm",
             c.speed_rpm
         );
-        let values = point.values.as_ref().unwrap();
+        let values = point.values().unwrap();
         let hb_max = values.meshes[0].dslr_max;
         let hb_min = values.meshes[0].dslr_min;
         let regime = values.meshes[0].regime;
@@ -285,7 +284,7 @@ fn linear_time_response_with_shaft_orders_equals_the_harmonic_balance() {
     let result = sweep::run(&model, &opts, &|| {}).unwrap();
     assert_eq!(result.fundamental_per_driver_rev, 1.0);
     let point = &result.branches[0].points[0];
-    assert!(point.converged);
+    assert!(point.is_periodic());
     let hb = &result.time_histories[0].mesh_force_n[0];
     let y0 = initial_state_from_hb(&model, speed, &point.coefficients).unwrap();
     let tol = GearedSystem::suggested_tolerances(&model, speed, 1e-10);

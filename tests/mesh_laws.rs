@@ -60,10 +60,10 @@ fn contact_only_damping_matches_the_time_integration_with_tooth_separation() {
     let mut largest_change: f64 = 0.0;
     println!("speed_rpm regime dslr_hb dslr_td rel elastic_hb elastic_td | always");
     for (p, pa) in up.points.iter().zip(&up_always.points) {
-        if p.status() != PointStatus::Converged || p.period != Some(1) {
+        if p.status() != PointStatus::Converged || p.period() != Some(1) {
             continue;
         }
-        let m = &p.values.as_ref().unwrap().meshes[0];
+        let m = &p.values().unwrap().meshes[0];
         if m.regime != ContactRegime::SingleSided {
             continue;
         }
@@ -74,8 +74,7 @@ fn contact_only_damping_matches_the_time_integration_with_tooth_separation() {
         let rel = (t.dslr_max - m.dslr_max).abs() / m.dslr_max;
         let rel_e = (t.elastic_dslr_max - m.elastic_dslr_max).abs() / m.elastic_dslr_max;
         let a = pa
-            .values
-            .as_ref()
+            .values()
             .map(|v| v.meshes[0].dslr_max)
             .unwrap_or(f64::NAN);
         println!(

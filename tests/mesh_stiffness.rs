@@ -172,7 +172,7 @@ fn same_dslr(a: &sweep::SweepResult, b: &sweep::SweepResult, relative: f64) -> u
     let mut compared = 0;
     for (ba, bb) in a.branches.iter().zip(&b.branches) {
         for (pa, pb) in ba.points.iter().zip(&bb.points) {
-            let (Some(va), Some(vb)) = (&pa.values, &pb.values) else {
+            let (Some(va), Some(vb)) = (pa.values(), pb.values()) else {
                 continue;
             };
             let (x, y) = (va.meshes[0].dslr_max, vb.meshes[0].dslr_max);
@@ -213,7 +213,7 @@ fn quasi_static_deflection_is_the_loaded_ste_of_the_load_distribution_analysis()
         // by k position by position: they differ by the truncation of k, a few 1e-3 of E_1.
         assert!(d < 1e-2, "harmonic {}: {p} vs {e}", h + 1);
     }
-    let m = &point.values.as_ref().unwrap().meshes[0];
+    let m = &point.values().unwrap().meshes[0];
     // F = k(t) p = W at every instant: the elastic DSLR is 1 up to the ripple of the
     // harmonics H+1..2H of k p that a 20-harmonic balance leaves (the stiffness steps at the
     // changes between one and two pairs in contact): 3.5 % here.
@@ -247,11 +247,11 @@ fn varying_stiffness_matches_the_time_integration_with_tooth_separation() {
     println!("direction speed_rpm period regime dslr_hb dslr_td rel elastic_hb elastic_td rel");
     for branch in &r.branches {
         for p in &branch.points {
-            let Some(period) = p.period else { continue };
+            let Some(period) = p.period() else { continue };
             if p.status() != PointStatus::Converged {
                 continue;
             }
-            let m = &p.values.as_ref().unwrap().meshes[0];
+            let m = &p.values().unwrap().meshes[0];
             // From the HB orbit perturbed by 0.1 %: the integration must stay on it.
             let y0 =
                 td_common::perturbed_hb_state(&model, p.speed_rpm, &p.coefficients, period as u64);
@@ -304,7 +304,7 @@ fn varying_stiffness_matches_the_time_integration_with_tooth_separation() {
     // the gear-pair mode (5 kHz at 24 000 rpm), on both sweeps.
     for b in &r.branches {
         let at = b.points.iter().find(|p| p.speed_rpm == 24000.0).unwrap();
-        assert_eq!(at.period, Some(2), "{:?} at 24000 rpm", b.direction);
+        assert_eq!(at.period(), Some(2), "{:?} at 24000 rpm", b.direction);
     }
 }
 
@@ -491,10 +491,10 @@ fn the_describing_function_method_solves_the_same_parametric_equations() {
     let (rn, rd) = (run(&ln, &mn), run(&ld, &md));
     let mut compared = 0;
     for (pn, pd) in rn.branches[0].points.iter().zip(&rd.branches[0].points) {
-        let (Some(vn), Some(vd)) = (&pn.values, &pd.values) else {
+        let (Some(vn), Some(vd)) = (pn.values(), pd.values()) else {
             continue;
         };
-        if pd.status() != PointStatus::Converged || pn.period != Some(1) {
+        if pd.status() != PointStatus::Converged || pn.period() != Some(1) {
             continue;
         }
         let (a, b) = (vd.meshes[0].dslr_max, vn.meshes[0].dslr_max);
@@ -528,7 +528,7 @@ fn without_backlash_the_parametric_resonance_is_an_unstable_range() {
                 p.speed_rpm,
                 p.status()
             );
-            assert_eq!(p.period, Some(1));
+            assert_eq!(p.period(), Some(1));
         }
     }
     assert!(r.curves.is_empty(), "a linear model is swept stepped");
@@ -546,8 +546,8 @@ fn a_run_from_rest_in_the_parametric_resonance_reaches_the_period_two_motion() {
         .iter()
         .find(|p| p.speed_rpm == 24000.0)
         .unwrap();
-    assert_eq!(hb.period, Some(2));
-    let hb_dslr = hb.values.as_ref().unwrap().meshes[0].dslr_max;
+    assert_eq!(hb.period(), Some(2));
+    let hb_dslr = hb.values().unwrap().meshes[0].dslr_max;
     let td = steady_response(&model, 24000.0, &SimOptions::default(), None).unwrap();
     assert_eq!(td.summary.periodicity, Periodicity::PeriodN(2));
     let td_dslr = td.summary.meshes[0].dslr_max;

@@ -120,7 +120,7 @@ fn linear_steady_state_equals_the_superposed_harmonics() {
             r.summary.settled,
             r.summary.periodicity,
             r.summary.meshes[0].dslr_max,
-            hb.branches[0].points[0].values.as_ref().unwrap().meshes[0].dslr_max,
+            hb.branches[0].points[0].values().unwrap().meshes[0].dslr_max,
             r.stats.accepted_steps
         );
         assert!(r.summary.settled);
@@ -156,7 +156,7 @@ fn hb_options(speeds: Vec<f64>, directions: Vec<Direction>, histories: Vec<f64>)
 }
 
 fn hb_dslr(p: &gearsim::sweep::SpeedResult) -> Option<f64> {
-    p.values.as_ref().map(|v| v.meshes[0].dslr_max)
+    p.values().map(|v| v.meshes[0].dslr_max)
 }
 
 /// The light-damped pair with 0.1 mm backlash (jump near the resonance, separation above it):

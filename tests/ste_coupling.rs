@@ -39,7 +39,7 @@ fn ldp_source_feeds_the_sweep_with_its_stiffness_and_harmonics() {
     let r = run(&model, &opts, &|| {}).expect("sweep");
     for b in &r.branches {
         for p in &b.points {
-            let v = p.values.as_ref().unwrap_or_else(|| {
+            let v = p.values().unwrap_or_else(|| {
                 panic!(
                     "{:?} sweep at {} rpm: {:?}",
                     b.direction,

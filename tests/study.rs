@@ -39,23 +39,23 @@ fn run(s: &study::Study) -> StudyResult {
     let r = study::run(s, &|| {}).unwrap_or_else(|e| panic!("{e}"));
     println!("{}", r.title);
     for v in &r.variants {
-        let m = &v.summary;
+        let m = &v.summary.meshes[0];
+        let s = &v.summary;
         println!(
             "  {:40} max DSLR {:.4} at {:6.0} rpm, min DSLR {:+.4}, mesh mode at {:6.0} rpm, k_mean {:.4e} N/m, STE p-p {:.4e} m, STE h1..h5 {:?}",
             v.label,
             m.max_dslr,
             m.max_dslr_speed_rpm,
             m.min_dslr,
-            m.mesh_mode_resonance_rpm,
+            s.mesh_mode_resonance_rpm,
             m.mean_mesh_stiffness_n_per_m,
             m.ste_peak_to_peak_m,
-            v.ldp
-                .as_ref()
+            v.ldp[0].as_ref()
                 .map(|l| l.harmonic_amplitudes_m.iter().take(5).map(|a| format!("{a:.3e}")).collect::<Vec<_>>())
                 .unwrap_or_default()
         );
         assert_eq!(
-            m.not_converged_points, 0,
+            s.not_converged_points, 0,
             "{}: every point should converge",
             v.label
         );
@@ -68,7 +68,11 @@ fn module_max_dslr_falls_and_resonance_moves_down() {
     // Case study V (fig. 5.16): DSLR falls as the module rises and the resonance moves to lower
     // speeds (heavier gears). Speeds cover the main resonances of m = 2..5 (8600-13200 rpm).
     let r = run(&reduced("module.toml", 7000.0, 15000.0, 400.0));
-    let max: Vec<f64> = r.variants.iter().map(|v| v.summary.max_dslr).collect();
+    let max: Vec<f64> = r
+        .variants
+        .iter()
+        .map(|v| v.summary.meshes[0].max_dslr)
+        .collect();
     let res: Vec<f64> = r
         .variants
         .iter()
@@ -103,12 +107,16 @@ fn relief_trend(file: &str) {
     // Case studies VII and VIII (figs. 5.35-5.36, 5.42-5.43): more tip relief lowers the STE
     // harmonics and the max DSLR: each of the first five harmonics, and their sum, fall.
     let r = run(&reduced(file, 9000.0, 12000.0, 250.0));
-    let h1: Vec<f64> = r.variants.iter().map(|v| v.summary.ste_h1_m).collect();
+    let h1: Vec<f64> = r
+        .variants
+        .iter()
+        .map(|v| v.summary.meshes[0].ste_h1_m)
+        .collect();
     let h5: Vec<f64> = r
         .variants
         .iter()
         .map(|v| {
-            v.ldp
+            v.ldp[0]
                 .as_ref()
                 .unwrap()
                 .harmonic_amplitudes_m
@@ -117,13 +125,16 @@ fn relief_trend(file: &str) {
                 .sum()
         })
         .collect();
-    let max: Vec<f64> = r.variants.iter().map(|v| v.summary.max_dslr).collect();
+    let max: Vec<f64> = r
+        .variants
+        .iter()
+        .map(|v| v.summary.meshes[0].max_dslr)
+        .collect();
     println!("  h1 {h1:?}\n  sum h1..h5 {h5:?}\n  max DSLR {max:?}");
     for k in 1..r.variants.len() {
         let (now, before) = (
-            &r.variants[k].ldp.as_ref().unwrap().harmonic_amplitudes_m,
-            &r.variants[k - 1]
-                .ldp
+            &r.variants[k].ldp[0].as_ref().unwrap().harmonic_amplitudes_m,
+            &r.variants[k - 1].ldp[0]
                 .as_ref()
                 .unwrap()
                 .harmonic_amplitudes_m,
@@ -188,7 +199,7 @@ fn backlash_no_effect_in_contact_and_resonance_down_when_separating() {
                 .iter()
                 .zip(&v.sweep.branches[0].points)
             {
-                let (Some(a), Some(c)) = (&p0.values, &p1.values) else {
+                let (Some(a), Some(c)) = (p0.values(), p1.values()) else {
                     continue;
                 };
                 let (a, c) = (&a.meshes[0], &c.meshes[0]);
@@ -213,11 +224,13 @@ fn backlash_no_effect_in_contact_and_resonance_down_when_separating() {
         let sep = by(0.1, z);
         println!(
             "  zeta {z}: resonance linear {:.0} rpm, b = 0.1 mm {:.0} rpm; separation from {:.0} rpm",
-            linear.summary.max_dslr_speed_rpm, sep.summary.max_dslr_speed_rpm, sep.summary.separation_onset_rpm
+            linear.summary.meshes[0].max_dslr_speed_rpm, sep.summary.meshes[0].max_dslr_speed_rpm, sep.summary.meshes[0].separation_onset_rpm
         );
-        assert!(sep.summary.max_dslr_speed_rpm < linear.summary.max_dslr_speed_rpm);
         assert!(
-            sep.summary.min_dslr <= 0.0,
+            sep.summary.meshes[0].max_dslr_speed_rpm < linear.summary.meshes[0].max_dslr_speed_rpm
+        );
+        assert!(
+            sep.summary.meshes[0].min_dslr <= 0.0,
             "teeth must separate at b = 0.1 mm"
         );
         // Once the teeth separate, more backlash changes nothing while the back flanks stay
@@ -230,7 +243,7 @@ fn backlash_no_effect_in_contact_and_resonance_down_when_separating() {
             .iter()
             .zip(&sep.sweep.branches[0].points)
         {
-            let (Some(a), Some(c)) = (&p0.values, &p1.values) else {
+            let (Some(a), Some(c)) = (p0.values(), p1.values()) else {
                 continue;
             };
             let (a, c) = (&a.meshes[0], &c.meshes[0]);
@@ -253,7 +266,7 @@ fn backlash_no_effect_in_contact_and_resonance_down_when_separating() {
     }
     assert!(separated > 0, "no periodic single-sided point compared");
     // Lower damping, higher peak (fig. 5.48 against 5.47).
-    assert!(by(0.1, 0.08).summary.max_dslr > by(0.1, 0.1).summary.max_dslr);
+    assert!(by(0.1, 0.08).summary.meshes[0].max_dslr > by(0.1, 0.1).summary.meshes[0].max_dslr);
 }
 
 #[test]
@@ -261,7 +274,11 @@ fn mean_load_hardly_changes_dslr() {
     // Case study IV (fig. 5.9): DSLR curves for 1, 2, 3 x the design load almost coincide; the
     // STE grows almost linearly with the load (fig. 5.13) and so does the mesh stiffness, a little.
     let r = run(&reduced("mean_load.toml", 9000.0, 12000.0, 200.0));
-    let max: Vec<f64> = r.variants.iter().map(|v| v.summary.max_dslr).collect();
+    let max: Vec<f64> = r
+        .variants
+        .iter()
+        .map(|v| v.summary.meshes[0].max_dslr)
+        .collect();
     let spread = (max.iter().cloned().fold(f64::MIN, f64::max)
         - max.iter().cloned().fold(f64::MAX, f64::min))
         / max[0];
@@ -270,7 +287,7 @@ fn mean_load_hardly_changes_dslr() {
     let k: Vec<f64> = r
         .variants
         .iter()
-        .map(|v| v.summary.mean_mesh_stiffness_n_per_m)
+        .map(|v| v.summary.meshes[0].mean_mesh_stiffness_n_per_m)
         .collect();
     assert!(
         k[0] < k[1] && k[1] < k[2],
@@ -279,7 +296,7 @@ fn mean_load_hardly_changes_dslr() {
     let ste: Vec<f64> = r
         .variants
         .iter()
-        .map(|v| v.summary.ste_peak_to_peak_m)
+        .map(|v| v.summary.meshes[0].ste_peak_to_peak_m)
         .collect();
     assert!(
         (ste[1] / ste[0] - 2.0).abs() < 0.1 && (ste[2] / ste[0] - 3.0).abs() < 0.2,
@@ -398,7 +415,7 @@ fn writers_produce_summary_overlays_and_regressions() {
     assert_eq!(relief, vec![0.0, 5.0, 7.0, 8.0, 10.0]);
     let max = summary.numeric_column("max_dslr").unwrap();
     for (v, m) in r.variants.iter().zip(&max) {
-        assert_eq!(v.summary.max_dslr, *m, "CSV round trip");
+        assert_eq!(v.summary.meshes[0].max_dslr, *m, "CSV round trip");
     }
     let reg = gearsim::output::read_csv(dir.join("regression.csv")).unwrap();
     assert_eq!(reg.n_rows(), 3, "linear, log-log linear, log-log quadratic");

@@ -48,8 +48,8 @@ fn run(text: &str, name: &str) -> (Model, SweepResult) {
 fn check_mean_force(model: &Model, result: &SweepResult, name: &str) {
     let mut worst: f64 = 0.0;
     for b in &result.branches {
-        for p in b.points.iter().filter(|p| p.converged) {
-            for (j, mp) in p.values.as_ref().unwrap().meshes.iter().enumerate() {
+        for p in b.points.iter().filter(|p| p.is_periodic()) {
+            for (j, mp) in p.values().unwrap().meshes.iter().enumerate() {
                 let w = model.meshes[j].static_load_n;
                 let rel = (mp.mean_force_n - w).abs() / w.abs();
                 assert!(
@@ -77,11 +77,7 @@ fn branch(r: &SweepResult, d: Direction) -> &Branch {
 fn dslr_curve(b: &Branch) -> Vec<(f64, f64)> {
     b.points
         .iter()
-        .filter_map(|p| {
-            p.values
-                .as_ref()
-                .map(|v| (p.speed_rpm, v.meshes[0].dslr_max))
-        })
+        .filter_map(|p| p.values().map(|v| (p.speed_rpm, v.meshes[0].dslr_max)))
         .collect()
 }
 
@@ -127,7 +123,7 @@ fn munro_half_load() -> &'static (Model, SweepResult) {
 fn kubo_main_resonance_sub_resonances_and_dslr_level() {
     let (_, r) = kubo();
     for b in &r.branches {
-        let failed = b.points.iter().filter(|p| !p.converged).count();
+        let failed = b.points.iter().filter(|p| !p.is_periodic()).count();
         assert_eq!(
             failed, 0,
             "kubo: {failed} points did not converge ({:?})",
@@ -196,7 +192,7 @@ fn munro_half_load_has_a_jump_with_hysteresis() {
     let mut agree = 0;
     for (u, d) in up.points.iter().zip(&down.points) {
         assert_eq!(u.speed_rpm, d.speed_rpm);
-        let (Some(vu), Some(vd)) = (&u.values, &d.values) else {
+        let (Some(vu), Some(vd)) = (u.values(), d.values()) else {
             println!("  {} rpm: not converged on one branch", u.speed_rpm);
             continue;
         };
@@ -271,7 +267,7 @@ fn describing(text: &str) -> String {
 /// converge, and Newton converged wherever the describing function did.
 fn compare_methods(name: &str, newton: &SweepResult, text: &str) {
     let (_, df) = run(&describing(text), &format!("{name} (describing function)"));
-    let dslr = |b: &Branch, i: usize| b.points[i].values.as_ref().map(|v| v.meshes[0].dslr_max);
+    let dslr = |b: &Branch, i: usize| b.points[i].values().map(|v| v.meshes[0].dslr_max);
     let mut df_fails = Vec::new();
     let mut df_left_branch = Vec::new();
     let mut worst: f64 = 0.0;

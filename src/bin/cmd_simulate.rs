@@ -183,13 +183,23 @@ pub fn run(args: Args) -> Result<()> {
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
         let files = crate::commit_output(folder, "simulate", (path, &loaded.text), true, &files)?;
         let s = &r.summary;
+        // The mesh frequency, of each mesh by name when there are several.
+        let mesh_hz = match &mesh_names[..] {
+            [_] => format!("{:.1} Hz mesh", r.mesh_frequency_hz[0]),
+            names => names
+                .iter()
+                .zip(&r.mesh_frequency_hz)
+                .map(|(n, f)| format!("mesh {n} {f:.1} Hz"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        };
         println!(
-            "{speed:.0} rpm ({:.1} Hz mesh): {}, transient {} periods ({}), {} periods kept; {} steps ({:.0} per period), {elapsed:.2} s",
-            r.mesh_frequency_hz,
+            "{speed:.0} rpm ({mesh_hz}): {}, transient {} periods ({}), {} periods kept; {} steps ({:.0} per period), {elapsed:.2} s",
             s.periodicity.name(),
             s.transient_periods,
             if s.settled { "settled" } else { "NOT settled: limit reached" },
-            s.meshes[0].poincare_force_n.len(),
+            // Every mesh has one Poincaré sample per kept period.
+            s.meshes.first().map_or(0, |m| m.poincare_force_n.len()),
             r.stats.accepted_steps,
             r.stats.accepted_steps as f64 / (s.transient_periods + opts.periods_keep) as f64
         );

@@ -51,32 +51,40 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
     );
     println!("  variant                                   max_dslr  at_rpm   regime        min_dslr  k_mean_n_per_m  ste_pp_m    max_bearing_n");
     for v in &result.variants {
-        let m = &v.summary;
-        println!(
-            "  {:40}  {:>8}  {:>7}  {:12}  {:>8}  {:>14}  {:>10}  {:>10}{}",
-            v.label,
-            fmt(m.max_dslr, 3),
-            fmt(m.max_dslr_speed_rpm, 0),
-            match m.regime_at_max {
-                Some(gearsim::hb::ContactRegime::NoImpact) => "no_impact",
-                Some(gearsim::hb::ContactRegime::SingleSided) => "single_sided",
-                Some(gearsim::hb::ContactRegime::DoubleSided) => "double_sided",
-                None => "-",
-            },
-            fmt(m.min_dslr, 3),
-            if m.mean_mesh_stiffness_n_per_m.is_finite() {
-                format!("{:.4e}", m.mean_mesh_stiffness_n_per_m)
+        let s = &v.summary;
+        // One line per mesh, named after the mesh when there are several.
+        for m in &s.meshes {
+            let label = if s.meshes.len() == 1 {
+                v.label.clone()
             } else {
-                "-".into()
-            },
-            if m.ste_peak_to_peak_m.is_finite() {
-                format!("{:.3e}", m.ste_peak_to_peak_m)
-            } else {
-                "-".into()
-            },
-            fmt(m.max_bearing_dynamic_force_n, 1),
-            point_notes(m)
-        );
+                format!("{} [mesh {}]", v.label, m.name)
+            };
+            println!(
+                "  {:40}  {:>8}  {:>7}  {:12}  {:>8}  {:>14}  {:>10}  {:>10}{}",
+                label,
+                fmt(m.max_dslr, 3),
+                fmt(m.max_dslr_speed_rpm, 0),
+                match m.regime_at_max {
+                    Some(gearsim::hb::ContactRegime::NoImpact) => "no_impact",
+                    Some(gearsim::hb::ContactRegime::SingleSided) => "single_sided",
+                    Some(gearsim::hb::ContactRegime::DoubleSided) => "double_sided",
+                    None => "-",
+                },
+                fmt(m.min_dslr, 3),
+                if m.mean_mesh_stiffness_n_per_m.is_finite() {
+                    format!("{:.4e}", m.mean_mesh_stiffness_n_per_m)
+                } else {
+                    "-".into()
+                },
+                if m.ste_peak_to_peak_m.is_finite() {
+                    format!("{:.3e}", m.ste_peak_to_peak_m)
+                } else {
+                    "-".into()
+                },
+                fmt(s.max_bearing_dynamic_force_n, 1),
+                point_notes(s)
+            );
+        }
     }
     for f in &result.fits {
         println!(

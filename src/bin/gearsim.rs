@@ -296,19 +296,35 @@ fn run_sweep(
             "  confirmed by time integration: {agree} of {} point(s) agree (confirmation.csv)",
             found.len()
         );
+        // DSLR maxima per mesh, named when there are several.
+        let dslr = |values: &[f64]| -> String {
+            match &result.mesh_names[..] {
+                [_] => format!("{:.3}", values.first().copied().unwrap_or(f64::NAN)),
+                names => names
+                    .iter()
+                    .zip(values)
+                    .map(|(m, d)| format!("{m} {d:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }
+        };
         for c in found.iter().filter(|c| !c.agree) {
             println!(
-                "    {} sweep at {:.0} rpm: sweep {} (period {:?}, DSLR {:.3}), integration {} (DSLR {:.3})",
+                "    {} sweep at {:.0} rpm: sweep {} (period {:?}, DSLR {}), integration {} (DSLR {})",
                 c.direction.name(),
                 c.speed_rpm,
                 c.status.name(),
                 c.period,
-                c.sweep_dslr_max,
+                dslr(&c.sweep_dslr_max),
                 c.periodicity,
-                c.dslr_max
+                dslr(&c.dslr_max)
             );
         }
-        files.push(output::sweep::write_confirmation(folder.path(), &found)?);
+        files.push(output::sweep::write_confirmation(
+            folder.path(),
+            &result.mesh_names,
+            &found,
+        )?);
     }
     let failed = sweep_failures(&result);
     let files = commit_output(
@@ -442,7 +458,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
         let mut periods: Vec<usize> = b
             .points
             .iter()
-            .filter_map(|p| p.period)
+            .filter_map(|p| p.period())
             .filter(|&n| n > 1)
             .collect();
         periods.sort_unstable();
@@ -451,7 +467,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
             let at: Vec<f64> = b
                 .points
                 .iter()
-                .filter(|p| p.period == Some(n))
+                .filter(|p| p.period() == Some(n))
                 .map(|p| p.speed_rpm)
                 .collect();
             println!(

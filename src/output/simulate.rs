@@ -3,7 +3,9 @@
 //!
 //! Steady state at one speed (`sim_<speed>rpm_*`): time history (p, F, DTE), phase plane
 //! (p against dp/dt with the Poincaré points on it), Poincaré map (F at t_k against F at
-//! t_(k+1)), spectrum of F against the mesh order (f / f_mesh).
+//! t_(k+1)), spectrum of F against the mesh order (f / f_mesh, each mesh's own mesh
+//! frequency). Mesh-frequency and mesh-order columns are `mesh_frequency_hz` and `mesh_order`
+//! for a single mesh, `<mesh>_mesh_frequency_hz` and `<mesh>_mesh_order` per mesh for several.
 //! Stepped sweep: `sim_dslr.csv` (one row per speed and direction, with the periodicity),
 //! `sim_bifurcation.csv` (one row per Poincaré sample), `sim_dslr_<mesh>.svg` (the overlay with
 //! the harmonic-balance sweep when one is given; points that are not period-1 drawn apart) and
@@ -12,6 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::sweep::mesh_frequency_columns;
 use super::{Cell, LinePlot, OutputError, Panels, Rgb, Scale, Series, Table};
 use crate::sim::analysis::{Periodicity, RampResponse, SimSweep, SteadyResponse};
 use crate::sweep::{Direction, SweepResult};
@@ -79,6 +82,7 @@ pub fn write_steady(
         }
     }
     let mut t = Table::new(cols)?;
+    // Every mesh has one Poincaré sample per kept period.
     let k_count = r
         .summary
         .meshes
@@ -98,15 +102,20 @@ pub fn write_steady(
     }
     save(t, dir.join(format!("{stem}_poincare.csv")), &mut written)?;
 
-    // Spectrum.
-    let mut cols = vec!["frequency_hz".to_string(), "mesh_order".to_string()];
+    // Spectrum (one frequency grid for every mesh: the samples are common).
+    let mut cols = vec!["frequency_hz".to_string()];
+    cols.extend(match mesh_names {
+        [_] => vec!["mesh_order".to_string()],
+        names => names.iter().map(|n| format!("{n}_mesh_order")).collect(),
+    });
     for n in mesh_names {
         cols.push(format!("{n}_mesh_force_amplitude_n"));
     }
     let mut t = Table::new(cols)?;
     if let Some(h0) = r.meshes.first() {
         for (i, &f) in h0.spectrum_frequency_hz.iter().enumerate() {
-            let mut row = vec![Cell::from(f), Cell::from(f / r.mesh_frequency_hz)];
+            let mut row = vec![Cell::from(f)];
+            row.extend(r.mesh_frequency_hz.iter().map(|&fm| Cell::from(f / fm)));
             for h in &r.meshes {
                 row.push(h.spectrum_amplitude_n[i].into());
             }
@@ -116,15 +125,15 @@ pub fn write_steady(
     save(t, dir.join(format!("{stem}_spectrum.csv")), &mut written)?;
 
     // Summary.
-    let mut cols = vec![
-        "speed_rpm".to_string(),
-        "mesh_frequency_hz".to_string(),
+    let mut cols = vec!["speed_rpm".to_string()];
+    cols.extend(mesh_frequency_columns(mesh_names));
+    cols.extend([
         "periodicity".to_string(),
         "settled".to_string(),
         "transient_periods".to_string(),
         "periods_kept".to_string(),
         "accepted_steps".to_string(),
-    ];
+    ]);
     for n in mesh_names {
         for c in [
             "dslr_max",
@@ -140,15 +149,15 @@ pub fn write_steady(
     }
     let mut t = Table::new(cols)?;
     let s = &r.summary;
-    let mut row = vec![
-        Cell::from(r.speed_rpm),
-        r.mesh_frequency_hz.into(),
+    let mut row = vec![Cell::from(r.speed_rpm)];
+    row.extend(r.mesh_frequency_hz.iter().map(|&f| Cell::from(f)));
+    row.extend([
         s.periodicity.name().into(),
         if s.settled { "yes" } else { "no" }.into(),
         s.transient_periods.into(),
         k_count.into(),
         r.stats.accepted_steps.into(),
-    ];
+    ]);
     for x in &s.meshes {
         row.extend([
             Cell::from(x.dslr_max),
@@ -256,7 +265,7 @@ pub fn write_steady(
             .iter()
             .zip(&h.spectrum_amplitude_n)
             .skip(1)
-            .map(|(&f, &a)| (f / r.mesh_frequency_hz, a.max(floor)))
+            .map(|(&f, &a)| (f / r.mesh_frequency_hz[j], a.max(floor)))
             .collect();
         let plot = LinePlot::new(
             format!(
@@ -296,21 +305,22 @@ pub fn write_stepped_sweep(
         "dte_peak_to_peak_m",
         "dte_rms_m",
     ];
-    let mut cols: Vec<String> = [
-        "speed_rpm",
-        "mesh_frequency_hz",
-        "direction",
-        "status",
-        "periodicity",
-        "period_order",
-        "settled",
-        "transient_periods",
-        "periods",
-        "accepted_steps",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut cols = vec!["speed_rpm".to_string()];
+    cols.extend(mesh_frequency_columns(&td.mesh_names));
+    cols.extend(
+        [
+            "direction",
+            "status",
+            "periodicity",
+            "period_order",
+            "settled",
+            "transient_periods",
+            "periods",
+            "accepted_steps",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    );
     for n in &td.mesh_names {
         for c in per_mesh {
             cols.push(format!("{n}_{c}"));
@@ -329,11 +339,9 @@ pub fn write_stepped_sweep(
     let mut bif = Table::new(bif_cols)?;
     for b in &td.branches {
         for p in &b.points {
-            let mut row = vec![
-                Cell::from(p.speed_rpm),
-                p.mesh_frequency_hz.into(),
-                b.direction.name().into(),
-            ];
+            let mut row = vec![Cell::from(p.speed_rpm)];
+            row.extend(p.mesh_frequency_hz.iter().map(|&f| Cell::from(f)));
+            row.push(b.direction.name().into());
             match &p.summary {
                 Some(s) => {
                     row.extend([
@@ -356,6 +364,7 @@ pub fn write_stepped_sweep(
                             m.dte_rms_m.into(),
                         ]);
                     }
+                    // Every mesh has one Poincaré sample per kept period.
                     let k = s.meshes.first().map_or(0, |m| m.poincare_force_n.len());
                     for i in 0..k {
                         let mut r =
@@ -396,7 +405,7 @@ pub fn write_stepped_sweep(
                         .points
                         .iter()
                         .map(|p| {
-                            let v = p.values.as_ref().map(|v| {
+                            let v = p.values().map(|v| {
                                 if f {
                                     v.meshes[j].dslr_max
                                 } else {

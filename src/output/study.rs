@@ -1,8 +1,12 @@
 //! Writers for parameter studies (`gearsim study`): overlay plots of the sweep quantities of
 //! every variant (DSLR max and min, DTE peak-to-peak, dynamic bearing forces), of STE, mesh
-//! stiffness and STE harmonics where the first mesh has LDP data, a summary per variant (CSV
-//! and Markdown), the long-format sweep table of all variants, and the regressions (thesis
-//! eqs. 5.1-5.3) with a plot of the data and the fits.
+//! stiffness and STE harmonics of every mesh with LDP data, a summary per variant (CSV and
+//! Markdown), the long-format sweep table of all variants, and the regressions (thesis eqs.
+//! 5.1-5.3) with a plot of the data and the fits.
+//!
+//! Every mesh is summarised: for a single mesh the per-mesh columns and files carry their own
+//! names (`max_dslr`, `dslr_max.svg`, `ldp_curves.csv`); for several meshes each is named
+//! after its mesh (`<mesh>_max_dslr`, `dslr_max_<mesh>.svg`, `ldp_curves_<mesh>.csv`).
 //!
 //! Colours: one palette colour per variant; the down sweep of a variant is the dashed line of
 //! the same colour.
@@ -11,10 +15,27 @@ use std::path::{Path, PathBuf};
 
 use super::{BarChart, Cell, LinePlot, OutputError, Scale, Series, Table};
 use crate::hb::ContactRegime;
-use crate::study::{StudyResult, VariantResult};
+use crate::study::{mesh_column, StudyResult, VariantResult};
 use crate::sweep::{Direction, SpeedResult};
 
 use super::plot::palette as color;
+
+/// File name `<stem>.<ext>` for a single mesh, `<stem>_<mesh>.<ext>` for several.
+fn mesh_file(stem: &str, mesh: &str, mesh_count: usize, ext: &str) -> String {
+    if mesh_count == 1 {
+        format!("{stem}.{ext}")
+    } else {
+        format!("{stem}_{mesh}.{ext}")
+    }
+}
+
+/// The mesh names of a study (every variant has the base case's meshes).
+fn mesh_names(result: &StudyResult) -> &[String] {
+    result
+        .variants
+        .first()
+        .map_or(&[][..], |v| &v.sweep.mesh_names[..])
+}
 
 fn regime_name(r: Option<ContactRegime>) -> &'static str {
     match r {
@@ -33,36 +54,77 @@ fn num_or_empty(v: f64) -> Cell {
     }
 }
 
+/// A summary column: of one mesh (one per mesh, named after it when there are several) or of
+/// the whole system.
+enum SummaryColumn {
+    /// A numeric per-mesh column ([`crate::study::MeshSummary::column`]).
+    MeshNumber(&'static str),
+    /// Any other per-mesh column: its cell for variant and mesh index.
+    Mesh(&'static str, fn(&VariantResult, usize) -> Cell),
+    /// A column of the whole system: its cell for a variant.
+    System(&'static str, fn(&VariantResult) -> Cell),
+}
+
+/// The summary columns, in file order.
+fn summary_columns() -> Vec<SummaryColumn> {
+    use SummaryColumn::{Mesh, MeshNumber, System};
+    vec![
+        MeshNumber("max_dslr"),
+        MeshNumber("max_dslr_speed_rpm"),
+        MeshNumber("resonance_speed_rpm"),
+        System("mesh_mode_resonance_rpm", |v| {
+            num_or_empty(v.summary.mesh_mode_resonance_rpm)
+        }),
+        Mesh("regime_at_max", |v, j| {
+            regime_name(v.summary.meshes.get(j).and_then(|m| m.regime_at_max)).into()
+        }),
+        MeshNumber("min_dslr"),
+        MeshNumber("separation_onset_rpm"),
+        MeshNumber("max_dte_peak_to_peak_m"),
+        System("max_bearing_dynamic_force_n", |v| {
+            num_or_empty(v.summary.max_bearing_dynamic_force_n)
+        }),
+        System("max_force_bearing", |v| {
+            v.summary.max_force_bearing.clone().into()
+        }),
+        MeshNumber("mean_mesh_stiffness_n_per_m"),
+        MeshNumber("ste_peak_to_peak_m"),
+        MeshNumber("ste_h1_m"),
+        Mesh("contact_ratio", |v, j| {
+            num_or_empty(
+                v.ldp
+                    .get(j)
+                    .and_then(|l| l.as_ref())
+                    .map_or(f64::NAN, |l| l.contact_ratio),
+            )
+        }),
+        System("not_converged_points", |v| {
+            v.summary.not_converged_points.into()
+        }),
+        System("not_periodic_points", |v| {
+            v.summary.not_periodic_points.into()
+        }),
+        System("unstable_points", |v| v.summary.unstable_points.into()),
+    ]
+}
+
 /// The summary table: one row per variant.
 pub fn summary_table(result: &StudyResult) -> Result<Table, OutputError> {
+    let meshes = mesh_names(result);
+    let n = meshes.len();
+    let columns = summary_columns();
     let mut cols = vec!["variant".to_string()];
     cols.extend(result.parameters.iter().cloned());
-    cols.extend(
-        [
-            "max_dslr",
-            "max_dslr_speed_rpm",
-            "resonance_speed_rpm",
-            "mesh_mode_resonance_rpm",
-            "regime_at_max",
-            "min_dslr",
-            "separation_onset_rpm",
-            "max_dte_peak_to_peak_m",
-            "max_bearing_dynamic_force_n",
-            "max_force_bearing",
-            "mean_mesh_stiffness_n_per_m",
-            "ste_peak_to_peak_m",
-            "ste_h1_m",
-            "contact_ratio",
-            "not_converged_points",
-            "not_periodic_points",
-            "unstable_points",
-        ]
-        .iter()
-        .map(|s| s.to_string()),
-    );
+    for c in &columns {
+        match c {
+            SummaryColumn::MeshNumber(name) | SummaryColumn::Mesh(name, _) => {
+                cols.extend(meshes.iter().map(|m| mesh_column(m, n, name)))
+            }
+            SummaryColumn::System(name, _) => cols.push(name.to_string()),
+        }
+    }
     let mut t = Table::new(cols)?;
     for v in &result.variants {
-        let s = &v.summary;
         let mut row: Vec<Cell> = vec![v.label.clone().into()];
         for (x, text) in v.parameter_values.iter().zip(&v.parameter_text) {
             row.push(if x.is_finite() {
@@ -71,25 +133,16 @@ pub fn summary_table(result: &StudyResult) -> Result<Table, OutputError> {
                 Cell::Text(text.clone())
             });
         }
-        row.extend([
-            num_or_empty(s.max_dslr),
-            num_or_empty(s.max_dslr_speed_rpm),
-            num_or_empty(s.resonance_speed_rpm),
-            num_or_empty(s.mesh_mode_resonance_rpm),
-            regime_name(s.regime_at_max).into(),
-            num_or_empty(s.min_dslr),
-            num_or_empty(s.separation_onset_rpm),
-            num_or_empty(s.max_dte_peak_to_peak_m),
-            num_or_empty(s.max_bearing_dynamic_force_n),
-            s.max_force_bearing.clone().into(),
-            num_or_empty(s.mean_mesh_stiffness_n_per_m),
-            num_or_empty(s.ste_peak_to_peak_m),
-            num_or_empty(s.ste_h1_m),
-            num_or_empty(v.ldp.as_ref().map_or(f64::NAN, |l| l.contact_ratio)),
-            s.not_converged_points.into(),
-            s.not_periodic_points.into(),
-            s.unstable_points.into(),
-        ]);
+        for c in &columns {
+            match c {
+                SummaryColumn::MeshNumber(name) => row.extend((0..n).map(|j| {
+                    let value = v.summary.meshes.get(j).and_then(|m| m.column(name));
+                    num_or_empty(value.unwrap_or(f64::NAN))
+                })),
+                SummaryColumn::Mesh(_, cell) => row.extend((0..n).map(|j| cell(v, j))),
+                SummaryColumn::System(_, cell) => row.push(cell(v)),
+            }
+        }
         t.push_row(row)?;
     }
     Ok(t)
@@ -191,24 +244,23 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
         written.push(p);
     }
 
-    // All sweeps in one long table.
+    // All sweeps in one long table: per mesh its DSLR, regime and DTE (named after the mesh
+    // when there are several), then the bearings.
     let first = &result.variants[0].sweep;
-    let mut cols: Vec<String> = [
-        "variant",
-        "speed_rpm",
-        "direction",
-        "status",
-        "dslr_max",
-        "dslr_min",
-        "regime",
-        "dte_peak_to_peak_m",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let meshes = mesh_names(result);
+    let n = meshes.len();
+    const PER_MESH: [&str; 4] = ["dslr_max", "dslr_min", "regime", "dte_peak_to_peak_m"];
+    let mut cols: Vec<String> = ["variant", "speed_rpm", "direction", "status"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for m in meshes {
+        cols.extend(PER_MESH.iter().map(|c| mesh_column(m, n, c)));
+    }
     for b in &first.bearing_names {
         cols.push(format!("{b}_dynamic_force_n"));
     }
+    let empty = || Cell::Text(String::new());
     let mut t = Table::new(cols.clone())?;
     for v in &result.variants {
         for b in &v.sweep.branches {
@@ -219,30 +271,32 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     b.direction.name().into(),
                     p.status().name().into(),
                 ];
-                // A non-periodic speed has the time integration's DSLR and nothing else.
-                let time_domain = (p.status() == crate::sweep::PointStatus::NotPeriodic)
-                    .then(|| p.motion_dslr(0))
-                    .flatten();
-                match (time_domain, &p.values) {
-                    (Some((hi, lo)), _) => {
-                        row.extend([Cell::from(hi), lo.into()]);
-                        row.extend((6..cols.len()).map(|_| Cell::Text(String::new())));
-                    }
-                    (None, Some(val)) if p.converged && !val.meshes.is_empty() => {
-                        let m = &val.meshes[0];
-                        row.extend([
+                let not_periodic = p.status() == crate::sweep::PointStatus::NotPeriodic;
+                for j in 0..n {
+                    // A non-periodic speed has the time integration's DSLR and nothing else.
+                    let time_domain = not_periodic.then(|| p.motion_dslr(j)).flatten();
+                    match (time_domain, p.values().and_then(|val| val.meshes.get(j))) {
+                        (Some((hi, lo)), _) => {
+                            row.extend([Cell::from(hi), lo.into(), empty(), empty()]);
+                        }
+                        (None, Some(m)) => row.extend([
                             Cell::from(m.dslr_max),
                             m.dslr_min.into(),
                             regime_name(Some(m.regime)).into(),
                             m.dte_peak_to_peak_m.into(),
-                        ]);
+                        ]),
+                        _ => row.extend(PER_MESH.iter().map(|_| empty())),
+                    }
+                }
+                match p.values() {
+                    Some(val) if !not_periodic => {
                         for k in 0..first.bearing_names.len() {
                             row.push(num_or_empty(
                                 val.bearings.get(k).map_or(f64::NAN, |b| b.dynamic_force_n),
                             ));
                         }
                     }
-                    _ => row.extend((4..cols.len()).map(|_| Cell::Text(String::new()))),
+                    _ => row.extend(first.bearing_names.iter().map(|_| empty())),
                 }
                 t.push_row(row)?;
             }
@@ -254,36 +308,49 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
 
     let all: Vec<&VariantResult> = result.variants.iter().collect();
     // Unstable solutions are not drawn (the motion does not happen); where there is no stable
-    // periodic motion the DSLR is the time integration's.
-    let mesh_value = |f: fn(&crate::sweep::MeshPoint) -> f64| {
-        move |p: &SpeedResult| p.stable_values().and_then(|v| v.meshes.first().map(f))
-    };
+    // periodic motion the DSLR is the time integration's. One plot per mesh.
     type Value = Box<dyn Fn(&SpeedResult) -> Option<f64>>;
-    let plots: Vec<(&str, String, &str, Value)> = vec![
-        (
-            "dslr_max.svg",
-            format!("Max dynamic-to-static load ratio: {}", result.title),
-            "max DSLR = max F / W (-)",
-            Box::new(|p: &SpeedResult| p.motion_dslr(0).map(|d| d.0)),
-        ),
-        (
-            "dslr_min.svg",
-            format!("Min dynamic-to-static load ratio: {}", result.title),
-            "min DSLR = min F / W (-)",
-            Box::new(|p: &SpeedResult| p.motion_dslr(0).map(|d| d.1)),
-        ),
-        (
-            "dte.svg",
-            format!("Dynamic transmission error: {}", result.title),
-            "DTE peak-to-peak (m)",
-            Box::new(mesh_value(|m| m.dte_peak_to_peak_m)),
-        ),
-    ];
-    for (name, title, y, value) in plots {
-        if has_finite(&all, &value) {
-            let p = dir.join(name);
-            overlay(result, title, y, &value).write_svg(&p, 1000, 650)?;
-            written.push(p);
+    for (j, mesh) in meshes.iter().enumerate() {
+        let of_mesh = if n == 1 {
+            String::new()
+        } else {
+            format!(", mesh {mesh}")
+        };
+        let plots: Vec<(&str, String, &str, Value)> = vec![
+            (
+                "dslr_max",
+                format!(
+                    "Max dynamic-to-static load ratio{of_mesh}: {}",
+                    result.title
+                ),
+                "max DSLR = max F / W (-)",
+                Box::new(move |p: &SpeedResult| p.motion_dslr(j).map(|d| d.0)),
+            ),
+            (
+                "dslr_min",
+                format!(
+                    "Min dynamic-to-static load ratio{of_mesh}: {}",
+                    result.title
+                ),
+                "min DSLR = min F / W (-)",
+                Box::new(move |p: &SpeedResult| p.motion_dslr(j).map(|d| d.1)),
+            ),
+            (
+                "dte",
+                format!("Dynamic transmission error{of_mesh}: {}", result.title),
+                "DTE peak-to-peak (m)",
+                Box::new(move |p: &SpeedResult| {
+                    p.stable_values()
+                        .and_then(|v| v.meshes.get(j).map(|m| m.dte_peak_to_peak_m))
+                }),
+            ),
+        ];
+        for (stem, title, y, value) in plots {
+            if has_finite(&all, &value) {
+                let p = dir.join(mesh_file(stem, mesh, n, "svg"));
+                overlay(result, title, y, &value).write_svg(&p, 1000, 650)?;
+                written.push(p);
+            }
         }
     }
     for (bi, b) in first.bearing_names.iter().enumerate() {
@@ -304,14 +371,22 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
         }
     }
 
-    // Load-distribution curves.
-    let with_ldp: Vec<(usize, &VariantResult)> = result
-        .variants
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.ldp.is_some())
-        .collect();
-    if !with_ldp.is_empty() {
+    // Load-distribution curves, per mesh with an LDP table.
+    for (mj, mesh) in meshes.iter().enumerate() {
+        let of_mesh = if n == 1 {
+            String::new()
+        } else {
+            format!(", mesh {mesh}")
+        };
+        let with_ldp: Vec<(usize, &VariantResult, &crate::study::LdpCurves)> = result
+            .variants
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.ldp.get(mj).and_then(|l| l.as_ref()).map(|l| (i, v, l)))
+            .collect();
+        if with_ldp.is_empty() {
+            continue;
+        }
         let mut t = Table::new([
             "variant",
             "mesh_cycle_fraction",
@@ -319,22 +394,25 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
             "mesh_stiffness_n_per_m",
         ])?;
         let mut ste = LinePlot::new(
-            format!("Loaded static transmission error: {}", result.title),
+            format!(
+                "Loaded static transmission error{of_mesh}: {}",
+                result.title
+            ),
             "mesh cycle (-)",
             "STE (m)",
         );
         let mut k = LinePlot::new(
-            format!("Mesh stiffness: {}", result.title),
+            format!("Mesh stiffness{of_mesh}: {}", result.title),
             "mesh cycle (-)",
             "secant mesh stiffness (N/m)",
         );
         let harmonics = with_ldp
             .iter()
-            .map(|(_, v)| v.ldp.as_ref().map_or(0, |l| l.harmonic_amplitudes_m.len()))
+            .map(|(_, _, l)| l.harmonic_amplitudes_m.len())
             .min()
             .unwrap_or(0);
         let mut bars = BarChart::new(
-            format!("STE harmonics: {}", result.title),
+            format!("STE harmonics{of_mesh}: {}", result.title),
             "harmonic of the mesh frequency",
             "amplitude (m)",
             (1..=harmonics).map(|h| h.to_string()),
@@ -343,8 +421,7 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
             std::iter::once("variant".to_string())
                 .chain((1..=harmonics).map(|h| format!("ste_h{h}_m"))),
         )?;
-        for (i, v) in &with_ldp {
-            let l = v.ldp.as_ref().expect("filtered");
+        for &(i, v, l) in &with_ldp {
             for j in 0..l.ste_m.len() {
                 t.push_row(vec![
                     Cell::from(v.label.clone()),
@@ -360,29 +437,29 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     .zip(y.iter().copied())
                     .collect()
             };
-            ste = ste.series(Series::line(v.label.clone(), pts(&l.ste_m)).with_color(color(*i)));
+            ste = ste.series(Series::line(v.label.clone(), pts(&l.ste_m)).with_color(color(i)));
             k = k.series(
-                Series::line(v.label.clone(), pts(&l.mesh_stiffness_n_per_m)).with_color(color(*i)),
+                Series::line(v.label.clone(), pts(&l.mesh_stiffness_n_per_m)).with_color(color(i)),
             );
             let amps: Vec<f64> = l.harmonic_amplitudes_m[..harmonics].to_vec();
-            bars = bars.colored_group(v.label.clone(), amps.clone(), color(*i));
+            bars = bars.colored_group(v.label.clone(), amps.clone(), color(i));
             let mut row = vec![Cell::from(v.label.clone())];
             row.extend(amps.into_iter().map(Cell::from));
             h.push_row(row)?;
         }
-        for (name, tab) in [("ldp_curves.csv", &t), ("ste_harmonics.csv", &h)] {
-            let p = dir.join(name);
+        for (stem, tab) in [("ldp_curves", &t), ("ste_harmonics", &h)] {
+            let p = dir.join(mesh_file(stem, mesh, n, "csv"));
             tab.write_csv(&p)?;
             written.push(p);
         }
-        let p = dir.join("ste.svg");
+        let p = dir.join(mesh_file("ste", mesh, n, "svg"));
         ste.write_svg(&p, 1000, 650)?;
         written.push(p);
-        let p = dir.join("mesh_stiffness.svg");
+        let p = dir.join(mesh_file("mesh_stiffness", mesh, n, "svg"));
         k.write_svg(&p, 1000, 650)?;
         written.push(p);
         if harmonics > 0 {
-            let p = dir.join("ste_harmonics.svg");
+            let p = dir.join(mesh_file("ste_harmonics", mesh, n, "svg"));
             bars.write_svg(&p, 1000, 650)?;
             written.push(p);
         }

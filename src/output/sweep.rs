@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use super::plot::palette;
 use super::{Cell, LinePlot, OutputError, Panels, Rgb, Series, Table};
 use crate::hb::ContactRegime;
-use crate::sweep::{Direction, PointKind, PointStatus, SpeedResult, SweepResult};
+use crate::sweep::{
+    Direction, PointKind, PointStatus, PointValues, SpeedResult, SweepResult, TimeDomainSummary,
+};
 
 fn regime_name(r: ContactRegime) -> &'static str {
     match r {
@@ -22,43 +24,57 @@ fn empty() -> Cell {
 }
 
 /// A table with the per-point columns every sweep file starts with, then `extra` columns
-/// filled by `values` for converged points (and left empty otherwise).
+/// filled by `values` for points with a periodic solution (and left empty otherwise).
 fn sweep_table(
     result: &SweepResult,
     extra: &[String],
-    values: impl Fn(&SpeedResult) -> Vec<Cell>,
+    values: impl Fn(&PointValues) -> Vec<Cell>,
 ) -> Result<Table, OutputError> {
     sweep_table_with(result, extra, values, |_| None)
 }
 
-/// [`sweep_table`] with `fallback` filling the extra columns of points without a converged
-/// solution (the time-domain values of a speed without stable periodic motion).
+/// The mesh-frequency columns: `mesh_frequency_hz` for a single mesh, one
+/// `<mesh>_mesh_frequency_hz` per mesh for several.
+pub(crate) fn mesh_frequency_columns(mesh_names: &[String]) -> Vec<String> {
+    match mesh_names {
+        [_] => vec!["mesh_frequency_hz".to_string()],
+        names => names
+            .iter()
+            .map(|m| format!("{m}_mesh_frequency_hz"))
+            .collect(),
+    }
+}
+
+/// [`sweep_table`] with `fallback` filling the extra columns of points without a periodic
+/// solution from the time integration's steady state there (a speed without stable periodic
+/// motion).
 fn sweep_table_with(
     result: &SweepResult,
     extra: &[String],
-    values: impl Fn(&SpeedResult) -> Vec<Cell>,
-    fallback: impl Fn(&SpeedResult) -> Option<Vec<Cell>>,
+    values: impl Fn(&PointValues) -> Vec<Cell>,
+    fallback: impl Fn(&TimeDomainSummary) -> Option<Vec<Cell>>,
 ) -> Result<Table, OutputError> {
-    let mut cols: Vec<String> = [
-        "speed_rpm",
-        "mesh_frequency_hz",
-        "direction",
-        "status",
-        "period",
-        "stability",
-        "floquet_multiplier_max",
-        "curve",
-        "iterations",
-        "relative_residual",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut cols: Vec<String> = vec!["speed_rpm".to_string()];
+    cols.extend(mesh_frequency_columns(&result.mesh_names));
+    cols.extend(
+        [
+            "direction",
+            "status",
+            "period",
+            "stability",
+            "floquet_multiplier_max",
+            "curve",
+            "iterations",
+            "relative_residual",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    );
     cols.extend(extra.iter().cloned());
     let mut t = Table::new(cols)?;
     for b in &result.branches {
         for p in &b.points {
-            let (stability, multiplier) = match p.stability {
+            let (stability, multiplier) = match p.stability() {
                 Some(s) => (
                     Cell::from(if s.stable { "stable" } else { "unstable" }),
                     Cell::from(s.max_multiplier_modulus),
@@ -67,8 +83,8 @@ fn sweep_table_with(
             };
             // The period of the motion: the solution's, or what the time integration found
             // (period_<n>) where no periodic solution was followed.
-            let period = match (p.period, &p.time_domain) {
-                (Some(n), _) if p.converged => Cell::from(n),
+            let period = match (p.period(), p.time_domain()) {
+                (Some(n), _) => Cell::from(n),
                 (_, Some(td)) => td
                     .periodicity
                     .strip_prefix("period_")
@@ -77,25 +93,25 @@ fn sweep_table_with(
                     .unwrap_or_else(empty),
                 _ => empty(),
             };
-            let mut row: Vec<Cell> = vec![
-                p.speed_rpm.into(),
-                p.mesh_frequency_hz.into(),
+            let mut row: Vec<Cell> = vec![p.speed_rpm.into()];
+            row.extend(p.mesh_frequency_hz.iter().map(|&f| Cell::from(f)));
+            row.extend([
                 b.direction.name().into(),
                 p.status().name().into(),
                 period,
                 stability,
                 multiplier,
-                p.curve.map(Cell::from).unwrap_or_else(empty),
+                p.curve().map(Cell::from).unwrap_or_else(empty),
                 p.iterations.into(),
                 if p.relative_residual.is_finite() {
                     p.relative_residual.into()
                 } else {
                     empty()
                 },
-            ];
-            if p.converged {
-                row.extend(values(p));
-            } else if let Some(cells) = fallback(p) {
+            ]);
+            if let Some(v) = p.values() {
+                row.extend(values(v));
+            } else if let Some(cells) = p.time_domain().and_then(&fallback) {
                 row.extend(cells);
             } else {
                 row.extend(extra.iter().map(|_| empty()));
@@ -175,8 +191,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
     let t = sweep_table_with(
         result,
         &cols,
-        |p| {
-            let v = p.values.as_ref().expect("converged points have values");
+        |v| {
             v.meshes
                 .iter()
                 .flat_map(|m| {
@@ -193,10 +208,9 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
                 })
                 .collect()
         },
-        |p| {
+        |td| {
             // Without a stable periodic solution: the extreme force ratios the time
             // integration found there, nothing else.
-            let td = p.time_domain.as_ref()?;
             Some(
                 (0..td.dslr_max.len())
                     .flat_map(|j| {
@@ -217,23 +231,22 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
     )?;
     save(t, "dslr.csv", &mut written)?;
 
-    // Dynamic transmission error (.msh).
-    let harmonics = result
-        .branches
-        .iter()
-        .flat_map(|b| b.points.iter())
-        .find_map(|p| p.values.as_ref().map(|v| v.meshes[0].dte_harmonics_m.len()))
-        .unwrap_or(0);
+    // Dynamic transmission error (.msh), with each mesh's DTE harmonics.
     let mut cols = Vec::new();
-    for m in &result.mesh_names {
+    for (j, m) in result.mesh_names.iter().enumerate() {
+        let harmonics = result
+            .branches
+            .iter()
+            .flat_map(|b| b.points.iter())
+            .find_map(|p| p.values().and_then(|v| v.meshes.get(j)))
+            .map_or(0, |mp| mp.dte_harmonics_m.len());
         cols.push(format!("{m}_dte_peak_to_peak_m"));
         cols.push(format!("{m}_dte_rms_m"));
         for h in 1..=harmonics {
             cols.push(format!("{m}_dte_h{h}_m"));
         }
     }
-    let t = sweep_table(result, &cols, |p| {
-        let v = p.values.as_ref().expect("converged points have values");
+    let t = sweep_table(result, &cols, |v| {
         v.meshes
             .iter()
             .flat_map(|m| {
@@ -258,8 +271,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             cols.push(format!("{b}_{c}"));
         }
     }
-    let t = sweep_table(result, &cols, |p| {
-        let v = p.values.as_ref().expect("converged points have values");
+    let t = sweep_table(result, &cols, |v| {
         v.bearings
             .iter()
             .flat_map(|b| {
@@ -279,8 +291,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         .iter()
         .map(|b| format!("{b}_dynamic_displacement_m"))
         .collect();
-    let t = sweep_table(result, &cols, |p| {
-        let v = p.values.as_ref().expect("converged points have values");
+    let t = sweep_table(result, &cols, |v| {
         v.bearings
             .iter()
             .map(|b| Cell::from(b.dynamic_displacement_m))
@@ -298,9 +309,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         // Only stable solutions join a sweep's line; an unstable one (independent sweeps) is
         // drawn with the unstable curve parts.
         let stable_value = |p: &SpeedResult, f: &dyn Fn(&crate::sweep::MeshPoint) -> f64| {
-            (p.status() == PointStatus::Converged)
-                .then(|| p.values.as_ref().map(|v| f(&v.meshes[j])))
-                .flatten()
+            p.stable_values().map(|v| f(&v.meshes[j]))
         };
         for s in series_for(result, "max", |p| stable_value(p, &|m| m.dslr_max)) {
             plot = plot.series(s);
@@ -332,7 +341,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             "DTE peak-to-peak (m)",
         );
         for s in series_for(result, "DTE p-p", |p| {
-            p.values.as_ref().map(|v| v.meshes[j].dte_peak_to_peak_m)
+            p.values().map(|v| v.meshes[j].dte_peak_to_peak_m)
         }) {
             plot = plot.series(s);
         }
@@ -346,7 +355,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
     );
     for (bi, b) in result.bearing_names.iter().enumerate() {
         for s in series_for(result, b, |p| {
-            p.values.as_ref().map(|v| v.bearings[bi].dynamic_force_n)
+            p.values().map(|v| v.bearings[bi].dynamic_force_n)
         }) {
             plot = plot.series(s);
         }
@@ -462,7 +471,7 @@ fn stability_series(result: &SweepResult, j: usize) -> Vec<Series> {
     for b in &result.branches {
         for p in &b.points {
             if p.status() == PointStatus::Unstable {
-                if let Some(v) = &p.values {
+                if let Some(v) = p.values() {
                     unstable.push((p.speed_rpm, v.meshes[j].dslr_max));
                     unstable.push((f64::NAN, f64::NAN));
                 }
@@ -492,11 +501,7 @@ fn stability_series(result: &SweepResult, j: usize) -> Vec<Series> {
         let pts: Vec<(f64, f64)> = b
             .points
             .iter()
-            .filter_map(|p| {
-                p.time_domain
-                    .as_ref()
-                    .map(|td| (p.speed_rpm, td.dslr_max[j]))
-            })
+            .filter_map(|p| p.time_domain().map(|td| (p.speed_rpm, td.dslr_max[j])))
             .collect();
         if !pts.is_empty() {
             out.push(
@@ -681,40 +686,47 @@ fn write_continuation(
 }
 
 /// confirmation.csv: the time-domain check of the points that are not stable period-1
-/// solutions (`gearsim sweep --confirm`).
+/// solutions (`gearsim sweep --confirm`). The DSLR columns are `sweep_dslr_max` and
+/// `time_domain_dslr_max` for a single mesh, `<mesh>_sweep_dslr_max` and
+/// `<mesh>_time_domain_dslr_max` per mesh (names in `mesh_names`, case order) for several.
 pub fn write_confirmation(
     dir: &Path,
+    mesh_names: &[String],
     confirmations: &[crate::sweep::confirm::Confirmation],
 ) -> Result<PathBuf, OutputError> {
-    let mut t = Table::new(
-        [
-            "speed_rpm",
-            "direction",
-            "status",
-            "period",
-            "sweep_dslr_max",
-            "time_domain_periodicity",
-            "time_domain_dslr_max",
-            "agree",
-        ]
+    let per_mesh = |column: &str| -> Vec<String> {
+        match mesh_names {
+            [_] => vec![column.to_string()],
+            names => names.iter().map(|m| format!("{m}_{column}")).collect(),
+        }
+    };
+    let mut cols: Vec<String> = ["speed_rpm", "direction", "status", "period"]
         .iter()
-        .map(|s| s.to_string()),
-    )?;
+        .map(|s| s.to_string())
+        .collect();
+    cols.extend(per_mesh("sweep_dslr_max"));
+    cols.push("time_domain_periodicity".to_string());
+    cols.extend(per_mesh("time_domain_dslr_max"));
+    cols.push("agree".to_string());
+    let mut t = Table::new(cols)?;
     for c in confirmations {
-        t.push_row(vec![
+        let mut row = vec![
             Cell::from(c.speed_rpm),
             c.direction.name().into(),
             c.status.name().into(),
             c.period.map(Cell::from).unwrap_or_else(empty),
-            if c.sweep_dslr_max.is_finite() {
-                c.sweep_dslr_max.into()
+        ];
+        row.extend(c.sweep_dslr_max.iter().map(|&d| {
+            if d.is_finite() {
+                Cell::from(d)
             } else {
                 empty()
-            },
-            c.periodicity.as_str().into(),
-            c.dslr_max.into(),
-            (if c.agree { "yes" } else { "no" }).into(),
-        ])?;
+            }
+        }));
+        row.push(c.periodicity.as_str().into());
+        row.extend(c.dslr_max.iter().map(|&d| Cell::from(d)));
+        row.push((if c.agree { "yes" } else { "no" }).into());
+        t.push_row(row)?;
     }
     let path = dir.join("confirmation.csv");
     t.write_csv(&path)?;

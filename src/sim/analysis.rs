@@ -255,9 +255,10 @@ pub struct MeshHistory {
 #[derive(Debug, Clone, Serialize)]
 pub struct SteadyResponse {
     pub speed_rpm: f64,
-    /// Fundamental period (s) and mesh frequency of the first mesh (Hz).
+    /// Fundamental period (s).
     pub period_s: f64,
-    pub mesh_frequency_hz: f64,
+    /// Per mesh (case order), its mesh frequency at this speed (Hz).
+    pub mesh_frequency_hz: Vec<f64>,
     pub static_load_n: Vec<f64>,
     pub summary: PointSummary,
     /// Times of the uniform samples (s), absolute (the kept window starts at
@@ -275,7 +276,8 @@ pub struct SteadyResponse {
 #[derive(Debug, Clone, Serialize)]
 pub struct SimPoint {
     pub speed_rpm: f64,
-    pub mesh_frequency_hz: f64,
+    /// Per mesh (case order), its mesh frequency at this speed (Hz).
+    pub mesh_frequency_hz: Vec<f64>,
     /// None when the integration failed at this speed (see `failure`).
     pub summary: Option<PointSummary>,
     pub failure: Option<String>,
@@ -690,8 +692,13 @@ fn check_initial(sys: &GearedSystem, y: &[f64]) -> Result<(), SimError> {
     Ok(())
 }
 
-fn mesh_frequency_hz(model: &Model, speed_rpm: f64) -> f64 {
-    model.meshes[0].mesh_frequency.value() * Model::reference_speed_rad_s(speed_rpm) / (2.0 * PI)
+/// Per mesh, its mesh frequency at driver speed `speed_rpm` (Hz).
+fn mesh_frequency_hz(model: &Model, speed_rpm: f64) -> Vec<f64> {
+    model
+        .meshes
+        .iter()
+        .map(|m| m.mesh_frequency.value() * Model::reference_speed_rad_s(speed_rpm) / (2.0 * PI))
+        .collect()
 }
 
 /// Steady state at `speed_rpm` from `initial` (state [x, v] at t = 0; default the static
@@ -772,7 +779,7 @@ pub fn start_state(
         };
         if let Ok(r) = crate::sweep::run(model, &opts, &|| {}) {
             if let Some(p) = r.branches.first().and_then(|b| b.points.first()) {
-                if p.converged {
+                if p.is_periodic() {
                     if let Ok(y) =
                         super::model::initial_state_from_hb(model, speed_rpm, &p.coefficients)
                     {

@@ -24,7 +24,7 @@ use super::SweepError;
 use crate::error::ModelError;
 use crate::hb::condense::Condensation;
 use crate::hb::continuation::{
-    Continuation, ContinuationError, ContinuationOptions, ContinuationPoint, Scales, TraceEnd,
+    Continuation, ContinuationOptions, ContinuationPoint, Scales, TraceEnd,
 };
 use crate::hb::{self, fourier, ContactRegime, HarmonicProblem, MeshLaw, Workspace};
 use crate::linalg::DenseLu;
@@ -335,13 +335,6 @@ pub struct Tracer<'a, 'm> {
     pub settings: &'a TraceSettings,
 }
 
-fn cont_err(e: ContinuationError<ModelError>) -> SweepError {
-    match e {
-        ContinuationError::Problem { source, .. } => SweepError::Model(source),
-        ContinuationError::Hb(h) => SweepError::Hb(h.to_string()),
-    }
-}
-
 impl<'a, 'm> Tracer<'a, 'm> {
     fn family_index(&self, period: usize) -> Option<usize> {
         self.families.iter().position(|f| f.period == period)
@@ -369,9 +362,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
         point: ContinuationPoint,
         kind: PointKind,
     ) -> Result<CurvePoint, SweepError> {
-        let meshes = self.families[fi]
-            .states(point.parameter, &point.coeffs)
-            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        let meshes = self.families[fi].states(point.parameter, &point.coeffs)?;
         Ok(CurvePoint {
             arclength: point.arclength,
             speed_rpm: point.parameter,
@@ -392,8 +383,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
     ) -> Result<Option<Vec<f64>>, SweepError> {
         let p = self.families[fi].problem(speed_rpm)?;
         let mut ws = Workspace::new(&p);
-        let sol = hb::solve_point(&p, initial, &self.settings.newton, &mut ws)
-            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        let sol = hb::solve_point(&p, initial, &self.settings.newton, &mut ws)?;
         Ok(sol.status.is_converged().then_some(sol.coeffs))
     }
 
@@ -417,13 +407,11 @@ impl<'a, 'm> Tracer<'a, 'm> {
             &problem_at,
             self.settings.scales,
             self.settings.continuation,
-        )
-        .map_err(cont_err)?;
+        )?;
         let start = match tangent {
             Some(t) => cont.start_along(speed_rpm, coeffs, t),
             None => cont.start(speed_rpm, coeffs, direction, None),
-        }
-        .map_err(cont_err)?;
+        }?;
         let limit = |s: f64| self.settings.step_limit(s);
         // A branch leaves its parent at a pitchfork with its odd part (the harmonics that the
         // parent does not have) growing from zero; it is back on the parent when that part
@@ -455,9 +443,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
             prev.arclength > 0.0
                 && ((dot < 0.0 && na.min(nb) < 0.2 * largest) || nb < 1e-4 * largest)
         };
-        let trace = cont
-            .trace(start, self.settings.bounds, &limit, &mut stop)
-            .map_err(cont_err)?;
+        let trace = cont.trace(start, self.settings.bounds, &limit, &mut stop)?;
         let end = match trace.end {
             TraceEnd::Bound => CurveEnd::Bound,
             TraceEnd::Stopped => CurveEnd::Reconnected,
@@ -504,9 +490,8 @@ impl<'a, 'm> Tracer<'a, 'm> {
                     _ => false,
                 };
                 if fold {
-                    let located = cont
-                        .locate(&a.point, &p.point, &mut |q| q.parameter_rate(), 1e-9)
-                        .map_err(cont_err)?;
+                    let located =
+                        cont.locate(&a.point, &p.point, &mut |q| q.parameter_rate(), 1e-9)?;
                     let mut cp = self.curve_point(fi, located, PointKind::Fold)?;
                     cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
                     out.push(cp);
@@ -516,9 +501,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
                             .map(|f| f.max_modulus - 1.0)
                             .unwrap_or(0.0)
                     };
-                    let located = cont
-                        .locate(&a.point, &p.point, &mut test, 1e-9)
-                        .map_err(cont_err)?;
+                    let located = cont.locate(&a.point, &p.point, &mut test, 1e-9)?;
                     let floquet = self.floquet(fi, located.parameter, &located.coeffs);
                     // The kind from the multiplier that crossed, read on the unstable side.
                     let unstable = if a.floquet.as_ref().is_some_and(|f| !f.stable) {
@@ -593,10 +576,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
                     if !(vertex > s0 && vertex < s2) {
                         break;
                     }
-                    let Some(q) = cont
-                        .point_at(&base, vertex - base.arclength)
-                        .map_err(cont_err)?
-                    else {
+                    let Some(q) = cont.point_at(&base, vertex - base.arclength)? else {
                         break;
                     };
                     let cp = self.curve_point(fi, q, PointKind::Peak)?;
@@ -716,9 +696,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
         let nt = m * n2;
         let mut r = vec![0.0; nt];
         let mut jac = vec![0.0; nt * nt];
-        problem
-            .residual(&x2, &mut r, Some(&mut jac), &mut ws)
-            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        problem.residual(&x2, &mut r, Some(&mut jac), &mut ws)?;
         let odd: Vec<usize> = (0..m)
             .flat_map(|j| {
                 (1..=h2)
@@ -781,7 +759,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
         }
         cont.locate(a, b, &mut test, 1e-12)
             .map(Some)
-            .map_err(cont_err)
+            .map_err(SweepError::from)
     }
 
     /// The period-n solution at a period doubling embedded in the period-2n layout, and the

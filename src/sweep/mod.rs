@@ -31,13 +31,15 @@ use serde::Serialize;
 use crate::case::{Analysis, Continuation, Method, SweepDirection};
 use crate::error::ModelError;
 use crate::hb::condense::SpeedPoint;
+use crate::hb::continuation::ContinuationError;
 use crate::hb::fourier::{self, FourierWorkspace};
 use crate::hb::{
     self, follow_branch, summarize_mesh, time_history, BranchOptions, ContactRegime,
-    DescribingOptions, NewtonOptions, PointSolver, Relaxation,
+    DescribingOptions, NewtonOptions, PointSolver, Relaxation, StartGuess,
 };
 use crate::model::Model;
-use crate::stability::{FloquetMethod, StabilityModel};
+use crate::sim::model::SimError;
+use crate::stability::{FloquetMethod, StabilityError, StabilityModel};
 pub use curves::{Bifurcation, Curve, CurvePoint, PointKind};
 pub use walk::{Jump, TimeDomainSummary};
 
@@ -120,34 +122,95 @@ pub struct PointStability {
     pub max_multiplier_modulus: f64,
 }
 
+/// How a speed point was reached: where its accepted harmonic-balance attempt started, or
+/// what stands in for one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PointStart {
+    /// From the linear permanent-contact solution, on its own (an independent sweep).
+    Linear,
+    /// Along a stepped branch ([`hb::follow_branch`]): where the accepted attempt started.
+    Branch(StartGuess),
+    /// On traced curve `curve` (Newton from the curve interpolated at the grid speed).
+    Curve(usize),
+    /// No periodic solution was followed here: the time integration's steady state.
+    TimeIntegration,
+    /// Nothing was followed here (a traced sweep without any curve, or whose integration
+    /// failed at this speed).
+    Failed,
+}
+
+impl std::fmt::Display for PointStart {
+    /// "linear", the branch start (`Linear`, `Predicted`, `Subdivided { substeps: 2 }`,
+    /// `Failed`), "curve <n>", "time integration" or "failed".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PointStart::Linear => f.write_str("linear"),
+            PointStart::Branch(guess) => write!(f, "{guess:?}"),
+            PointStart::Curve(c) => write!(f, "curve {c}"),
+            PointStart::TimeIntegration => f.write_str("time integration"),
+            PointStart::Failed => f.write_str("failed"),
+        }
+    }
+}
+
+/// Why a speed point has neither a periodic solution nor a time-domain steady state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PointFailure {
+    /// The point solver stopped without reaching its tolerance.
+    Solver(hb::NotConvergedReason),
+    /// A traced sweep had no solution to follow at this speed, and the time integration gave
+    /// nothing (it failed, or had no state to start from).
+    NoMotion,
+    /// No harmonic-balance solution converged from the linear start at any speed of a traced
+    /// sweep: there was no curve to walk on.
+    NoCurve,
+}
+
+/// What a speed point found.
+#[derive(Debug, Clone, Serialize)]
+pub enum PointOutcome {
+    /// A converged periodic (harmonic-balance) solution.
+    Periodic {
+        /// Mesh and bearing quantities of the solution.
+        values: PointValues,
+        /// Floquet verdict (None: not analysed).
+        stability: Option<PointStability>,
+        /// Period of the solution in fundamental periods (1, 2, 4, ...).
+        period: usize,
+        /// Traced curve the solution lies on (None: a stepped or independent sweep).
+        curve: Option<usize>,
+    },
+    /// No stable periodic solution here (traced sweeps): what the time integration found.
+    NotPeriodic {
+        /// The steady state of the integration at this speed.
+        time_domain: TimeDomainSummary,
+    },
+    /// Nothing converged.
+    NotConverged {
+        /// Why.
+        reason: PointFailure,
+    },
+}
+
 /// One speed point of a branch.
 #[derive(Debug, Clone, Serialize)]
 pub struct SpeedResult {
+    /// Driver speed (rpm).
     pub speed_rpm: f64,
-    /// Mesh frequency of the first mesh (Hz).
-    pub mesh_frequency_hz: f64,
-    /// A harmonic-balance solution converged here and `values` hold it.
-    pub converged: bool,
-    /// Iterations spent on this point (all attempts).
+    /// Per mesh (in the case's mesh order), its mesh frequency at this speed (Hz).
+    pub mesh_frequency_hz: Vec<f64>,
+    /// Iterations spent on this point (all attempts; 0 where no solve ran).
     pub iterations: usize,
-    /// Final relative residual of the accepted attempt.
+    /// Final relative residual of the accepted attempt (NaN where no solve ran).
     pub relative_residual: f64,
-    /// How the point was reached (linear start, predictor, sub-steps, the curve, failed).
-    pub start: String,
-    /// None when the point did not converge.
-    pub values: Option<PointValues>,
-    /// Harmonic coefficients of each mesh's p (mesh-major, `hb` layout, harmonics of the
-    /// fundamental divided by `period`) of the accepted attempt (also when it did not
-    /// converge, for diagnosis).
+    /// How the point was reached.
+    pub start: PointStart,
+    /// Harmonic coefficients of each mesh's p (m; mesh-major, `hb` layout, harmonics of the
+    /// fundamental divided by the period) of the accepted attempt, also when it did not
+    /// converge (for diagnosis); empty where no solve ran.
     pub coefficients: Vec<f64>,
-    /// Floquet verdict (None: not analysed).
-    pub stability: Option<PointStability>,
-    /// Period of the solution in fundamental periods (None: no periodic solution).
-    pub period: Option<usize>,
-    /// Traced curve the solution lies on (traced sweeps).
-    pub curve: Option<usize>,
-    /// What the time integration found where the sweep has no stable periodic solution.
-    pub time_domain: Option<TimeDomainSummary>,
+    /// What the point found.
+    pub outcome: PointOutcome,
 }
 
 /// What a speed point is, for files and summaries.
@@ -176,21 +239,141 @@ impl PointStatus {
 }
 
 impl SpeedResult {
-    /// A point with nothing in it yet.
-    pub(crate) fn empty(model: &Model, speed_rpm: f64, start: String) -> Self {
+    /// A point where nothing was solved: `outcome` as given, no iterations, NaN residual, no
+    /// coefficients.
+    pub(crate) fn unsolved(
+        model: &Model,
+        speed_rpm: f64,
+        start: PointStart,
+        outcome: PointOutcome,
+    ) -> Self {
         SpeedResult {
             speed_rpm,
-            mesh_frequency_hz: model.meshes[0].mesh_frequency.value() * speed_rpm / 60.0,
-            converged: false,
+            mesh_frequency_hz: model
+                .meshes
+                .iter()
+                .map(|m| m.mesh_frequency.value() * speed_rpm / 60.0)
+                .collect(),
             iterations: 0,
             relative_residual: f64::NAN,
             start,
-            values: None,
             coefficients: Vec::new(),
-            stability: None,
-            period: None,
-            curve: None,
-            time_domain: None,
+            outcome,
+        }
+    }
+
+    /// A point that did not converge for `reason`, with nothing solved.
+    pub(crate) fn failed(
+        model: &Model,
+        speed_rpm: f64,
+        start: PointStart,
+        reason: PointFailure,
+    ) -> Self {
+        Self::unsolved(
+            model,
+            speed_rpm,
+            start,
+            PointOutcome::NotConverged { reason },
+        )
+    }
+
+    /// The point of a harmonic-balance solve `sol` at `point`, `iterations` spent on it: when
+    /// it converged, a periodic outcome with its values and the stability, period and curve
+    /// that `periodic` gives for its coefficients; else not converged, with the solver's reason.
+    fn solved(
+        model: &Model,
+        point: &SpeedPoint,
+        start: PointStart,
+        sol: hb::PointSolution,
+        iterations: usize,
+        output_samples: usize,
+        periodic: impl FnOnce(&[f64]) -> (Option<PointStability>, usize, Option<usize>),
+    ) -> Result<Self, SweepError> {
+        let outcome = match sol.status {
+            hb::PointStatus::Converged { .. } => {
+                let values = point_values(model, point, &sol.coeffs, output_samples)?;
+                let (stability, period, curve) = periodic(&sol.coeffs);
+                PointOutcome::Periodic {
+                    values,
+                    stability,
+                    period,
+                    curve,
+                }
+            }
+            hb::PointStatus::NotConverged { reason, .. } => PointOutcome::NotConverged {
+                reason: PointFailure::Solver(reason),
+            },
+        };
+        let mut r = Self::unsolved(model, point.speed_rpm, start, outcome);
+        r.iterations = iterations;
+        r.relative_residual = sol.status.relative_residual();
+        r.coefficients = sol.coeffs;
+        Ok(r)
+    }
+
+    /// The point's status.
+    pub fn status(&self) -> PointStatus {
+        match &self.outcome {
+            PointOutcome::Periodic {
+                stability: Some(s), ..
+            } if !s.stable => PointStatus::Unstable,
+            PointOutcome::Periodic { .. } => PointStatus::Converged,
+            PointOutcome::NotPeriodic { .. } => PointStatus::NotPeriodic,
+            PointOutcome::NotConverged { .. } => PointStatus::NotConverged,
+        }
+    }
+
+    /// A periodic solution converged here (stable, unstable or not analysed).
+    pub fn is_periodic(&self) -> bool {
+        matches!(self.outcome, PointOutcome::Periodic { .. })
+    }
+
+    /// The values of the periodic solution, stable or not (None without one).
+    pub fn values(&self) -> Option<&PointValues> {
+        match &self.outcome {
+            PointOutcome::Periodic { values, .. } => Some(values),
+            _ => None,
+        }
+    }
+
+    /// The point's values where they describe the motion that happens: a stable (or not
+    /// analysed) periodic solution.
+    pub fn stable_values(&self) -> Option<&PointValues> {
+        match self.status() {
+            PointStatus::Converged => self.values(),
+            _ => None,
+        }
+    }
+
+    /// Floquet verdict of the periodic solution (None: none, or not analysed).
+    pub fn stability(&self) -> Option<PointStability> {
+        match &self.outcome {
+            PointOutcome::Periodic { stability, .. } => *stability,
+            _ => None,
+        }
+    }
+
+    /// Period of the periodic solution in fundamental periods (None: no periodic solution).
+    pub fn period(&self) -> Option<usize> {
+        match &self.outcome {
+            PointOutcome::Periodic { period, .. } => Some(*period),
+            _ => None,
+        }
+    }
+
+    /// Traced curve of the periodic solution (None: none, or a stepped sweep).
+    pub fn curve(&self) -> Option<usize> {
+        match &self.outcome {
+            PointOutcome::Periodic { curve, .. } => *curve,
+            _ => None,
+        }
+    }
+
+    /// What the time integration found where there is no stable periodic solution.
+    pub fn time_domain(&self) -> Option<&TimeDomainSummary> {
+        match &self.outcome {
+            PointOutcome::NotPeriodic { time_domain } => Some(time_domain),
+            _ => None,
         }
     }
 
@@ -200,38 +383,13 @@ impl SpeedResult {
     pub fn motion_dslr(&self, mesh: usize) -> Option<(f64, f64)> {
         match self.status() {
             PointStatus::Converged => self
-                .values
-                .as_ref()
+                .values()
                 .and_then(|v| v.meshes.get(mesh))
                 .map(|m| (m.dslr_max, m.dslr_min)),
             PointStatus::NotPeriodic => self
-                .time_domain
-                .as_ref()
+                .time_domain()
                 .and_then(|t| Some((*t.dslr_max.get(mesh)?, *t.dslr_min.get(mesh)?))),
             PointStatus::Unstable | PointStatus::NotConverged => None,
-        }
-    }
-
-    /// The point's values where they describe the motion that happens: a stable (or not
-    /// analysed) periodic solution.
-    pub fn stable_values(&self) -> Option<&PointValues> {
-        match self.status() {
-            PointStatus::Converged => self.values.as_ref(),
-            _ => None,
-        }
-    }
-
-    /// The point's status.
-    pub fn status(&self) -> PointStatus {
-        if self.converged {
-            match self.stability {
-                Some(s) if !s.stable => PointStatus::Unstable,
-                _ => PointStatus::Converged,
-            }
-        } else if self.time_domain.is_some() {
-            PointStatus::NotPeriodic
-        } else {
-            PointStatus::NotConverged
         }
     }
 }
@@ -255,17 +413,15 @@ impl Branch {
         let grid = self
             .points
             .iter()
-            .filter(|p| p.status() == PointStatus::Converged)
             .filter_map(|p| {
-                p.values
-                    .as_ref()
+                p.stable_values()
                     .map(|v| (p.speed_rpm, v.meshes[mesh].dslr_max))
             })
-            .chain(self.points.iter().filter_map(|p| {
-                p.time_domain
-                    .as_ref()
-                    .map(|t| (p.speed_rpm, t.dslr_max[mesh]))
-            }))
+            .chain(
+                self.points
+                    .iter()
+                    .filter_map(|p| p.time_domain().map(|t| (p.speed_rpm, t.dslr_max[mesh]))),
+            )
             .chain(self.peak_dslr.get(mesh).copied())
             .fold(None, |best: Option<(f64, f64)>, x| match best {
                 Some(b) if b.1 >= x.1 => Some(b),
@@ -350,6 +506,15 @@ pub struct SweepResult {
     pub stability_model: Option<StabilitySummary>,
 }
 
+impl SweepResult {
+    /// Index of the mesh called `name` (the case's `meshes[].name`) in every per-mesh vector
+    /// of the result ([`PointValues::meshes`], [`TimeDomainSummary::dslr_max`],
+    /// [`SpeedResult::mesh_frequency_hz`], [`Branch::max_dslr`], ...).
+    pub fn mesh_index(&self, name: &str) -> Option<usize> {
+        self.mesh_names.iter().position(|m| m == name)
+    }
+}
+
 /// Sweep settings (from the case's analysis table, or built by hand).
 #[derive(Debug, Clone)]
 pub struct SweepOptions {
@@ -418,13 +583,54 @@ impl SweepOptions {
     }
 }
 
-/// Errors of a sweep (model-level: bad data or failed linear algebra; non-convergence is not one).
+/// Errors of a sweep: bad data or failed numerics in a layer below, each with its source
+/// (non-convergence at a speed is not one: it is [`PointOutcome::NotConverged`]).
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// The model or its condensation at a speed failed (also a continuation's problem
+    /// builder, [`ContinuationError::Problem`]).
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The harmonic-balance layer rejected a problem or a solution (also a continuation's
+    /// [`ContinuationError::Hb`]).
     #[error("harmonic balance: {0}")]
-    Hb(String),
+    Hb(#[from] hb::HbError),
+    /// The stepped branch driver failed (problem builder, solver input, speed order).
+    #[error("harmonic balance: {0}")]
+    Branch(#[from] hb::BranchError<ModelError>),
+    /// The Floquet stability model could not be built.
+    #[error(transparent)]
+    Stability(#[from] StabilityError),
+    /// A time integration (landing, confirmation) or its initial state failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A converged solution gave non-finite mesh or bearing values.
+    #[error("harmonic balance: non-finite result at {speed_rpm} rpm")]
+    NonFinite {
+        /// Driver speed of the point (rpm).
+        speed_rpm: f64,
+    },
+    /// A curve of a period that no harmonic-balance family of the sweep balances.
+    #[error(
+        "harmonic balance: curve {curve} has period {period}, which the sweep does not balance"
+    )]
+    UnknownPeriod {
+        /// The curve's id.
+        curve: usize,
+        /// Its period (fundamental periods).
+        period: usize,
+    },
+}
+
+impl From<ContinuationError<ModelError>> for SweepError {
+    /// A continuation fails where its problem builder (the model) or the harmonic balance
+    /// does: the error of that layer.
+    fn from(e: ContinuationError<ModelError>) -> Self {
+        match e {
+            ContinuationError::Problem { source, .. } => SweepError::Model(source),
+            ContinuationError::Hb(h) => SweepError::Hb(h),
+        }
+    }
 }
 
 /// The dof whose responses a sweep recovers: bearing nodes' ux, uy.
@@ -493,25 +699,17 @@ fn independent_branch(
         .map(|&speed| -> Result<SpeedResult, SweepError> {
             let point = family.cond.at(speed)?;
             let mut ws = hb::Workspace::new(&point.problem);
-            let sol = opts
-                .solver
-                .solve(&point.problem, None, &mut ws)
-                .map_err(|e| SweepError::Hb(e.to_string()))?;
-            let mut r = SpeedResult::empty(model, speed, "linear".into());
-            r.iterations = sol.status.iterations();
-            r.relative_residual = sol.status.relative_residual();
-            if sol.status.is_converged() {
-                r.values = Some(point_values(
-                    model,
-                    &point,
-                    &sol.coeffs,
-                    opts.output_samples,
-                )?);
-                r.converged = true;
-                r.period = Some(1);
-                r.stability = point_stability(tracer, 0, speed, &sol.coeffs);
-            }
-            r.coefficients = sol.coeffs;
+            let sol = opts.solver.solve(&point.problem, None, &mut ws)?;
+            let iterations = sol.status.iterations();
+            let r = SpeedResult::solved(
+                model,
+                &point,
+                PointStart::Linear,
+                sol,
+                iterations,
+                opts.output_samples,
+                |x| (point_stability(tracer, 0, speed, x), 1, None),
+            )?;
             progress();
             Ok(r)
         })
@@ -547,10 +745,9 @@ fn time_histories(
     for i in wanted {
         for b in branches {
             let p = &b.points[i];
-            if !p.converged {
+            let Some(period) = p.period() else {
                 continue;
-            }
-            let period = p.period.unwrap_or(1);
+            };
             let Some(family) = families.iter().find(|f| f.period == period) else {
                 continue;
             };
@@ -621,29 +818,21 @@ fn stepped(
             order.reverse();
         }
         let speeds: Vec<f64> = order.iter().map(|&i| points[i].speed_rpm).collect();
-        let branch = follow_branch(&speeds, lookup, &opts.solver, &branch_opts)
-            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        let branch = follow_branch(&speeds, lookup, &opts.solver, &branch_opts)?;
         let mut results: Vec<(usize, SpeedResult)> = order
             .into_iter()
             .zip(branch)
             .map(|(i, bp)| {
-                let sol = bp.solution;
-                let mut r =
-                    SpeedResult::empty(model, points[i].speed_rpm, format!("{:?}", bp.start));
-                r.iterations = bp.total_iterations;
-                r.relative_residual = sol.status.relative_residual();
-                if sol.status.is_converged() {
-                    r.values = Some(point_values(
-                        model,
-                        &points[i],
-                        &sol.coeffs,
-                        opts.output_samples,
-                    )?);
-                    r.converged = true;
-                    r.period = Some(1);
-                    r.stability = point_stability(&tracer, 0, points[i].speed_rpm, &sol.coeffs);
-                }
-                r.coefficients = sol.coeffs;
+                let speed = points[i].speed_rpm;
+                let r = SpeedResult::solved(
+                    model,
+                    &points[i],
+                    PointStart::Branch(bp.start),
+                    bp.solution,
+                    bp.total_iterations,
+                    opts.output_samples,
+                    |x| (point_stability(&tracer, 0, speed, x), 1, None),
+                )?;
                 Ok((i, r))
             })
             .collect::<Result<_, SweepError>>()?;
@@ -714,19 +903,14 @@ fn point_values(
 ) -> Result<PointValues, SweepError> {
     let h = point.problem.harmonics;
     let samples = output_sample_count(h, asked_samples);
-    let hb_err = |e: hb::HbError| SweepError::Hb(e.to_string());
     let mut meshes = Vec::new();
     let mut ws = FourierWorkspace::new(h, samples);
     let mut dte_t = vec![0.0; samples];
-    let g = point
-        .problem
-        .correction_harmonics(coeffs)
-        .map_err(|e| SweepError::Hb(e.to_string()))?;
+    let g = point.problem.correction_harmonics(coeffs)?;
     let nc = fourier::coefficient_count(h);
     for (j, mesh) in model.meshes.iter().enumerate() {
-        let history = time_history(&point.problem, coeffs, j, samples).map_err(hb_err)?;
-        let summary =
-            summarize_mesh(&history, &point.problem.laws[j], mesh.static_load_n).map_err(hb_err)?;
+        let history = time_history(&point.problem, coeffs, j, samples)?;
+        let summary = summarize_mesh(&history, &point.problem.laws[j], mesh.static_load_n)?;
         let dte = dte_harmonics(point, coeffs, j);
         synthesize(&dte, &mut ws, &mut dte_t);
         let order = (h / model.mesh_harmonics).max(1);
@@ -816,10 +1000,9 @@ fn point_values(
         .iter()
         .all(|b| b.dynamic_force_n.is_finite() && b.max_force_n.is_finite());
     if !finite {
-        return Err(SweepError::Hb(format!(
-            "non-finite result at {} rpm",
-            point.speed_rpm
-        )));
+        return Err(SweepError::NonFinite {
+            speed_rpm: point.speed_rpm,
+        });
     }
     Ok(values)
 }
@@ -844,8 +1027,7 @@ fn point_time_history(
         dte_m: Vec::new(),
     };
     for j in 0..model.meshes.len() {
-        let hist = time_history(&point.problem, coeffs, j, samples)
-            .map_err(|e| SweepError::Hb(e.to_string()))?;
+        let hist = time_history(&point.problem, coeffs, j, samples)?;
         let dte = dte_harmonics(point, coeffs, j);
         let mut dte_t = vec![0.0; samples];
         synthesize(&dte, &mut ws, &mut dte_t);

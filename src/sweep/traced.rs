@@ -18,8 +18,8 @@ use std::collections::HashMap;
 use super::curves::{bifurcations, Curve, CurveOrigin, Family, TraceSettings, Tracer};
 use super::walk::{landing_options, GridMotion, WalkStart, Walker};
 use super::{
-    observed_dofs, point_stability, point_values, time_histories, Branch, DirectedJump, Direction,
-    SpeedResult, StabilitySummary, SweepError, SweepOptions, SweepResult,
+    observed_dofs, point_stability, time_histories, Branch, DirectedJump, Direction, PointFailure,
+    PointOutcome, PointStart, SpeedResult, StabilitySummary, SweepError, SweepOptions, SweepResult,
 };
 use crate::case::{Continuation as Settings, StabilityMethod};
 use crate::hb::continuation::{ContinuationOptions, Scales};
@@ -68,7 +68,7 @@ pub(super) fn stability_model(
             settings.participation_factor,
         ),
     )?;
-    let sm = StabilityModel::new(reduced).map_err(|e| SweepError::Hb(e.to_string()))?;
+    let sm = StabilityModel::new(reduced)?;
     Ok(Some((sm, method)))
 }
 
@@ -267,7 +267,7 @@ pub(super) fn run(
     if curves.is_empty() {
         let points: Vec<SpeedResult> = grid
             .iter()
-            .map(|&s| SpeedResult::empty(model, s, "failed".into()))
+            .map(|&s| SpeedResult::failed(model, s, PointStart::Failed, PointFailure::NoCurve))
             .collect();
         let branches = opts
             .directions
@@ -365,7 +365,7 @@ pub(super) fn run(
     }
     tasks.sort_unstable();
     tasks.dedup();
-    let solved: HashMap<(usize, usize, usize), Result<SpeedResult, SweepError>> = tasks
+    let solved: HashMap<(usize, usize, usize), SpeedResult> = tasks
         .par_iter()
         .map(|&(c, k, g)| {
             let r = (|| {
@@ -376,28 +376,28 @@ pub(super) fn run(
                     .unwrap_or(0);
                 let speed = grid[g];
                 let point = families[fi].cond.at(speed)?;
-                let mut r = SpeedResult::empty(model, speed, format!("curve {c}"));
-                let Some(sol) = walker.solve_on_segment_with_status(curve, k, speed)? else {
-                    return Ok(r);
-                };
-                r.iterations = sol.status.iterations();
-                r.relative_residual = sol.status.relative_residual();
-                if sol.status.is_converged() {
-                    let x = sol.coeffs;
-                    let values = point_values(model, &point, &x, opts.output_samples)?;
-                    r.stability = point_stability(&tracer, fi, speed, &x);
-                    r.converged = true;
-                    r.values = Some(values);
-                    r.period = Some(curve.period);
-                    r.curve = Some(c);
-                    r.coefficients = x;
-                }
-                Ok(r)
+                let sol = walker.solve_on_segment_with_status(curve, k, speed)?;
+                let iterations = sol.status.iterations();
+                SpeedResult::solved(
+                    model,
+                    &point,
+                    PointStart::Curve(c),
+                    sol,
+                    iterations,
+                    opts.output_samples,
+                    |x| {
+                        (
+                            point_stability(&tracer, fi, speed, x),
+                            curve.period,
+                            Some(c),
+                        )
+                    },
+                )
             })();
             progress();
-            ((c, k, g), r)
+            r.map(|r| ((c, k, g), r))
         })
-        .collect();
+        .collect::<Result<_, SweepError>>()?;
     let mut branches = Vec::new();
     let mut jumps = Vec::new();
     for (d, w) in &walks {
@@ -407,17 +407,27 @@ pub(super) fn run(
             points.push(match m {
                 GridMotion::OnCurve { curve, segment } => {
                     match solved.get(&(*curve, *segment, g)) {
-                        Some(Ok(r)) => r.clone(),
-                        Some(Err(e)) => return Err(SweepError::Hb(e.to_string())),
-                        None => SpeedResult::empty(model, speed, "failed".into()),
+                        Some(r) => r.clone(),
+                        // Not reached: every grid speed on a curve is a task above.
+                        None => SpeedResult::failed(
+                            model,
+                            speed,
+                            PointStart::Failed,
+                            PointFailure::NoMotion,
+                        ),
                     }
                 }
-                GridMotion::NotPeriodic(td) => {
-                    let mut r = SpeedResult::empty(model, speed, "time integration".into());
-                    r.time_domain = Some(td.clone());
-                    r
+                GridMotion::NotPeriodic(td) => SpeedResult::unsolved(
+                    model,
+                    speed,
+                    PointStart::TimeIntegration,
+                    PointOutcome::NotPeriodic {
+                        time_domain: td.clone(),
+                    },
+                ),
+                GridMotion::Failed => {
+                    SpeedResult::failed(model, speed, PointStart::Failed, PointFailure::NoMotion)
                 }
-                GridMotion::Failed => SpeedResult::empty(model, speed, "failed".into()),
             });
         }
         jumps.extend(w.jumps.iter().map(|j| DirectedJump {

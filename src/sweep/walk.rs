@@ -247,9 +247,8 @@ impl<'a, 'm> Walker<'a, 'm> {
         k: usize,
         speed_rpm: f64,
     ) -> Result<Option<Vec<f64>>, SweepError> {
-        Ok(self
-            .solve_on_segment_with_status(curve, k, speed_rpm)?
-            .and_then(|s| s.status.is_converged().then_some(s.coeffs)))
+        let s = self.solve_on_segment_with_status(curve, k, speed_rpm)?;
+        Ok(s.status.is_converged().then_some(s.coeffs))
     }
 
     /// [`Self::solve_on_segment`] with the whole point solution (iterations, residual).
@@ -258,7 +257,7 @@ impl<'a, 'm> Walker<'a, 'm> {
         curve: &Curve,
         k: usize,
         speed_rpm: f64,
-    ) -> Result<Option<crate::hb::PointSolution>, SweepError> {
+    ) -> Result<crate::hb::PointSolution, SweepError> {
         let (a, b) = (&curve.points[k], &curve.points[k + 1]);
         let span = b.speed_rpm - a.speed_rpm;
         let t = if span != 0.0 {
@@ -274,7 +273,10 @@ impl<'a, 'm> Walker<'a, 'm> {
             .collect();
         let fi = self
             .family_index(curve.period)
-            .ok_or_else(|| SweepError::Hb("curve of an unknown period".into()))?;
+            .ok_or(SweepError::UnknownPeriod {
+                curve: curve.id,
+                period: curve.period,
+            })?;
         let p = self.tracer.families[fi].problem(speed_rpm)?;
         let mut ws = crate::hb::Workspace::new(&p);
         let local = crate::hb::NewtonOptions {
@@ -282,9 +284,7 @@ impl<'a, 'm> Walker<'a, 'm> {
             fixed_point: None,
             ..self.tracer.settings.newton
         };
-        let sol = crate::hb::solve_point(&p, Some(&guess), &local, &mut ws)
-            .map_err(|e| SweepError::Hb(e.to_string()))?;
-        Ok(Some(sol))
+        Ok(crate::hb::solve_point(&p, Some(&guess), &local, &mut ws)?)
     }
 
     /// Stable segments of period-`period` curves that contain `speed_rpm`, with the solution
