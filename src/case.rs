@@ -615,7 +615,7 @@ pub struct Analysis {
     /// Number of modes reported by `gearsim modes` (default 12).
     #[serde(default = "default_mode_count")]
     pub modes: usize,
-    /// Output folder (default out/<case-name>).
+    /// Output folder (default `out/<case-name>`).
     #[serde(default)]
     pub output_dir: Option<PathBuf>,
     /// Arclength continuation, stability and bifurcations of the sweep (docs/continuation.md).

@@ -8,9 +8,12 @@
 //!
 //! 1. [`case`]: read a TOML case file (`case::load`), validated with errors that name the field;
 //! 2. [`elements`] -> [`model`]: typed elements assembled into shaft blocks (`Model::from_case`);
-//! 3. [`mesh`]: the gear-mesh interface (line of action, backlash dead zone, STE excitation);
+//! 3. [`mesh`]: the gear-mesh interface (kinematics of the line of action, the backlash dead
+//!    zone and mesh force law, STE and stiffness excitation);
 //! 4. [`modal`]: natural frequencies, mode shapes, Campbell diagram;
-//! 5. [`hb`]: harmonic balance at each speed and the speed sweep;
+//! 5. [`condense`] -> [`hb`] -> [`sweep`]: the linear model condensed onto the non-linear
+//!    coordinates at each speed, the harmonic balance of its non-linear elements, the speed
+//!    sweep (continuation, stability: [`stability`]); [`sim`] integrates the same model in time;
 //! 6. [`output`]: CSV tables and SVG plots.
 //!
 //! ```

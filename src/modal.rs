@@ -110,11 +110,11 @@ pub enum Whirl {
 #[derive(Debug, Clone, Serialize)]
 pub struct Campbell {
     pub speeds_rpm: Vec<f64>,
-    /// [speed][mode] damped natural frequency (Hz), ascending per speed.
+    /// Per speed, per mode: damped natural frequency (Hz), ascending per speed.
     pub frequencies_hz: Vec<Vec<f64>>,
-    /// [speed][mode] damping ratio.
+    /// Per speed, per mode: damping ratio.
     pub damping_ratios: Vec<Vec<f64>>,
-    /// [speed][mode] whirl.
+    /// Per speed, per mode: whirl.
     pub whirl: Vec<Vec<Whirl>>,
 }
 

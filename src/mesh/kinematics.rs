@@ -60,7 +60,7 @@ fn deg(x: f64) -> f64 {
 }
 
 /// The coupling vector w = dp/dx as (global dof, coefficient) pairs, zero coefficients
-/// dropped: p = sum coefficient * x[dof] + excitations (eq. 2.44). The coefficients are
+/// dropped: p = sum coefficient * x_dof + excitations (eq. 2.44). The coefficients are
 /// dimensionless on translations and in m on rotations.
 pub fn coupling(
     geometry: &MeshGeometry,

@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use super::MeshModel;
 
-/// A law that is linear between breakpoints: g(p) = offset[r] + slope[r] p on region r,
+/// A law that is linear between breakpoints: g(p) = offset_r + slope_r p on region r,
 /// region r lying above the first r of the ascending `breaks` (at most two breakpoints:
 /// fixed arrays, so that asking a law for its pieces allocates nothing).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -45,7 +45,7 @@ pub struct MeshModel {
     pub driver: String,
     /// Driven gear name.
     pub driven: String,
-    /// dp/dx as (global dof, coefficient) pairs: p = sum coefficient * x[dof] + excitations.
+    /// dp/dx as (global dof, coefficient) pairs: p = sum coefficient * x_dof + excitations.
     pub coupling: Vec<(usize, f64)>,
     /// Mean mesh stiffness k_h (N/m).
     pub stiffness_n_per_m: f64,

@@ -141,7 +141,7 @@ pub enum PointStart {
 
 impl std::fmt::Display for PointStart {
     /// "linear", the branch start (`Linear`, `Predicted`, `Subdivided { substeps: 2 }`,
-    /// `Failed`), "curve <n>", "time integration" or "failed".
+    /// `Failed`), `"curve <n>"`, "time integration" or "failed".
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             PointStart::Linear => f.write_str("linear"),
