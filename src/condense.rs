@@ -23,7 +23,7 @@ use num_complex::Complex64;
 
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
-use crate::hb::{HarmonicProblem, MeshContact, NonlinearElement};
+use crate::hb::{HarmonicProblem, HbError, MeshContact, NonlinearElement};
 use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
 use crate::model::Model;
@@ -32,11 +32,15 @@ use crate::ratio::Ratio;
 /// Responses at the observed dof for one harmonic: x = x_lin - x_w G (x_w row-major obs x m).
 #[derive(Debug, Clone)]
 pub struct HarmonicRecovery {
+    /// Linear response x_lin of each observed dof (m or rad).
     pub x_lin: Vec<Complex64>,
+    /// X~_W: response of each observed dof to a unit correction force on each mesh
+    /// coordinate (m/N, row-major observed x meshes).
     pub x_w: Vec<Complex64>,
 }
 
-/// Everything the sweep needs at one speed.
+/// Everything the sweep needs at one speed. Mesh j of the model is coordinate j and element j
+/// of the problem, and column j of the recovery and excitation data.
 #[derive(Debug, Clone)]
 pub struct SpeedPoint {
     /// Driver (reference shaft) speed (rpm).
@@ -47,6 +51,8 @@ pub struct SpeedPoint {
     pub recovery: Vec<HarmonicRecovery>,
     /// Kinematic excitation e of each mesh coordinate (eccentricity - STE) per harmonic 0..=K (m).
     pub excitation: Vec<Vec<Complex64>>,
+    /// Harmonic of the problem's fundamental that is the mesh frequency of each mesh.
+    pub mesh_orders: Vec<u64>,
 }
 
 /// Largest number of harmonics of the common fundamental balanced (period-1 motion; a
@@ -523,7 +529,13 @@ impl<'m> Condensation<'m> {
             receptance,
             linear_response,
         )
-        .map_err(|e| ModelError::numerics("harmonic problem", e.to_string()))?;
+        .map_err(|e| match e {
+            // Element j is mesh j: name the mesh's field.
+            HbError::InvalidElement { element, reason } => {
+                ModelError::input(format!("meshes[{element}]"), reason)
+            }
+            e => ModelError::numerics("harmonic problem", e.to_string()),
+        })?;
         if self.time_samples > 0 {
             problem = problem
                 .with_time_samples(self.time_samples)
@@ -534,6 +546,7 @@ impl<'m> Condensation<'m> {
             problem,
             recovery,
             excitation,
+            mesh_orders: self.mesh_order.clone(),
         })
     }
 }

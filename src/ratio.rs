@@ -12,7 +12,9 @@ use serde::Serialize;
 /// shaft speed are rational because tooth counts are integers).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Ratio {
+    /// Numerator (reduced).
     pub num: u64,
+    /// Denominator (reduced, > 0).
     pub den: u64,
 }
 

@@ -30,6 +30,7 @@ use crate::hb::ContactRegime;
 use crate::ldp::{LdpResult, PositionResult};
 use crate::linalg::least_squares;
 use crate::model::Model;
+pub use crate::sweep::mesh_column;
 use crate::sweep::{PointStatus, SweepOptions, SweepResult};
 
 /// A study that cannot be read or run; every variant names the study file.
@@ -659,16 +660,6 @@ pub const SYSTEM_SUMMARY_NUMERIC: [&str; 2] =
 /// `name` is a per-mesh numeric summary column (by its unprefixed name).
 pub fn is_mesh_column(name: &str) -> bool {
     SUMMARY_NUMERIC.contains(&name) && !SYSTEM_SUMMARY_NUMERIC.contains(&name)
-}
-
-/// Name of per-mesh column `column` of mesh `mesh` among `mesh_count` meshes: the column itself
-/// for a single mesh, `<mesh>_<column>` for several.
-pub fn mesh_column(mesh: &str, mesh_count: usize, column: &str) -> String {
-    if mesh_count == 1 {
-        column.to_string()
-    } else {
-        format!("{mesh}_{column}")
-    }
 }
 
 /// STE and mesh stiffness over one mesh cycle of one mesh of a variant (from its LDP table, at

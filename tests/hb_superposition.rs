@@ -1,7 +1,7 @@
 //! b = 0 (linear mesh): the sweep equals the exact superposition of the single-harmonic
 //! responses, to round-off (DESIGN.md "Verification", issue 3).
 //!
-//! The reference is built independently of the condensation (hb/condense.rs: block LU per
+//! The reference is built independently of the condensation (src/condense.rs: block LU per
 //! shaft, Woodbury over the mesh coupling, static harmonic with rigid modes removed): at every
 //! harmonic k of the fundamental w0 the FULL global complex system
 //!

@@ -16,7 +16,7 @@ use std::path::Path;
 /// frequency) with 3e4 N s/m (zeta about 0.05 on them, so they settle in a few periods), and a
 /// tilting stiffness of 1e7 N m/rad (tilt modes near 21 kHz, uncoupled from the mesh): without
 /// it a free rigid gear's tilt block -w^2 I_d + i w Omega G is exactly singular at w = 2 Omega
-/// (I_p / I_d = 2), which a shaft-order harmonic hits (see the report on hb/condense.rs).
+/// (I_p / I_d = 2), which a shaft-order harmonic hits (see the report on src/condense.rs).
 /// 20 harmonics: the dead zone's spectrum decays like 1/h^2 once contact is lost, and the
 /// rectangular STE like 1/h; the time-domain model sees the same 20-term STE.
 fn case_text() -> String {

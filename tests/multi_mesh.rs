@@ -31,18 +31,22 @@ fn train() -> (case::LoadedCase, Model) {
     (loaded, model)
 }
 
+/// A stiff bearing at node 0 of `shaft` (tilt held: see tests/hb_time_domain.rs).
+fn bearing(name: &str, shaft: &str) -> String {
+    format!(
+        "[[bearings]]\nname = \"{name}\"\nshaft = \"{shaft}\"\nnode = 0\nkxx_n_per_m = 1e11\nkyy_n_per_m = 1e11\ncxx_n_s_per_m = 200.0\ncyy_n_s_per_m = 200.0\ntilt_stiffness_n_m_per_rad = 1e7\n"
+    )
+}
+
+/// A steel spur gear of `teeth` teeth and pitch diameter `d` (m) at node 0 of `shaft`.
+fn gear(name: &str, shaft: &str, teeth: u32, d: f64) -> String {
+    format!(
+        "[[gears]]\nname = \"{name}\"\nshaft = \"{shaft}\"\nnode = 0\nteeth = {teeth}\npitch_diameter_m = {d}\npressure_angle_deg = 20.0\nface_width_m = 0.015\ndensity_kg_per_m3 = 7850.0\n"
+    )
+}
+
 /// The case text of [`train`].
 fn train_text() -> String {
-    let bearing = |name: &str, shaft: &str| {
-        format!(
-            "[[bearings]]\nname = \"{name}\"\nshaft = \"{shaft}\"\nnode = 0\nkxx_n_per_m = 1e11\nkyy_n_per_m = 1e11\ncxx_n_s_per_m = 200.0\ncyy_n_s_per_m = 200.0\ntilt_stiffness_n_m_per_rad = 1e7\n"
-        )
-    };
-    let gear = |name: &str, shaft: &str, teeth: u32, d: f64| {
-        format!(
-            "[[gears]]\nname = \"{name}\"\nshaft = \"{shaft}\"\nnode = 0\nteeth = {teeth}\npitch_diameter_m = {d}\npressure_angle_deg = 20.0\nface_width_m = 0.015\ndensity_kg_per_m3 = 7850.0\n"
-        )
-    };
     format!(
         r#"title = "three-gear train"
 [[materials]]
@@ -330,4 +334,99 @@ y = "output_max_dslr"
         e.contains("regression[0].y") && e.contains("output_max_dslr"),
         "{e}"
     );
+}
+
+/// DTE harmonics of meshes with different mesh frequencies (a compound two-stage train): each
+/// mesh's `dte_h<k>_m` must be the DTE at k times its own mesh frequency, not at that of the
+/// fastest mesh. Stage 1: pinion (20 teeth) -> wheel (40); stage 2 on the intermediate shaft:
+/// pinion (25) -> wheel (50). Mesh frequencies 20 n and 12.5 n (n the input speed): the
+/// common fundamental is 2.5 n, the mesh orders 8 and 5.
+///
+/// Linear meshes (no backlash) with an STE on stage 2 only: the response is at the multiples
+/// of stage 2's mesh frequency (orders 5, 10, 15) alone, so stage 2's first DTE harmonic is
+/// non-zero and stage 1's (order 8) is zero to round-off; reading every mesh at order 8
+/// would give stage 2 a zero and is the error this test would catch.
+fn two_stage_text() -> String {
+    format!(
+        r#"title = "compound two-stage train"
+[[materials]]
+name = "steel"
+youngs_modulus_pa = 2.06e11
+poisson_ratio = 0.3
+density_kg_per_m3 = 7850.0
+[[shafts]]
+name = "input_shaft"
+[[shafts]]
+name = "intermediate_shaft"
+[[shafts]]
+name = "output_shaft"
+{}{}{}{}{}{}{}
+[[meshes]]
+name = "stage1"
+driver = "pinion1"
+driven = "wheel1"
+mesh_stiffness_n_per_m = 2.0e8
+damping_ratio = 0.05
+static_load_n = 1000.0
+[meshes.ste]
+kind = "none"
+[[meshes]]
+name = "stage2"
+driver = "pinion2"
+driven = "wheel2"
+mesh_stiffness_n_per_m = 3.0e8
+damping_ratio = 0.05
+static_load_n = 1600.0
+[meshes.ste]
+kind = "rectangular"
+peak_to_peak_m = 2e-6
+contact_ratio = 1.6
+[analysis]
+speed_start_rpm = 1000.0
+speed_stop_rpm = 3000.0
+speed_step_rpm = 1000.0
+harmonics = 3
+sweep = "forward"
+[analysis.continuation]
+enabled = false
+"#,
+        bearing("input_bearing", "input_shaft"),
+        bearing("intermediate_bearing", "intermediate_shaft"),
+        bearing("output_bearing", "output_shaft"),
+        gear("pinion1", "input_shaft", 20, 0.1),
+        gear("wheel1", "intermediate_shaft", 40, 0.2),
+        gear("pinion2", "intermediate_shaft", 25, 0.125),
+        gear("wheel2", "output_shaft", 50, 0.25),
+    )
+}
+
+#[test]
+fn each_mesh_reports_the_dte_at_its_own_mesh_frequency() {
+    let loaded = case::parse(&two_stage_text(), Path::new("two_stage_train.toml")).unwrap();
+    let model = Model::from_case(&loaded).unwrap();
+    let opts = SweepOptions::from_analysis(&loaded.case().analysis);
+    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let (s1, s2) = (
+        result.mesh_index("stage1").unwrap(),
+        result.mesh_index("stage2").unwrap(),
+    );
+    for p in &result.branches[0].points {
+        assert_eq!(p.status(), PointStatus::Converged, "{} rpm", p.speed_rpm);
+        // Mesh frequencies 20 n and 12.5 n.
+        let n_hz = p.speed_rpm / 60.0;
+        assert!((p.mesh_frequency_hz[s1] / n_hz - 20.0).abs() < 1e-9);
+        assert!((p.mesh_frequency_hz[s2] / n_hz - 12.5).abs() < 1e-9);
+        let v = p.values().unwrap();
+        let (d1, d2) = (&v.meshes[s1].dte_harmonics_m, &v.meshes[s2].dte_harmonics_m);
+        assert_eq!((d1.len(), d2.len()), (3, 3));
+        // Stage 2 answers its own STE: a DTE of the order of W/k ~ 1e-6 m at its mesh
+        // frequency; stage 1 has nothing at its own (order 8 is no multiple of 5 below 24).
+        assert!(d2[0] > 1e-9, "stage 2 first DTE harmonic {} m", d2[0]);
+        for (k, a) in d1.iter().enumerate() {
+            assert!(*a < 1e-9 * d2[0], "stage 1 DTE harmonic {}: {a} m", k + 1);
+        }
+        // The DTE peak-to-peak of stage 1 is not zero (it carries stage 2's orders through
+        // the intermediate shaft): what is zero is only its own mesh harmonics.
+        assert!(v.meshes[s1].dte_peak_to_peak_m > 1e-3 * v.meshes[s2].dte_peak_to_peak_m);
+    }
 }

@@ -110,7 +110,8 @@ impl MeshContact {
                 );
             }
         } else {
-            // Without a Jacobian the derivative samples stay 0: they share the complex FFT
+            // A law that is not piecewise linear (none ships today: both MeshLaw variants
+            // give pieces) is sampled. Without a Jacobian the derivative samples stay 0: they share the complex FFT
             // with the force samples, whose round-off then does not depend on them.
             for (i, &p) in s.p_samples.iter().enumerate() {
                 s.g_samples[i] = law.correction_force_n(p);
@@ -231,8 +232,11 @@ pub enum NonlinearElement {
 /// block ((q nh)^2, row-major) and the small-amplitude gain dG_0/dQ_0 of each coordinate
 /// (the describing-function method's fallback gain; q entries; left as is without a block).
 pub(crate) struct ElementOutput<'a> {
+    /// One-sided harmonics of the force on each coordinate (N), q (H+1).
     pub harmonics: &'a mut [Complex64],
+    /// dG_0/dQ_0 of each coordinate (N/m), q entries.
     pub mean_slope: &'a mut [f64],
+    /// The Jacobian block (N/m), (q nh)^2, row-major; None: force harmonics only.
     pub block: Option<&'a mut [f64]>,
 }
 
@@ -364,6 +368,7 @@ pub(crate) struct ElementScratch {
 }
 
 impl ElementScratch {
+    /// Buffers for H = `harmonics` and N = `samples` time samples.
     pub fn new(harmonics: usize, samples: usize) -> Self {
         let h = harmonics;
         let nh = fourier::coefficient_count(h);

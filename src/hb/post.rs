@@ -165,18 +165,17 @@ pub fn mesh_time_history(
             *e = force.elastic_force_n(pi, dki);
         }
     }
-    let total: Vec<f64> = p
+    let mesh_force: Vec<f64> = p
         .iter()
         .zip(v.iter())
         .zip(&elastic)
         .map(|((&pi, &vi), &ei)| ei + force.damping_at_n_s_per_m(pi) * vi)
         .collect();
-    let force = total;
     let period = 2.0 * std::f64::consts::PI / w;
     let time_s = (0..samples)
         .map(|n| period * n as f64 / samples as f64)
         .collect();
-    if let Some(index) = force.iter().position(|x| !x.is_finite()) {
+    if let Some(index) = mesh_force.iter().position(|x| !x.is_finite()) {
         return Err(HbError::NonFinite {
             what: "mesh force time history".into(),
             index,
@@ -186,7 +185,7 @@ pub fn mesh_time_history(
         time_s,
         relative_displacement_m: p,
         relative_velocity_m_s: v,
-        mesh_force_n: force,
+        mesh_force_n: mesh_force,
         elastic_force_n: elastic,
     })
 }

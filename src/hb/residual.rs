@@ -1,12 +1,13 @@
 //! Harmonic-balance residual and its exact alternating frequency-time (AFT) Jacobian.
 //!
 //! ```text
-//! R_k = P_k + alpha_k G_k(P) - p_lin_k,   k = 0..H                (cf. thesis eq. 3.20)
+//! R_k = Q_k + alpha_k G_k(Q) - q_lin_k,   k = 0..H,   G = sum_e G_e     (cf. thesis eq. 3.20)
 //! ```
 //!
-//! G_k is obtained by AFT (Cameron & Griffin 1989; as in NLvib, Krack & Gross 2019):
-//! p_j(t_n) from the coefficients by inverse FFT at N samples, g_j(p_j(t_n)) from the law,
-//! G_k by forward FFT. The Jacobian is that of the same discrete map: with
+//! over the m coordinates q (a mesh's p), G_e the correction force of non-linear element e
+//! ([`super::element`]; exact harmonics for piecewise-linear laws). Where sampled, G_k is
+//! obtained by AFT (Cameron & Griffin 1989; as in NLvib, Krack & Gross 2019): q_j(t_n) from
+//! the coefficients by inverse FFT at N samples, g(q_j(t_n)) from the law, G_k by forward FFT. The Jacobian is that of the same discrete map: with
 //! Gamma_n = (1/N) sum_s dg/dp(t_s) exp(-i n theta_s) the two-sided coefficients of the
 //! sampled dg/dp(t), and dP_l = a + i b,
 //!
@@ -205,7 +206,7 @@ impl HarmonicProblem {
         Ok(())
     }
 
-    /// Real coefficient vector of the linear solution P = p_lin (mesh-major layout), the
+    /// Real coefficient vector of the linear solution Q = q_lin (coordinate-major layout), the
     /// exact solution when g = 0 and the default starting guess.
     pub fn linear_coeffs(&self) -> Vec<f64> {
         let mut out = vec![0.0; self.unknown_count()];
@@ -294,7 +295,7 @@ impl HarmonicProblem {
         }
     }
 
-    /// Real residual r (length m (2H+1), mesh-major layout, unit m) at `coeffs` and,
+    /// Real residual r (length m (2H+1), coordinate-major layout, unit m) at `coeffs` and,
     /// if `jac` is given, its exact AFT Jacobian d r / d coeffs (row-major n x n,
     /// dimensionless). A pure function of (coeffs, self); `ws` only holds buffers and is
     /// re-planned if it was made for another size. Errors: wrong slice lengths, or a
@@ -458,7 +459,7 @@ impl HarmonicProblem {
 }
 
 /// Buffers and FFT plans for residual, Newton and describing-function evaluations of one
-/// problem size (m meshes, H harmonics, N samples). Create once per thread and reuse: it is
+/// problem size (m coordinates, H harmonics, N samples, element sizes). Create once per thread and reuse: it is
 /// re-planned automatically (allocating) only when a problem of another size is passed.
 #[derive(Debug)]
 pub struct Workspace {

@@ -14,9 +14,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::sweep::mesh_frequency_columns;
 use super::{Cell, LinePlot, OutputError, Panels, Rgb, Scale, Series, Table};
 use crate::sim::analysis::{Periodicity, RampResponse, SimSweep, SteadyResponse};
+use crate::sweep::mesh_columns;
 use crate::sweep::{Direction, SweepResult};
 
 const RED: Rgb = Rgb(214, 39, 40);
@@ -104,10 +104,7 @@ pub fn write_steady(
 
     // Spectrum (one frequency grid for every mesh: the samples are common).
     let mut cols = vec!["frequency_hz".to_string()];
-    cols.extend(match mesh_names {
-        [_] => vec!["mesh_order".to_string()],
-        names => names.iter().map(|n| format!("{n}_mesh_order")).collect(),
-    });
+    cols.extend(mesh_columns(mesh_names, "mesh_order"));
     for n in mesh_names {
         cols.push(format!("{n}_mesh_force_amplitude_n"));
     }
@@ -126,7 +123,7 @@ pub fn write_steady(
 
     // Summary.
     let mut cols = vec!["speed_rpm".to_string()];
-    cols.extend(mesh_frequency_columns(mesh_names));
+    cols.extend(mesh_columns(mesh_names, "mesh_frequency_hz"));
     cols.extend([
         "periodicity".to_string(),
         "settled".to_string(),
@@ -306,7 +303,7 @@ pub fn write_stepped_sweep(
         "dte_rms_m",
     ];
     let mut cols = vec!["speed_rpm".to_string()];
-    cols.extend(mesh_frequency_columns(&td.mesh_names));
+    cols.extend(mesh_columns(&td.mesh_names, "mesh_frequency_hz"));
     cols.extend(
         [
             "direction",

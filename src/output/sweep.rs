@@ -8,7 +8,8 @@ use super::plot::palette;
 use super::{Cell, LinePlot, OutputError, Panels, Rgb, Series, Table};
 use crate::hb::ContactRegime;
 use crate::sweep::{
-    Direction, PointKind, PointStatus, PointValues, SpeedResult, SweepResult, TimeDomainSummary,
+    mesh_columns, Direction, PointKind, PointStatus, PointValues, SpeedResult, SweepResult,
+    TimeDomainSummary,
 };
 
 fn regime_name(r: ContactRegime) -> &'static str {
@@ -33,18 +34,6 @@ fn sweep_table(
     sweep_table_with(result, extra, values, |_| None)
 }
 
-/// The mesh-frequency columns: `mesh_frequency_hz` for a single mesh, one
-/// `<mesh>_mesh_frequency_hz` per mesh for several.
-pub(crate) fn mesh_frequency_columns(mesh_names: &[String]) -> Vec<String> {
-    match mesh_names {
-        [_] => vec!["mesh_frequency_hz".to_string()],
-        names => names
-            .iter()
-            .map(|m| format!("{m}_mesh_frequency_hz"))
-            .collect(),
-    }
-}
-
 /// [`sweep_table`] with `fallback` filling the extra columns of points without a periodic
 /// solution from the time integration's steady state there (a speed without stable periodic
 /// motion).
@@ -55,7 +44,7 @@ fn sweep_table_with(
     fallback: impl Fn(&TimeDomainSummary) -> Option<Vec<Cell>>,
 ) -> Result<Table, OutputError> {
     let mut cols: Vec<String> = vec!["speed_rpm".to_string()];
-    cols.extend(mesh_frequency_columns(&result.mesh_names));
+    cols.extend(mesh_columns(&result.mesh_names, "mesh_frequency_hz"));
     cols.extend(
         [
             "direction",
@@ -694,12 +683,7 @@ pub fn write_confirmation(
     mesh_names: &[String],
     confirmations: &[crate::sweep::confirm::Confirmation],
 ) -> Result<PathBuf, OutputError> {
-    let per_mesh = |column: &str| -> Vec<String> {
-        match mesh_names {
-            [_] => vec![column.to_string()],
-            names => names.iter().map(|m| format!("{m}_{column}")).collect(),
-        }
-    };
+    let per_mesh = |column: &str| mesh_columns(mesh_names, column);
     let mut cols: Vec<String> = ["speed_rpm", "direction", "status", "period"]
         .iter()
         .map(|s| s.to_string())

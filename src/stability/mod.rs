@@ -202,7 +202,7 @@ impl StabilityModel {
     }
 
     /// The linear time-periodic system of the perturbations of the periodic solution with
-    /// mesh coefficients `coeffs` (hb layout: mesh-major, 2H+1 each, of p) at fundamental
+    /// mesh coefficients `coeffs` (hb layout: coordinate-major, 2H+1 each, of p) at fundamental
     /// `fundamental_rad_s`, with the non-linear elements `elements` of the harmonic-balance
     /// problem (one gear mesh on each mesh coordinate: its law, damper in the gap and
     /// stiffness variation in the coefficients' layout), reference-shaft spin `spin_rad_s`.

@@ -41,6 +41,25 @@ use crate::model::Model;
 use crate::sim::model::SimError;
 use crate::stability::{FloquetMethod, StabilityError, StabilityModel};
 pub use curves::{Bifurcation, Curve, CurvePoint, PointKind};
+
+/// Name of the per-mesh quantity `column` of mesh `mesh` among `mesh_count` meshes in files
+/// and summaries: `column` itself for a single mesh (so single-mesh files keep their names),
+/// `<mesh>_<column>` for several.
+pub fn mesh_column(mesh: &str, mesh_count: usize, column: &str) -> String {
+    if mesh_count == 1 {
+        column.to_string()
+    } else {
+        format!("{mesh}_{column}")
+    }
+}
+
+/// [`mesh_column`] of `column` for every mesh in `mesh_names`, in order.
+pub fn mesh_columns(mesh_names: &[String], column: &str) -> Vec<String> {
+    mesh_names
+        .iter()
+        .map(|m| mesh_column(m, mesh_names.len(), column))
+        .collect()
+}
 pub use walk::{Jump, TimeDomainSummary};
 
 /// Direction of a sweep branch.
@@ -139,20 +158,6 @@ pub enum PointStart {
     Failed,
 }
 
-impl std::fmt::Display for PointStart {
-    /// "linear", the branch start (`Linear`, `Predicted`, `Subdivided { substeps: 2 }`,
-    /// `Failed`), `"curve <n>"`, "time integration" or "failed".
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PointStart::Linear => f.write_str("linear"),
-            PointStart::Branch(guess) => write!(f, "{guess:?}"),
-            PointStart::Curve(c) => write!(f, "curve {c}"),
-            PointStart::TimeIntegration => f.write_str("time integration"),
-            PointStart::Failed => f.write_str("failed"),
-        }
-    }
-}
-
 /// Why a speed point has neither a periodic solution nor a time-domain steady state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum PointFailure {
@@ -160,7 +165,7 @@ pub enum PointFailure {
     Solver(hb::NotConvergedReason),
     /// A traced sweep had no solution to follow at this speed, and the time integration gave
     /// nothing (it failed, or had no state to start from).
-    NoMotion,
+    NoSteadyState,
     /// No harmonic-balance solution converged from the linear start at any speed of a traced
     /// sweep: there was no curve to walk on.
     NoCurve,
@@ -913,7 +918,8 @@ fn point_values(
         let summary = summarize_mesh(&history, &mesh.law(), mesh.static_load_n)?;
         let dte = dte_harmonics(point, coeffs, j);
         synthesize(&dte, &mut ws, &mut dte_t);
-        let order = (h / model.mesh_harmonics).max(1);
+        // This mesh's own frequency: with several meshes their orders of the fundamental differ.
+        let order = point.mesh_orders[j] as usize;
         meshes.push(MeshPoint {
             dslr_max: summary.dslr_max,
             dslr_min: summary.dslr_min,

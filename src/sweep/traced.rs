@@ -413,7 +413,7 @@ pub(super) fn run(
                             model,
                             speed,
                             PointStart::Failed,
-                            PointFailure::NoMotion,
+                            PointFailure::NoSteadyState,
                         ),
                     }
                 }
@@ -425,9 +425,12 @@ pub(super) fn run(
                         time_domain: td.clone(),
                     },
                 ),
-                GridMotion::Failed => {
-                    SpeedResult::failed(model, speed, PointStart::Failed, PointFailure::NoMotion)
-                }
+                GridMotion::Failed => SpeedResult::failed(
+                    model,
+                    speed,
+                    PointStart::Failed,
+                    PointFailure::NoSteadyState,
+                ),
             });
         }
         jumps.extend(w.jumps.iter().map(|j| DirectedJump {
