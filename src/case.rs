@@ -91,7 +91,9 @@ impl Material {
 #[serde(deny_unknown_fields)]
 pub struct Shaft {
     pub name: String,
-    /// Position of the shaft axis in the global x-y plane (m); used for drawings only.
+    /// Position of the shaft axis in the global x-y plane (m). Sets the mesh phasing of a gear
+    /// shared by two meshes (an idler; `mesh::phasing`); the line of action stays
+    /// `meshes.line_of_action_deg`.
     #[serde(default)]
     pub position_m: [f64; 2],
     /// Segments from node 0 to the last node. Empty: a single-node rigid body.
@@ -294,6 +296,12 @@ pub struct Mesh {
     /// Internal mesh (ring gear): both gears turn the same way.
     #[serde(default)]
     pub internal: bool,
+    /// Delay of this mesh's excitation (STE and stiffness variation) behind the time origin,
+    /// as a fraction of its mesh cycle, 0 <= gamma < 1: e(theta) = e0(theta - 2 pi gamma).
+    /// Default: from the positions when the mesh shares a gear with an earlier mesh, else 0
+    /// (`mesh::phasing`, docs/case-format.md "Mesh phasing").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_phase: Option<f64>,
     /// Static transmission error source (`ste = { kind = "...", ... }`).
     #[serde(with = "ste_kind_table")]
     pub ste: SteSource,
@@ -1572,6 +1580,14 @@ impl Case {
             }
             positive(f("static_load_n"), m.static_load_n)?;
             finite(f("line_of_action_deg"), m.line_of_action_deg)?;
+            if let Some(g) = m.mesh_phase {
+                if !(g.is_finite() && (0.0..1.0).contains(&g)) {
+                    return Err(FieldError::new(
+                        f("mesh_phase"),
+                        format!("{g} is not a fraction of a mesh cycle in [0, 1) (a delay of 1 cycle is no delay; give 0.25, not 90 deg)"),
+                    ));
+                }
+            }
             match &m.ste {
                 SteSource::Rectangular {
                     peak_to_peak_m,

@@ -174,6 +174,16 @@ fn varying_stiffness_golden() {
     golden_case("varying_stiffness");
 }
 
+/// The pinion-idler-gear train: two meshes, each with its own columns, the output mesh's
+/// excitation phased from the layout; the physics behind it (HB against time integration
+/// with one mesh separating, the geometric phase) is in tests/idler.rs and
+/// tests/mesh_phasing.rs. Regenerate only this case's files with
+///     GEARSIM_REGENERATE_GOLDEN=1 cargo test --release --test golden idler_golden
+#[test]
+fn idler_golden() {
+    golden_case("idler");
+}
+
 /// A shipped study, reduced to a coarse speed grid, against its golden summary and
 /// regression tables (the trends behind them are asserted in tests/study.rs).
 fn golden_study(name: &str) {

@@ -14,8 +14,7 @@ mod td_common;
 use gearsim::case::{self, DampingLaw, LoadedCase};
 use gearsim::hb::ContactRegime;
 use gearsim::model::Model;
-use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
-use gearsim::sim::model::Hysteresis;
+use gearsim::sim::analysis::{steady_response, Periodicity};
 use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
 
 fn light_pair(law: DampingLaw, start: f64, stop: f64, step: f64) -> (LoadedCase, Model) {
@@ -40,15 +39,7 @@ fn contact_only_damping_matches_the_time_integration_with_tooth_separation() {
     let r = sweep::run(&model, &opts, &|| {}).expect("sweep runs");
     let (_, always_model) = light_pair(DampingLaw::Always, 8000.0, 20000.0, 500.0);
     let always = sweep::run(&always_model, &opts, &|| {}).expect("sweep runs");
-    let sim = SimOptions {
-        relative_tolerance: 1e-9,
-        hysteresis: Hysteresis::EquivalentViscousPerMode,
-        start: Start::Rest,
-        max_transient_periods: 3000,
-        samples_per_period: 256,
-        periods_keep: 32,
-        ..SimOptions::default()
-    };
+    let sim = td_common::hb_check_options();
     let up = r
         .branches
         .iter()

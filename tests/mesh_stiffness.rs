@@ -18,8 +18,7 @@ use gearsim::case::{self, LoadedCase, MeshStiffnessVariation};
 use gearsim::hb::{ContactRegime, MeshContact, MeshLaw, NonlinearElement};
 use gearsim::model::Model;
 use gearsim::reduced::ReducedModel;
-use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
-use gearsim::sim::model::Hysteresis;
+use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions};
 use gearsim::stability::{FloquetMethod, StabilityModel};
 use gearsim::sweep::{self, PointStatus, SweepOptions};
 
@@ -237,15 +236,7 @@ fn quasi_static_deflection_is_the_loaded_ste_of_the_load_distribution_analysis()
 fn varying_stiffness_matches_the_time_integration_with_tooth_separation() {
     let (loaded, model) = shipped(|_| {}, 6000.0, 26000.0, 2000.0);
     let r = run(&loaded, &model);
-    let sim = SimOptions {
-        relative_tolerance: 1e-9,
-        hysteresis: Hysteresis::EquivalentViscousPerMode,
-        start: Start::Rest,
-        max_transient_periods: 3000,
-        samples_per_period: 256,
-        periods_keep: 32,
-        ..SimOptions::default()
-    };
+    let sim = td_common::hb_check_options();
     let (mut separating, mut doubled, mut checked) = (0, 0, 0);
     println!("direction speed_rpm period regime dslr_hb dslr_td rel elastic_hb elastic_td rel");
     for branch in &r.branches {

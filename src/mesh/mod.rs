@@ -19,6 +19,7 @@
 pub mod excitation;
 pub mod kinematics;
 pub mod law;
+pub mod phasing;
 pub mod ste;
 
 use num_complex::Complex64;
@@ -67,11 +68,15 @@ pub struct MeshModel {
     pub equivalent_mass_kg: f64,
     /// Mesh frequency as a multiple of the reference shaft speed.
     pub mesh_frequency: Ratio,
-    /// STE harmonics E_1..E_H at multiples of the mesh frequency (m).
+    /// Delay gamma of the excitation behind the time origin, in mesh cycles ([0, 1)); already
+    /// applied to `ste_harmonics_m` and `stiffness_variation_n_per_m` ([`phasing`]).
+    pub mesh_phase: f64,
+    /// STE harmonics E_1..E_H at multiples of the mesh frequency (m), delayed by `mesh_phase`.
     #[serde(skip)]
     pub ste_harmonics_m: Vec<Complex64>,
     /// Harmonics K_1..K_H of the time-varying part of the mesh stiffness, k(theta) - k_h, at
-    /// multiples of the mesh frequency in the STE's phase (N/m); empty: constant stiffness.
+    /// multiples of the mesh frequency in the STE's phase (N/m), delayed by `mesh_phase` like
+    /// the STE; empty: constant stiffness.
     /// With a varying stiffness `ste_harmonics_m` holds the unloaded TE (see [`excitation`]).
     #[serde(skip)]
     pub stiffness_variation_n_per_m: Vec<Complex64>,

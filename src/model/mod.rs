@@ -574,6 +574,8 @@ fn mesh_models(
             eccentricity_phase_deg: cg.eccentricity_phase_deg,
         }
     };
+    let spin: Vec<f64> = shafts.iter().map(|s| s.speed_ratio.signum()).collect();
+    let phases = crate::mesh::phasing::resolve(case, &spin)?;
     let mut meshes = Vec::new();
     for (mi, m) in case.meshes.iter().enumerate() {
         let gd = gear_of(case, &m.driver, format!("meshes[{mi}].driver"))?;
@@ -587,6 +589,9 @@ fn mesh_models(
         let equivalent_mass_kg = kinematics::equivalent_mass_kg(&driver, &driven);
         let excitation = crate::mesh::excitation::resolve(m, mi, harmonics, read_table)?;
         let k = excitation.mean_stiffness_n_per_m;
+        // The one place where the phasing enters: HB and time integration both read these.
+        let mesh_phase = phases[mi].0;
+        let delay = |x: &[Complex64]| crate::mesh::phasing::delay(x, mesh_phase);
         meshes.push(MeshModel {
             name: m.name.clone(),
             driver: m.driver.clone(),
@@ -607,8 +612,9 @@ fn mesh_models(
             driven_teeth: driven.teeth,
             equivalent_mass_kg,
             mesh_frequency: kinematics::mesh_frequency(&driver),
-            ste_harmonics_m: excitation.ste_harmonics_m,
-            stiffness_variation_n_per_m: excitation.stiffness_variation_n_per_m,
+            mesh_phase,
+            ste_harmonics_m: delay(&excitation.ste_harmonics_m),
+            stiffness_variation_n_per_m: delay(&excitation.stiffness_variation_n_per_m),
             eccentricities: kinematics::eccentricity_excitations(&driver, &driven),
         });
     }

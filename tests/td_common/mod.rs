@@ -1,6 +1,8 @@
 //! Shared by the tests that check a harmonic-balance solution against a time integration.
 
 use gearsim::model::Model;
+use gearsim::sim::analysis::{SimOptions, Start};
+use gearsim::sim::model::Hysteresis;
 use gearsim::sim::model::{initial_state_from_hb_period, GearedSystem};
 
 /// The state of the period-`period` HB orbit with mesh coefficients `coefficients` at
@@ -18,4 +20,20 @@ pub fn perturbed_hb_state(
         .zip(&rest)
         .map(|(a, s)| a + 1e-3 * (a - s))
         .collect()
+}
+
+/// The integration settings of the HB-against-time-domain checks: 1e-9 relative tolerance,
+/// the loss factor as the per-mode viscous equivalent, up to 3 000 transient periods, 256
+/// samples per period and 32 periods kept (the orbit sampled finely enough for a 2e-3
+/// comparison of force extremes).
+pub fn hb_check_options() -> SimOptions {
+    SimOptions {
+        relative_tolerance: 1e-9,
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        start: Start::Rest,
+        max_transient_periods: 3000,
+        samples_per_period: 256,
+        periods_keep: 32,
+        ..SimOptions::default()
+    }
 }
