@@ -190,15 +190,34 @@ impl<'m> Condensation<'m> {
         let per_period = harmonics / period as usize;
         if per_period > MAX_BALANCED_HARMONICS {
             let mesh_order_1 = max_order / period as usize;
-            return Err(ModelError::input(
-                "analysis.harmonics",
+            let fits = (MAX_BALANCED_HARMONICS / mesh_order_1.max(1)).max(1);
+            // Which excitations set so low a fundamental: the meshes' own frequencies (tooth
+            // counts that share little) or shaft-order excitations.
+            let mesh_common = model.meshes[1..]
+                .iter()
+                .fold(model.meshes[0].mesh_frequency, |a, m| {
+                    a.gcd(m.mesh_frequency)
+                });
+            let message = if model.meshes.len() > 1 && mesh_common == common {
+                let list = model
+                    .meshes
+                    .iter()
+                    .map(|m| format!("\"{}\" {:.4}", m.name, m.mesh_frequency.value()))
+                    .collect::<Vec<_>>()
+                    .join(", ");
                 format!(
-                    "the excitations need {per_period} harmonics of their common fundamental ({} mesh harmonics x mesh order {mesh_order_1}: the shaft-order excitations make the fundamental {:.4} x the driver speed), above the cap of {MAX_BALANCED_HARMONICS}; use at most {} mesh harmonics, or drop or change the shaft-order excitations (eccentricities, unbalances, torque fluctuations) so that their orders share more with the mesh frequency",
+                    "the excitations need {per_period} harmonics of their common fundamental ({} mesh harmonics x mesh order {mesh_order_1}: the mesh frequencies, {list} x the driver speed, have the common fundamental {:.4} x the driver speed), above the cap of {MAX_BALANCED_HARMONICS}; use at most {fits} mesh harmonics, or tooth counts whose mesh frequencies share a larger common divisor",
                     model.mesh_harmonics,
                     common.value(),
-                    (MAX_BALANCED_HARMONICS / mesh_order_1.max(1)).max(1)
-                ),
-            ));
+                )
+            } else {
+                format!(
+                    "the excitations need {per_period} harmonics of their common fundamental ({} mesh harmonics x mesh order {mesh_order_1}: the shaft-order excitations make the fundamental {:.4} x the driver speed), above the cap of {MAX_BALANCED_HARMONICS}; use at most {fits} mesh harmonics, or drop or change the shaft-order excitations (eccentricities, unbalances, torque fluctuations) so that their orders share more with the mesh frequency",
+                    model.mesh_harmonics,
+                    common.value(),
+                )
+            };
+            return Err(ModelError::input("analysis.harmonics", message));
         }
         for f in &freqs {
             let order = f.divide_exact(fundamental).unwrap_or(0) as usize;

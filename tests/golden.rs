@@ -184,6 +184,14 @@ fn idler_golden() {
     golden_case("idler");
 }
 
+/// The two-stage reducer: two meshes at different frequencies over their common fundamental
+/// (tests/two_stage.rs). Regenerate only this case's files with
+///     GEARSIM_REGENERATE_GOLDEN=1 cargo test --release --test golden two_stage_golden
+#[test]
+fn two_stage_golden() {
+    golden_case("two_stage");
+}
+
 /// A shipped study, reduced to a coarse speed grid, against its golden summary and
 /// regression tables (the trends behind them are asserted in tests/study.rs).
 fn golden_study(name: &str) {

@@ -272,6 +272,7 @@ fn run_sweep(
         result.harmonics,
         elapsed.as_secs_f64()
     );
+    print_mesh_phasing(&model);
     print_sweep_summary(&result);
     let mut files = files;
     if confirm {
@@ -572,4 +573,18 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let files = commit_output(folder, "ste", (path, loaded.text()), true, &staged)?;
     println!("wrote {} files to {}", files.len(), dir.display());
     Ok(())
+}
+
+/// The meshes' phasing (docs/case-format.md, "Mesh phasing"), for a case with several meshes;
+/// a single mesh has no phase to report.
+fn print_mesh_phasing(model: &gearsim::model::Model) {
+    if model.meshes.len() < 2 {
+        return;
+    }
+    let list: Vec<String> = model
+        .meshes
+        .iter()
+        .map(|m| format!("{} {:.4}", m.name, m.mesh_phase))
+        .collect();
+    println!("  mesh phasing (delay in mesh cycles): {}", list.join(", "));
 }

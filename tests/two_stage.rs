@@ -1,0 +1,63 @@
+//! The shipped two-stage reducer (cases/two_stage.toml): its meshes' common fundamental, and
+//! the explicit refusal of tooth counts whose mesh frequencies share too little (the rational
+//! gcd of the mesh frequencies and the 200-harmonic cap: docs/case-format.md, "Several
+//! meshes: the common fundamental"). Golden files of the case are in tests/golden.rs.
+
+use std::path::Path;
+
+use gearsim::case::{self, LoadedCase};
+use gearsim::model::Model;
+use gearsim::sweep::{self, PointStatus, SweepOptions};
+
+fn two_stage(edit: impl FnOnce(&mut gearsim::case::Case)) -> (LoadedCase, Model, SweepOptions) {
+    let loaded = case::load(Path::new("cases/two_stage.toml"))
+        .expect("shipped case")
+        .edit(edit)
+        .expect("valid case");
+    let model = Model::from_case(&loaded).expect("model");
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
+    opts.speeds_rpm = vec![3000.0];
+    opts.time_history_speeds_rpm.clear();
+    (loaded, model, opts)
+}
+
+#[test]
+fn the_stages_mesh_at_24_and_12_times_the_input_speed() {
+    let (_, model, opts) = two_stage(|_| {});
+    // 24 teeth on the input; 20 teeth at 24/40 of the input speed.
+    assert_eq!(model.meshes[0].mesh_frequency.value(), 24.0);
+    assert_eq!(model.meshes[1].mesh_frequency.value(), 12.0);
+    // The stages share no gear: no phasing from the layout.
+    assert_eq!(model.meshes[1].mesh_phase, 0.0);
+    let r = sweep::run(&model, &opts, &|| {}).unwrap();
+    let p = &r.branches[0].points[0];
+    assert_eq!(p.status(), PointStatus::Converged);
+    let f = &p.mesh_frequency_hz;
+    assert!(
+        (f[0] - 24.0 * 50.0).abs() < 1e-9 && (f[1] - 12.0 * 50.0).abs() < 1e-9,
+        "{f:?}"
+    );
+    let v = p.values().unwrap();
+    // The intermediate shaft balances: stage 2 carries twice stage 1's load.
+    assert!((v.meshes[0].mean_force_n - 1000.0).abs() < 1e-6);
+    assert!((v.meshes[1].mean_force_n - 2000.0).abs() < 1e-6);
+}
+
+#[test]
+fn mesh_frequencies_sharing_too_little_are_refused_at_analysis_harmonics() {
+    // A 19-tooth second pinion: 11.4 n against 24 n, fundamental 0.6 n, orders 40 and 19:
+    // 8 mesh harmonics need 320 harmonics of the fundamental, above the cap of 200.
+    let (_, model, opts) = two_stage(|c| {
+        let g = c.gear_index("c").unwrap();
+        c.gears[g].teeth = 19;
+        c.gears[g].pitch_diameter_m = 0.076;
+        // The intermediate shaft still balances its torques: W_2 = W_1 r_bB / r_bC.
+        c.meshes[1].static_load_n = 1000.0 * 40.0 / 19.0;
+    });
+    let e = sweep::run(&model, &opts, &|| {}).unwrap_err().to_string();
+    assert!(e.contains("analysis.harmonics"), "{e}");
+    assert!(e.contains("320 harmonics"), "{e}");
+    assert!(e.contains("common fundamental 0.6000"), "{e}");
+    assert!(e.contains("\"stage2\" 11.4000"), "{e}");
+    assert!(e.contains("at most 5 mesh harmonics"), "{e}");
+}
