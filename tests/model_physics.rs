@@ -1166,6 +1166,36 @@ fn shipped_cases_load_and_their_gear_pair_mode_is_near_the_two_dof_value() {
             seen.push(name);
             continue;
         }
+        // A train (cases/idler.toml, cases/two_stage.toml) has one gear-pair mode per mesh of
+        // the coupled train, not the two-inertia value of any one pair (the idler's against
+        // the closed-form three-inertia model: tests/mesh_phasing.rs). Each mesh-dominated
+        // mode must be there and be excited at harmonic 1 of some mesh within the speed range.
+        if model.meshes.len() > 1 {
+            let a = &loaded.case().analysis;
+            let pair_modes: Vec<_> = result
+                .modes
+                .iter()
+                .filter(|m| m.energy.character() == "mesh (gear-pair torsional)")
+                .collect();
+            assert!(
+                pair_modes.len() >= model.meshes.len(),
+                "{name}: {} gear-pair modes",
+                pair_modes.len()
+            );
+            for m in pair_modes {
+                let excited = model.meshes.iter().any(|mesh| {
+                    let n1 = 60.0 * m.frequency_hz / mesh.mesh_frequency.value();
+                    a.speed_start_rpm < n1 && n1 < a.speed_stop_rpm
+                });
+                assert!(
+                    excited,
+                    "{name}: gear-pair mode {} Hz outside the range",
+                    m.frequency_hz
+                );
+            }
+            seen.push(name);
+            continue;
+        }
         // The shafts and bearings of each shipped case are chosen so that they disturb the
         // gear-pair mode only a little; 10 % says the case is still a gear-dynamics case whose
         // main resonance sits where the thesis puts it.

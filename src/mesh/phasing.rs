@@ -82,7 +82,7 @@ pub fn delay(harmonics: &[Complex64], phase: f64) -> Vec<Complex64> {
         .collect()
 }
 
-/// How mesh `index`'s phase was set.
+/// How a mesh's phase was set.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PhaseSource {
     /// `meshes[].mesh_phase` in the case.
