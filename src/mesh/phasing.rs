@@ -50,7 +50,7 @@ const COINCIDENT_M: f64 = 1e-12;
 /// one by a few percent; a larger gap is a position in the wrong unit or the wrong shaft.
 const CENTRE_DISTANCE_TOLERANCE: f64 = 0.1;
 
-/// The fraction of x in [0, 1), rounded to 1e-12 of a cycle ([`GRID`]).
+/// The fraction of x in [0, 1), rounded to 1e-12 of a cycle (the phase grid of this module).
 pub fn fraction(x: f64) -> f64 {
     let f = ((x - x.floor()) * GRID).round() / GRID;
     if f >= 1.0 {
