@@ -3,6 +3,7 @@
 //! meshes stay in contact and where one (the input mesh) separates while the other does not.
 //! Golden files of the case are in tests/golden.rs.
 
+use gearsim::mesh::phasing::PhaseSource;
 use std::path::Path;
 
 mod td_common;
@@ -29,12 +30,18 @@ fn the_output_mesh_lags_three_quarters_of_a_cycle_from_the_layout() {
     // flanks: frac(33 / 4 - 1 / 2) = 0.75 (docs/case-format.md, "Mesh phasing").
     assert_eq!(model.meshes[0].mesh_phase, 0.0);
     assert_eq!(model.meshes[1].mesh_phase, 0.75);
+    assert_eq!(model.meshes[0].mesh_phase_source, PhaseSource::Undetermined);
+    assert_eq!(
+        model.meshes[1].mesh_phase_source,
+        PhaseSource::Geometry { from: 0 }
+    );
     // The same case with the phase given as 0 is another machine: the phase matters here.
     let loaded = case::load(Path::new("cases/idler.toml"))
         .unwrap()
         .edit(|c| c.meshes[1].mesh_phase = Some(0.0))
         .unwrap();
     let in_phase = Model::from_case(&loaded).unwrap();
+    assert_eq!(in_phase.meshes[1].mesh_phase_source, PhaseSource::Given);
     // Below the first mode, between the modes and above the second (both meshes in contact
     // at the first two).
     let speeds = [4000.0, 9000.0, 15000.0];

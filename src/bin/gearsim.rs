@@ -581,10 +581,20 @@ fn print_mesh_phasing(model: &gearsim::model::Model) {
     if model.meshes.len() < 2 {
         return;
     }
+    use gearsim::mesh::phasing::PhaseSource;
     let list: Vec<String> = model
         .meshes
         .iter()
-        .map(|m| format!("{} {:.4}", m.name, m.mesh_phase))
+        .map(|m| {
+            let source = match m.mesh_phase_source {
+                PhaseSource::Given => "given".to_string(),
+                PhaseSource::Geometry { from } => {
+                    format!("from the layout, after \"{}\"", model.meshes[from].name)
+                }
+                PhaseSource::Undetermined => "no earlier mesh shares a gear with it".to_string(),
+            };
+            format!("{} {:.4} ({source})", m.name, m.mesh_phase)
+        })
         .collect();
     println!("  mesh phasing (delay in mesh cycles): {}", list.join(", "));
 }

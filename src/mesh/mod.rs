@@ -71,6 +71,8 @@ pub struct MeshModel {
     /// Delay gamma of the excitation behind the time origin, in mesh cycles ([0, 1)); already
     /// applied to `ste_harmonics_m` and `stiffness_variation_n_per_m` ([`phasing`]).
     pub mesh_phase: f64,
+    /// Where `mesh_phase` came from (the case, the layout, or undetermined: 0).
+    pub mesh_phase_source: phasing::PhaseSource,
     /// STE harmonics E_1..E_H at multiples of the mesh frequency (m), delayed by `mesh_phase`.
     #[serde(skip)]
     pub ste_harmonics_m: Vec<Complex64>,

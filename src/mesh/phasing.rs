@@ -83,7 +83,7 @@ pub fn delay(harmonics: &[Complex64], phase: f64) -> Vec<Complex64> {
 }
 
 /// How a mesh's phase was set.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub enum PhaseSource {
     /// `meshes[].mesh_phase` in the case.
     Given,

@@ -590,7 +590,7 @@ fn mesh_models(
         let excitation = crate::mesh::excitation::resolve(m, mi, harmonics, read_table)?;
         let k = excitation.mean_stiffness_n_per_m;
         // The one place where the phasing enters: HB and time integration both read these.
-        let mesh_phase = phases[mi].0;
+        let (mesh_phase, mesh_phase_source) = phases[mi];
         let delay = |x: &[Complex64]| crate::mesh::phasing::delay(x, mesh_phase);
         meshes.push(MeshModel {
             name: m.name.clone(),
@@ -613,6 +613,7 @@ fn mesh_models(
             equivalent_mass_kg,
             mesh_frequency: kinematics::mesh_frequency(&driver),
             mesh_phase,
+            mesh_phase_source,
             ste_harmonics_m: delay(&excitation.ste_harmonics_m),
             stiffness_variation_n_per_m: delay(&excitation.stiffness_variation_n_per_m),
             eccentricities: kinematics::eccentricity_excitations(&driver, &driven),
