@@ -284,3 +284,30 @@ fn unreadable_inputs_and_type_errors_are_named() {
         assert!(stderr.contains(field), "{to}: {stderr}");
     }
 }
+
+/// `gearsim sweep case.toml | head`: the reader closes the pipe; the process must end quietly
+/// (SIGPIPE, as other command-line tools), not panic in `println!` (it did: exit 101).
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_the_run_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let out = temp_dir("closed_stdout");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(["modes", "cases/kubo.toml", "--out", out.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the first line is written.
+    drop(child.stdout.take());
+    let result = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        result.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {stderr}",
+        result.status
+    );
+}

@@ -104,6 +104,15 @@ impl std::fmt::Display for Incomplete {
 impl std::error::Error for Incomplete {}
 
 fn main() {
+    // Rust ignores SIGPIPE, so `gearsim sweep case.toml | head` made println! panic once
+    // `head` had closed the pipe. Restoring the default action ends the process quietly
+    // instead, as other command-line tools do; the output folder is committed atomically, so
+    // a run stopped this way leaves it as it was.
+    #[cfg(unix)]
+    // SAFETY: called first thing in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     if let Err(e) = run() {
         if let Some(i) = e.downcast_ref::<Incomplete>() {
             eprintln!("incomplete: {i}");
