@@ -10,10 +10,12 @@
 
 use std::path::Path;
 
+mod td_common;
+
 use gearsim::case::{self, LoadedCase};
 use gearsim::model::Model;
 use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
-use gearsim::sim::model::{initial_state_from_hb_period, GearedSystem, Hysteresis};
+use gearsim::sim::model::Hysteresis;
 use gearsim::stability::FloquetMethod;
 use gearsim::sweep::{self, Direction, PointKind, PointStatus, SweepOptions, SweepResult};
 
@@ -47,33 +49,25 @@ fn point(r: &SweepResult, d: Direction, speed: f64) -> &gearsim::sweep::SpeedRes
         .expect("grid speed")
 }
 
-/// Time-domain options of these checks: tight tolerance (force errors ~1e-7 W), long
-/// transients allowed, 256 samples per period (20 harmonics resolved 6 times over).
+/// Time-domain options of these checks: the shared HB-check settings (tight tolerance, long
+/// transients, 256 samples per period: 20 harmonics resolved 6 times over) with the default
+/// number of kept periods.
 fn sim_options() -> SimOptions {
     SimOptions {
-        relative_tolerance: 1e-9,
-        hysteresis: Hysteresis::EquivalentViscousPerMode,
-        start: Start::Rest,
-        max_transient_periods: 3000,
-        samples_per_period: 256,
-        ..SimOptions::default()
+        periods_keep: SimOptions::default().periods_keep,
+        ..td_common::hb_check_options()
     }
 }
 
 /// The HB state of a sweep point (period-n layout), its dynamic part scaled by `1 + eps`.
 fn perturbed_state(model: &Model, p: &gearsim::sweep::SpeedResult, eps: f64) -> Vec<f64> {
-    let y = initial_state_from_hb_period(
+    td_common::hb_state_moved_by(
         model,
         p.speed_rpm,
         &p.coefficients,
         p.period().unwrap_or(1) as u64,
+        eps,
     )
-    .expect("state from HB");
-    let rest = GearedSystem::static_state(model).expect("static state");
-    y.iter()
-        .zip(&rest)
-        .map(|(a, r)| a + eps * (a - r))
-        .collect()
 }
 
 #[test]

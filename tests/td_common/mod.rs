@@ -1,4 +1,5 @@
 //! Shared by the tests that check a harmonic-balance solution against a time integration.
+#![allow(dead_code)] // each test file uses some of these helpers
 
 use gearsim::model::Model;
 use gearsim::sim::analysis::{SimOptions, Start};
@@ -14,11 +15,23 @@ pub fn perturbed_hb_state(
     coefficients: &[f64],
     period: u64,
 ) -> Vec<f64> {
+    hb_state_moved_by(model, speed_rpm, coefficients, period, 1e-3)
+}
+
+/// The same state moved the fraction `eps` of the way further from the static state (its
+/// dynamic part scaled by 1 + eps).
+pub fn hb_state_moved_by(
+    model: &Model,
+    speed_rpm: f64,
+    coefficients: &[f64],
+    period: u64,
+    eps: f64,
+) -> Vec<f64> {
     let y = initial_state_from_hb_period(model, speed_rpm, coefficients, period).unwrap();
     let rest = GearedSystem::static_state(model).unwrap();
     y.iter()
         .zip(&rest)
-        .map(|(a, s)| a + 1e-3 * (a - s))
+        .map(|(a, s)| a + eps * (a - s))
         .collect()
 }
 
