@@ -11,7 +11,6 @@ mod td_common;
 use gearsim::case::{self, LoadedCase};
 use gearsim::hb::ContactRegime;
 use gearsim::model::Model;
-use gearsim::sim::analysis::{steady_response, Periodicity};
 use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
 
 fn idler(speeds_rpm: &[f64]) -> (LoadedCase, Model, SweepOptions) {
@@ -78,46 +77,11 @@ fn harmonic_balance_matches_the_time_integration_with_one_mesh_separating() {
     let (_, model, mut opts) = idler(&speeds);
     opts.directions = vec![Direction::Up];
     let r = sweep::run(&model, &opts, &|| {}).expect("sweep runs");
-    let sim = td_common::hb_check_options();
     let mut separated_one = false;
-    println!("speed_rpm mesh regime dslr_max_hb dslr_max_td rel dslr_min_hb dslr_min_td");
     for p in &r.branches[0].points {
         assert_eq!(p.status(), PointStatus::Converged, "{} rpm", p.speed_rpm);
-        assert_eq!(p.period(), Some(1), "{} rpm", p.speed_rpm);
         let v = p.values().unwrap();
-        // From the HB orbit perturbed by 0.1 %: the integration must come back to it.
-        let y0 = td_common::perturbed_hb_state(&model, p.speed_rpm, &p.coefficients, 1);
-        let td = steady_response(&model, p.speed_rpm, &sim, Some(y0)).unwrap();
-        assert_eq!(
-            td.summary.periodicity,
-            Periodicity::Period1,
-            "{} rpm",
-            p.speed_rpm
-        );
-        for (j, m) in v.meshes.iter().enumerate() {
-            let t = &td.summary.meshes[j];
-            let rel = (t.dslr_max - m.dslr_max).abs() / m.dslr_max;
-            println!(
-                "{} {j} {:?} {:.5} {:.5} {rel:.1e} {:.5} {:.5}",
-                p.speed_rpm, m.regime, m.dslr_max, t.dslr_max, m.dslr_min, t.dslr_min
-            );
-            // 2e-3 as the single-pair checks (tests/mesh_laws.rs): the truncated HB against
-            // the integrated orbit sampled at 256 points per period.
-            assert!(
-                rel < 2e-3,
-                "{} rpm mesh {j}: HB {} TD {}",
-                p.speed_rpm,
-                m.dslr_max,
-                t.dslr_max
-            );
-            assert!(
-                (t.dslr_min - m.dslr_min).abs() < 2e-3 * m.dslr_max,
-                "{} rpm mesh {j}: min HB {} TD {}",
-                p.speed_rpm,
-                m.dslr_min,
-                t.dslr_min
-            );
-        }
+        let td = td_common::assert_hb_matches_time_domain(&model, p);
         if p.speed_rpm == 14500.0 {
             assert_eq!(v.meshes[0].regime, ContactRegime::SingleSided);
             assert_eq!(v.meshes[1].regime, ContactRegime::NoImpact);

@@ -5,9 +5,11 @@
 
 use std::path::Path;
 
+mod td_common;
+
 use gearsim::case::{self, LoadedCase};
 use gearsim::model::Model;
-use gearsim::sweep::{self, PointStatus, SweepOptions};
+use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
 
 fn two_stage(edit: impl FnOnce(&mut gearsim::case::Case)) -> (LoadedCase, Model, SweepOptions) {
     let loaded = case::load(Path::new("cases/two_stage.toml"))
@@ -60,4 +62,30 @@ fn mesh_frequencies_sharing_too_little_are_refused_at_analysis_harmonics() {
     assert!(e.contains("common fundamental 0.6000"), "{e}");
     assert!(e.contains("\"stage2\" 11.4000"), "{e}");
     assert!(e.contains("at most 5 mesh harmonics"), "{e}");
+}
+
+/// The shipped case's dynamics against a time integration of the same model (its golden
+/// files' physics check): at 3 000 rpm both stages in contact; at 6 000 rpm (stage 1 meshing
+/// at 2.4 kHz) the teeth of both stages separate briefly (DSLR min below 0 with the damper's
+/// force), so the dead zones and the coupling of the two stages through the intermediate
+/// shaft are both exercised.
+#[test]
+fn harmonic_balance_matches_the_time_integration_of_both_stages() {
+    // Without the shafts' loss factor: the integration can only replace i H by a viscous
+    // equivalent (exact at one frequency per mode), which would put a modelling difference of
+    // about 1e-3 into a comparison of the two solvers on the same equations.
+    let (_, model, mut opts) = two_stage(|c| c.materials[0].loss_factor = 0.0);
+    opts.speeds_rpm = vec![3000.0, 6000.0];
+    opts.directions = vec![Direction::Up];
+    let r = sweep::run(&model, &opts, &|| {}).unwrap();
+    let mut separated = false;
+    for p in &r.branches[0].points {
+        assert_eq!(p.status(), PointStatus::Converged, "{} rpm", p.speed_rpm);
+        let td = td_common::assert_hb_matches_time_domain(&model, p);
+        separated |= td.summary.meshes.iter().any(|m| m.elastic_dslr_min == 0.0);
+    }
+    assert!(
+        separated,
+        "no speed with tooth separation: the check would miss the dead zone"
+    );
 }
