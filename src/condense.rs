@@ -569,3 +569,11 @@ impl<'m> Condensation<'m> {
         })
     }
 }
+
+/// A speed point is, for the solvers, its condensed problem (so that a stepped sweep can walk
+/// on the points themselves and recover every dof as each is solved).
+impl std::borrow::Borrow<HarmonicProblem> for SpeedPoint {
+    fn borrow(&self) -> &HarmonicProblem {
+        &self.problem
+    }
+}

@@ -8,8 +8,8 @@
 use std::path::PathBuf;
 
 use gearsim::output::{
-    compare_tables, read_csv, BarChart, Cell, LinePlot, OutputError, Panels, Rgb, Scale, Series,
-    Table,
+    compare_tables, read_csv, BarChart, Cell, CsvWriter, LinePlot, OutputError, Panels, Rgb, Scale,
+    Series, Table,
 };
 
 /// A fresh directory for one test's files (under cargo's per-target temporary directory).
@@ -192,6 +192,104 @@ fn non_finite_is_refused_naming_file_column_and_row() {
         t.write_markdown(dir.join("f.md")),
         Err(OutputError::NonFinite { row: 0, .. })
     ));
+}
+
+#[test]
+fn streamed_csv_is_the_table_byte_for_byte_and_a_refused_row_leaves_no_file() {
+    let dir = out_dir("csv_stream");
+    let mut t = Table::new(["speed_rpm", "direction", "dte_m"]).unwrap();
+    let rows: Vec<Vec<Cell>> = (0..50)
+        .map(|i| {
+            vec![
+                Cell::from(1000.0 + 0.1 * i as f64),
+                Cell::from(if i % 2 == 0 { "up" } else { "1e3" }),
+                Cell::from(1e-7 / (1.0 + i as f64)),
+            ]
+        })
+        .collect();
+    for r in &rows {
+        t.push_row(r.clone()).unwrap();
+    }
+    t.write_csv(dir.join("table.csv")).unwrap();
+    let mut w = CsvWriter::create(dir.join("stream.csv"), t.columns().to_vec()).unwrap();
+    for r in &rows {
+        w.write_cells(r).unwrap();
+    }
+    assert_eq!(w.rows(), 50);
+    // Not in place until finished.
+    assert!(!dir.join("stream.csv").exists());
+    w.finish().unwrap();
+    assert_eq!(
+        std::fs::read(dir.join("table.csv")).unwrap(),
+        std::fs::read(dir.join("stream.csv")).unwrap()
+    );
+
+    let path = dir.join("refused.csv");
+    let mut w = CsvWriter::create(&path, vec!["speed_rpm".into(), "dte_m".into()]).unwrap();
+    w.write_row([1000.0, 1e-6]).unwrap();
+    match w.write_row([1100.0, f64::INFINITY]).unwrap_err() {
+        OutputError::NonFinite {
+            path: p,
+            column,
+            row,
+            ..
+        } => {
+            assert_eq!(p, path);
+            assert_eq!(column, "dte_m");
+            assert_eq!(row, 1);
+        }
+        other => panic!("wrong error {other:?}"),
+    }
+    // Given up: later rows and finish are errors, not a silently missing file.
+    assert!(matches!(
+        w.write_row([1200.0, 3e-6]),
+        Err(OutputError::Io { .. })
+    ));
+    assert!(w.finish().is_err());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("refused"))
+        .collect();
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+
+    // A writer dropped unfinished leaves nothing either.
+    let w = CsvWriter::create(dir.join("dropped.csv"), vec!["a".into()]).unwrap();
+    drop(w);
+    assert!(!dir.join("dropped.csv").exists() && !dir.join("dropped.csv.partial").exists());
+    assert!(matches!(
+        CsvWriter::create(dir.join("bad.csv"), vec!["a".into(), "a".into()]),
+        Err(OutputError::InvalidTable { .. })
+    ));
+}
+
+#[test]
+fn a_long_curve_is_thinned_to_its_envelope_keeping_peaks_and_gaps() {
+    // 100 000 points of a sine with one sharp peak and one gap.
+    let n = 100_000;
+    let mut pts: Vec<(f64, f64)> = (0..n)
+        .map(|i| (i as f64, (i as f64 * 1e-3).sin()))
+        .collect();
+    pts[61_234].1 = 7.5;
+    pts[80_000].1 = f64::NAN;
+    let thin = Series::line("dslr", pts.clone()).thinned(1000);
+    assert!(thin.points.len() <= 2001, "{} points", thin.points.len());
+    assert!(thin.points.contains(&(61_234.0, 7.5)), "the peak is kept");
+    assert!(thin.points.iter().any(|p| p.1.is_nan()), "the gap is kept");
+    assert!(thin.points.windows(2).all(|w| w[1].0 > w[0].0), "in order");
+    let lowest = pts
+        .iter()
+        .filter(|p| p.1.is_finite())
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        thin.points.iter().any(|p| p.1 == lowest),
+        "the lowest point is kept"
+    );
+    // Short curves are untouched.
+    let short: Vec<(f64, f64)> = pts[..2000].to_vec();
+    assert_eq!(Series::line("s", short.clone()).thinned(1000).points, short);
 }
 
 #[test]

@@ -33,7 +33,7 @@ pub use plot::{
     BarChart, BarGroup, LineKind, LinePlot, Marker, Panels, RefLine, Rgb, Scale, Series,
     SeriesStyle,
 };
-pub use table::{compare_tables, read_csv, Cell, Table};
+pub use table::{compare_tables, read_csv, Cell, CsvWriter, Table};
 
 use std::path::{Path, PathBuf};
 

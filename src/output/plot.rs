@@ -176,6 +176,44 @@ impl Series {
         self.style.color = Some(color);
         self
     }
+
+    /// The same curve drawn through at most about `2 buckets` points: above that count the
+    /// points are split, in order, into `buckets` runs, and each run keeps its lowest and
+    /// highest point (in their order) and a gap if it held one. A line through 10^5 speeds
+    /// is then the envelope a screen shows anyway, peaks included, without a 5 MB SVG.
+    /// Shorter curves are returned unchanged.
+    pub fn thinned(mut self, buckets: usize) -> Self {
+        let n = self.points.len();
+        let buckets = buckets.max(1);
+        if n <= 2 * buckets {
+            return self;
+        }
+        let mut kept = Vec::with_capacity(3 * buckets);
+        for b in 0..buckets {
+            let run = &self.points[b * n / buckets..(b + 1) * n / buckets];
+            let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+            let low = run
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| finite(p))
+                .min_by(|a, c| a.1 .1.total_cmp(&c.1 .1));
+            let high = run
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| finite(p))
+                .max_by(|a, c| a.1 .1.total_cmp(&c.1 .1));
+            let gap = run.iter().position(|p| !finite(&p));
+            let mut picks: Vec<usize> = [low.map(|l| l.0), high.map(|h| h.0), gap]
+                .into_iter()
+                .flatten()
+                .collect();
+            picks.sort_unstable();
+            picks.dedup();
+            kept.extend(picks.into_iter().map(|i| run[i]));
+        }
+        self.points = kept;
+        self
+    }
 }
 
 /// A vertical reference line at `x` (axis units) with a text label, e.g. a resonance speed.

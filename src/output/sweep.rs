@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::plot::palette;
-use super::{Cell, LinePlot, OutputError, Panels, Rgb, Series, Table};
+use super::{Cell, CsvWriter, LinePlot, OutputError, Panels, Rgb, Series, Table};
 use crate::hb::ContactRegime;
 use crate::sweep::{
     mesh_columns, Direction, PointKind, PointStatus, PointValues, SpeedResult, SweepResult,
@@ -24,25 +24,29 @@ fn empty() -> Cell {
     Cell::Text(String::new())
 }
 
-/// A table with the per-point columns every sweep file starts with, then `extra` columns
-/// filled by `values` for points with a periodic solution (and left empty otherwise).
-fn sweep_table(
+/// Write `path`: the per-point columns every sweep file starts with, then `extra` columns
+/// filled by `values` for points with a periodic solution (and left empty otherwise). Rows
+/// are streamed to the file one speed point at a time (a long sweep's table is never held
+/// whole). Returns the path.
+fn write_sweep_table(
+    path: PathBuf,
     result: &SweepResult,
     extra: &[String],
     values: impl Fn(&PointValues) -> Vec<Cell>,
-) -> Result<Table, OutputError> {
-    sweep_table_with(result, extra, values, |_| None)
+) -> Result<PathBuf, OutputError> {
+    write_sweep_table_with(path, result, extra, values, |_| None)
 }
 
-/// [`sweep_table`] with `fallback` filling the extra columns of points without a periodic
-/// solution from the time integration's steady state there (a speed without stable periodic
-/// motion).
-fn sweep_table_with(
+/// [`write_sweep_table`] with `fallback` filling the extra columns of points without a
+/// periodic solution from the time integration's steady state there (a speed without stable
+/// periodic motion).
+fn write_sweep_table_with(
+    path: PathBuf,
     result: &SweepResult,
     extra: &[String],
     values: impl Fn(&PointValues) -> Vec<Cell>,
     fallback: impl Fn(&TimeDomainSummary) -> Option<Vec<Cell>>,
-) -> Result<Table, OutputError> {
+) -> Result<PathBuf, OutputError> {
     let mut cols: Vec<String> = vec!["speed_rpm".to_string()];
     cols.extend(mesh_columns(&result.mesh_names, "mesh_frequency_hz"));
     cols.extend(
@@ -60,7 +64,7 @@ fn sweep_table_with(
         .map(|s| s.to_string()),
     );
     cols.extend(extra.iter().cloned());
-    let mut t = Table::new(cols)?;
+    let mut t = CsvWriter::create(&path, cols)?;
     for b in &result.branches {
         for p in &b.points {
             let (stability, multiplier) = match p.stability() {
@@ -105,11 +109,16 @@ fn sweep_table_with(
             } else {
                 row.extend(extra.iter().map(|_| empty()));
             }
-            t.push_row(row)?;
+            t.write_cells(&row)?;
         }
     }
-    Ok(t)
+    t.finish()?;
+    Ok(path)
 }
+
+/// Runs a sweep curve is thinned to in the plots (about two points per pixel column of the
+/// 1 000 px wide plots; the CSV files hold every point).
+const PLOT_BUCKETS: usize = 1000;
 
 fn series_for(
     result: &SweepResult,
@@ -130,6 +139,7 @@ fn series_for(
                 Direction::Down => Series::dashed(label, pts),
                 _ => Series::line(label, pts),
             }
+            .thinned(PLOT_BUCKETS)
         })
         .collect()
 }
@@ -177,7 +187,8 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             cols.push(format!("{m}_{c}"));
         }
     }
-    let t = sweep_table_with(
+    let p = write_sweep_table_with(
+        dir.join("dslr.csv"),
         result,
         &cols,
         |v| {
@@ -218,7 +229,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             )
         },
     )?;
-    save(t, "dslr.csv", &mut written)?;
+    written.push(p);
 
     // Dynamic transmission error (.msh), with each mesh's DTE harmonics.
     let mut cols = Vec::new();
@@ -235,7 +246,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             cols.push(format!("{m}_dte_h{h}_m"));
         }
     }
-    let t = sweep_table(result, &cols, |v| {
+    let p = write_sweep_table(dir.join("dte.csv"), result, &cols, |v| {
         v.meshes
             .iter()
             .flat_map(|m| {
@@ -245,7 +256,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             })
             .collect()
     })?;
-    save(t, "dte.csv", &mut written)?;
+    written.push(p);
 
     // Bearing forces (.brf) and displacements (.brd).
     let mut cols = Vec::new();
@@ -260,7 +271,7 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             cols.push(format!("{b}_{c}"));
         }
     }
-    let t = sweep_table(result, &cols, |v| {
+    let p = write_sweep_table(dir.join("bearing_forces.csv"), result, &cols, |v| {
         v.bearings
             .iter()
             .flat_map(|b| {
@@ -274,19 +285,19 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             })
             .collect()
     })?;
-    save(t, "bearing_forces.csv", &mut written)?;
+    written.push(p);
     let cols: Vec<String> = result
         .bearing_names
         .iter()
         .map(|b| format!("{b}_dynamic_displacement_m"))
         .collect();
-    let t = sweep_table(result, &cols, |v| {
+    let p = write_sweep_table(dir.join("bearing_displacements.csv"), result, &cols, |v| {
         v.bearings
             .iter()
             .map(|b| Cell::from(b.dynamic_displacement_m))
             .collect()
     })?;
-    save(t, "bearing_displacements.csv", &mut written)?;
+    written.push(p);
 
     // Plots.
     for (j, m) in result.mesh_names.iter().enumerate() {

@@ -21,7 +21,9 @@
 //! numpy `isclose` rule): `abs_tol` covers values that should be zero, `rel_tol` everything else.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Write as _};
+use std::path::{Path, PathBuf};
 
 use super::{format_significant, write_text_file, OutputError};
 
@@ -92,23 +94,7 @@ impl Table {
         S: Into<String>,
     {
         let columns: Vec<String> = columns.into_iter().map(Into::into).collect();
-        if columns.is_empty() {
-            return Err(OutputError::InvalidTable {
-                reason: "a table needs at least one column".to_string(),
-            });
-        }
-        for (i, name) in columns.iter().enumerate() {
-            if name.trim().is_empty() {
-                return Err(OutputError::InvalidTable {
-                    reason: format!("column {i} has an empty name"),
-                });
-            }
-            if columns[..i].contains(name) {
-                return Err(OutputError::InvalidTable {
-                    reason: format!("column name \"{name}\" is used twice"),
-                });
-            }
-        }
+        validate_columns(&columns)?;
         Ok(Self {
             columns,
             rows: Vec::new(),
@@ -209,18 +195,11 @@ impl Table {
     pub fn write_csv(&self, path: impl AsRef<Path>) -> Result<(), OutputError> {
         let path = path.as_ref();
         self.check_finite(path)?;
-        let mut out = String::new();
-        push_csv_record(&mut out, self.columns.iter().map(|c| csv_text(c)));
+        let mut out = CsvWriter::create(path, self.columns.clone())?;
         for row in &self.rows {
-            push_csv_record(
-                &mut out,
-                row.iter().map(|cell| match cell {
-                    Cell::Num(v) => format_round_trip(*v),
-                    Cell::Text(t) => csv_text(t),
-                }),
-            );
+            out.write_cells(row)?;
         }
-        write_text_file(path, &out)
+        out.finish()
     }
 
     /// Write the table as a GitHub Markdown table, numbers to 4 significant digits; numeric
@@ -270,6 +249,188 @@ impl Table {
         }
         Ok(())
     }
+}
+
+/// A CSV file written row by row: the streaming form of [`Table::write_csv`], the same
+/// format byte for byte, so that a long sweep's tables (10^5 speeds x 2 directions x 50
+/// columns) never sit in memory whole. Rows go to a `.partial` file beside the target, which
+/// [`CsvWriter::finish`] renames over it; a refused row (wrong width, a non-finite number) or
+/// a writer dropped unfinished removes the partial file, so a failed write leaves no file, as
+/// `write_csv`'s does.
+pub struct CsvWriter {
+    path: PathBuf,
+    partial: PathBuf,
+    out: Option<BufWriter<File>>,
+    columns: Vec<String>,
+    rows: usize,
+    line: String,
+}
+
+impl CsvWriter {
+    /// Start the CSV file `path` with its header row (column names as in [`Table::new`]).
+    /// Missing parent directories are created.
+    pub fn create(path: impl AsRef<Path>, columns: Vec<String>) -> Result<Self, OutputError> {
+        let path = path.as_ref().to_path_buf();
+        validate_columns(&columns)?;
+        let io_err = |p: &Path| {
+            let p = p.to_path_buf();
+            move |source| OutputError::Io { path: p, source }
+        };
+        if let Some(parent) = path.parent() {
+            if !parent.as_os_str().is_empty() {
+                std::fs::create_dir_all(parent).map_err(io_err(&path))?;
+            }
+        }
+        let mut name = path.file_name().unwrap_or_default().to_os_string();
+        name.push(".partial");
+        let partial = path.with_file_name(name);
+        let file = File::create(&partial).map_err(io_err(&path))?;
+        let mut w = CsvWriter {
+            path,
+            partial,
+            out: Some(BufWriter::new(file)),
+            columns,
+            rows: 0,
+            line: String::new(),
+        };
+        push_csv_record(&mut w.line, w.columns.iter().map(|c| csv_text(c)));
+        w.flush_line()?;
+        Ok(w)
+    }
+
+    fn flush_line(&mut self) -> Result<(), OutputError> {
+        let result = match self.out.as_mut() {
+            Some(out) => out.write_all(self.line.as_bytes()),
+            None => Ok(()),
+        };
+        self.line.clear();
+        result.map_err(|source| {
+            self.fail(OutputError::Io {
+                path: self.path.clone(),
+                source,
+            })
+        })
+    }
+
+    /// Give up the file (remove the partial one) and pass `e` on.
+    fn fail(&mut self, e: OutputError) -> OutputError {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+        e
+    }
+
+    /// Append one data row. Errors, and removes the partial file, unless it has one cell per
+    /// column and every number is finite (the error names the file, column and 0-based data
+    /// row, as [`Table::write_csv`]'s does).
+    pub fn write_cells(&mut self, row: &[Cell]) -> Result<(), OutputError> {
+        if self.out.is_none() {
+            return Err(self.given_up());
+        }
+        if row.len() != self.columns.len() {
+            let e = OutputError::RowWidth {
+                row: self.rows,
+                expected: self.columns.len(),
+                found: row.len(),
+            };
+            return Err(self.fail(e));
+        }
+        for (c, cell) in row.iter().enumerate() {
+            if let Cell::Num(v) = cell {
+                if !v.is_finite() {
+                    let e = OutputError::NonFinite {
+                        path: self.path.clone(),
+                        column: self.columns[c].clone(),
+                        row: self.rows,
+                        value: *v,
+                    };
+                    return Err(self.fail(e));
+                }
+            }
+        }
+        push_csv_record(
+            &mut self.line,
+            row.iter().map(|cell| match cell {
+                Cell::Num(v) => format_round_trip(*v),
+                Cell::Text(t) => csv_text(t),
+            }),
+        );
+        self.rows += 1;
+        self.flush_line()
+    }
+
+    /// [`CsvWriter::write_cells`] for any cells.
+    pub fn write_row<I, C>(&mut self, row: I) -> Result<(), OutputError>
+    where
+        I: IntoIterator<Item = C>,
+        C: Into<Cell>,
+    {
+        let row: Vec<Cell> = row.into_iter().map(Into::into).collect();
+        self.write_cells(&row)
+    }
+
+    /// Number of data rows written so far.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// The error of a writer used after it refused a row.
+    fn given_up(&self) -> OutputError {
+        OutputError::Io {
+            path: self.path.clone(),
+            source: std::io::Error::other("an earlier row was refused; the file was not written"),
+        }
+    }
+
+    /// Flush the rows and put the file in place (an error if a row was refused before).
+    pub fn finish(mut self) -> Result<(), OutputError> {
+        let Some(out) = self.out.take() else {
+            return Err(self.given_up());
+        };
+        let io = |source| OutputError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        let done = out
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|_| std::fs::rename(&self.partial, &self.path));
+        if let Err(e) = done {
+            let _ = std::fs::remove_file(&self.partial);
+            return Err(io(e));
+        }
+        Ok(())
+    }
+}
+
+impl Drop for CsvWriter {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+    }
+}
+
+/// Refuse an empty column list, an empty (blank) column name or a repeated one.
+fn validate_columns(columns: &[String]) -> Result<(), OutputError> {
+    if columns.is_empty() {
+        return Err(OutputError::InvalidTable {
+            reason: "a table needs at least one column".to_string(),
+        });
+    }
+    for (i, name) in columns.iter().enumerate() {
+        if name.trim().is_empty() {
+            return Err(OutputError::InvalidTable {
+                reason: format!("column {i} has an empty name"),
+            });
+        }
+        if columns[..i].contains(name) {
+            return Err(OutputError::InvalidTable {
+                reason: format!("column name \"{name}\" is used twice"),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Shortest string that parses back to exactly `v` (see the module comment for the ranges).

@@ -34,7 +34,7 @@ use crate::error::ModelError;
 use crate::hb::continuation::ContinuationError;
 use crate::hb::fourier::{self, FourierWorkspace};
 use crate::hb::{
-    self, follow_branch, summarize_mesh, time_history, BranchOptions, ContactRegime,
+    self, follow_branch_with, summarize_mesh, time_history, BranchOptions, ContactRegime,
     DescribingOptions, NewtonOptions, PointSolver, Relaxation, StartGuess,
 };
 use crate::model::Model;
@@ -798,53 +798,52 @@ fn stepped(
         settings: &settings,
     };
     let cond = &families[0].cond;
-    let points: Vec<SpeedPoint> = opts
-        .speeds_rpm
-        .par_iter()
-        .map(|&s| {
-            let p = cond.at(s);
-            progress();
-            p
-        })
-        .collect::<Result<_, _>>()?;
-    let lookup = |s: f64| -> Result<hb::HarmonicProblem, ModelError> {
-        match points.iter().find(|p| p.speed_rpm == s) {
-            Some(p) => Ok(p.problem.clone()),
-            None => cond.at(s).map(|p| p.problem),
-        }
-    };
     let branch_opts = BranchOptions::default();
+    // Each direction walks on its own speed points, condensed as the walk reaches them and
+    // dropped once the point's result is made, so that a long sweep never holds every
+    // speed's receptances at once (10^5 speeds: gigabytes). The condensation is done once
+    // per direction instead of once per speed; it is a small part of a point's cost.
     let solve_branch = |d: Direction| -> Result<Branch, SweepError> {
         if d == Direction::Independent {
             return independent_branch(model, &families[0], opts, &tracer, &|| {});
         }
-        let mut order: Vec<usize> = (0..points.len()).collect();
+        let mut speeds = opts.speeds_rpm.clone();
         if d == Direction::Down {
-            order.reverse();
+            speeds.reverse();
         }
-        let speeds: Vec<f64> = order.iter().map(|&i| points[i].speed_rpm).collect();
-        let branch = follow_branch(&speeds, lookup, &opts.solver, &branch_opts)?;
-        let mut results: Vec<(usize, SpeedResult)> = order
-            .into_iter()
-            .zip(branch)
-            .map(|(i, bp)| {
-                let speed = points[i].speed_rpm;
-                let r = SpeedResult::solved(
+        // The directions run side by side: the first one's points measure the progress (one
+        // tick per speed, as the caller's count expects).
+        let ticks = opts.directions.first() == Some(&d);
+        let results = follow_branch_with(
+            &speeds,
+            |s| cond.at(s),
+            &opts.solver,
+            &branch_opts,
+            |bp, point: SpeedPoint| {
+                if ticks {
+                    progress();
+                }
+                let speed = point.speed_rpm;
+                SpeedResult::solved(
                     model,
-                    &points[i],
+                    &point,
                     PointStart::Branch(bp.start),
                     bp.solution,
                     bp.total_iterations,
                     opts.output_samples,
                     |x| (point_stability(&tracer, 0, speed, x), 1, None),
-                )?;
-                Ok((i, r))
-            })
-            .collect::<Result<_, SweepError>>()?;
-        results.sort_by_key(|r| r.0);
+                )
+            },
+        )?;
+        let mut points = results
+            .into_iter()
+            .collect::<Result<Vec<_>, SweepError>>()?;
+        if d == Direction::Down {
+            points.reverse();
+        }
         Ok(Branch {
             direction: d,
-            points: results.into_iter().map(|r| r.1).collect(),
+            points,
             peak_dslr: Vec::new(),
         })
     };

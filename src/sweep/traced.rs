@@ -365,7 +365,7 @@ pub(super) fn run(
     }
     tasks.sort_unstable();
     tasks.dedup();
-    let solved: HashMap<(usize, usize, usize), SpeedResult> = tasks
+    let mut solved: HashMap<(usize, usize, usize), SpeedResult> = tasks
         .par_iter()
         .map(|&(c, k, g)| {
             let r = (|| {
@@ -398,6 +398,16 @@ pub(super) fn run(
             r.map(|r| ((c, k, g), r))
         })
         .collect::<Result<_, SweepError>>()?;
+    // How many walks still need each grid solution: the last one takes it (a long sweep
+    // holds each result once, not once in the map and again in every branch).
+    let mut uses: HashMap<(usize, usize, usize), usize> = HashMap::new();
+    for (_, w) in &walks {
+        for (g, m) in w.grid.iter().enumerate() {
+            if let GridMotion::OnCurve { curve, segment } = m {
+                *uses.entry((*curve, *segment, g)).or_default() += 1;
+            }
+        }
+    }
     let mut branches = Vec::new();
     let mut jumps = Vec::new();
     for (d, w) in &walks {
@@ -406,8 +416,17 @@ pub(super) fn run(
             let speed = grid[g];
             points.push(match m {
                 GridMotion::OnCurve { curve, segment } => {
-                    match solved.get(&(*curve, *segment, g)) {
-                        Some(r) => r.clone(),
+                    let key = (*curve, *segment, g);
+                    let left = uses.get_mut(&key).map(|n| {
+                        *n -= 1;
+                        *n
+                    });
+                    let taken = match left {
+                        Some(0) => solved.remove(&key),
+                        _ => solved.get(&key).cloned(),
+                    };
+                    match taken {
+                        Some(r) => r,
                         // Not reached: every grid speed on a curve is a task above.
                         None => SpeedResult::failed(
                             model,
