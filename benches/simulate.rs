@@ -1,6 +1,7 @@
 //! Benchmarks of the time-domain analyses (criterion), on the shipped Kubo case (84 dof, full
-//! model, loss factor made viscous at the mesh frequency): one steady-state point and a short
-//! stepped sweep, with the harmonic-balance sweep of the same speeds for the ratio. The
+//! model, loss factor made viscous at the mesh frequency): one steady-state point (full model,
+//! and the modal truncation with residual flexibility, accurate and fast selections) and a short
+//! stepped sweep (full and fast truncation), with the harmonic-balance sweep of the same speeds for the ratio. The
 //! transient length is fixed (min = max) so every iteration integrates the same number of
 //! periods; the cost per mesh period is the time divided by the count in the benchmark name.
 //! No timing assertions anywhere.
@@ -11,6 +12,7 @@ use std::path::Path;
 use gearsim::case;
 use gearsim::model::Model;
 use gearsim::sim::analysis::{steady_response, stepped_sweep, SimOptions, Start};
+use gearsim::sim::truncation::{Truncation, TruncationOptions, DEFAULT_CUTOFF_FACTOR};
 use gearsim::sweep::{self, Direction, SweepOptions};
 
 fn benches(c: &mut Criterion) {
@@ -29,6 +31,28 @@ fn benches(c: &mut Criterion) {
     g.bench_function("steady_state_10000rpm_18_periods", |b| {
         b.iter(|| steady_response(&model, 10000.0, &opts, None).expect("integrates"))
     });
+    // The modal truncation with residual flexibility (src/sim/truncation.rs), cutoff for the
+    // sweep's top speed: every reached mode below the cutoff (accurate to ~1e-5 in DSLR) and
+    // the automatic selection of the stability analysis (~2e-4, fastest).
+    let truncation = |kappa: Option<f64>| {
+        std::sync::Arc::new(
+            Truncation::new(
+                &model,
+                &TruncationOptions::for_speed(&model, 13000.0, DEFAULT_CUTOFF_FACTOR, kappa),
+            )
+            .expect("truncates"),
+        )
+    };
+    for (name, kappa) in [("accurate", Some(0.0)), ("fast", None)] {
+        let t_opts = SimOptions {
+            truncation: Some(truncation(kappa)),
+            ..opts.clone()
+        };
+        g.bench_function(
+            format!("steady_state_10000rpm_18_periods_truncated_{name}"),
+            |b| b.iter(|| steady_response(&model, 10000.0, &t_opts, None).expect("integrates")),
+        );
+    }
     let speeds: Vec<f64> = (0..5).map(|i| 9000.0 + 1000.0 * i as f64).collect();
     let sweep_opts = SimOptions {
         min_transient_periods: 5,
@@ -44,6 +68,23 @@ fn benches(c: &mut Criterion) {
                 &speeds,
                 &[Direction::Up],
                 &sweep_opts,
+                &|| {},
+            )
+            .expect("integrates")
+        })
+    });
+    let sweep_fast = SimOptions {
+        truncation: Some(truncation(None)),
+        ..sweep_opts.clone()
+    };
+    g.bench_function("stepped_sweep_up_5_speeds_45_periods_truncated_fast", |b| {
+        b.iter(|| {
+            stepped_sweep(
+                &model,
+                "kubo",
+                &speeds,
+                &[Direction::Up],
+                &sweep_fast,
                 &|| {},
             )
             .expect("integrates")

@@ -414,22 +414,29 @@ impl ReducedModel {
     /// The reduced state [q, q'] of a full state [x, v] (the M-orthogonal projection onto
     /// the basis; rigid-body motion, outside the basis, is dropped).
     pub fn project_state(&self, full: &[f64]) -> Vec<f64> {
-        let (n, r) = (self.basis.nrows(), self.dimension());
-        let mut out = vec![0.0; 2 * r];
-        for c in 0..r {
-            let (mut q, mut v) = (0.0, 0.0);
-            for i in 0..n {
-                q += self.mass_basis[(i, c)] * full[i];
-                v += self.mass_basis[(i, c)] * full[n + i];
-            }
-            out[c] = q;
-            out[r + c] = v;
-        }
-        out
+        project_state(&self.mass_basis, full)
     }
 
     /// Reduced damping plus gyroscopic matrix at reference-shaft spin `spin_rad_s`.
     pub fn damping_at(&self, spin_rad_s: f64) -> Mat<f64> {
         &self.damping + &self.gyroscopic * faer::Scale(spin_rad_s)
     }
+}
+
+/// The state [q, q'] of the coordinates of an M-orthonormal basis V from a full state [x, v]:
+/// q = (M V)^T x, q' = (M V)^T v, with `mass_basis` = M V (n x r). Shared by the reduced model
+/// and the time domain's modal truncation (`sim::truncation`).
+pub fn project_state(mass_basis: &Mat<f64>, full: &[f64]) -> Vec<f64> {
+    let (n, r) = (mass_basis.nrows(), mass_basis.ncols());
+    let mut out = vec![0.0; 2 * r];
+    for c in 0..r {
+        let (mut q, mut v) = (0.0, 0.0);
+        for i in 0..n {
+            q += mass_basis[(i, c)] * full[i];
+            v += mass_basis[(i, c)] * full[n + i];
+        }
+        out[c] = q;
+        out[r + c] = v;
+    }
+    out
 }

@@ -66,10 +66,19 @@ pub struct Args {
     /// explicit step is not set by stiff bearings. The loss factor is then always per mode.
     #[arg(long)]
     pub reduced: bool,
-    /// Participation factor of the reduced model (with --reduced): 0 keeps every mode below
-    /// the cutoff that a mesh or force reaches; default automatic.
+    /// Participation factor of the mode selection (with --reduced or --truncated): 0 keeps
+    /// every mode below the cutoff that a mesh or force reaches; default automatic.
     #[arg(long)]
     pub participation: Option<f64>,
+    /// Integrate a modal truncation: the elastic modes up to --cutoff-factor times the
+    /// highest excited frequency (mesh frequency x harmonics at the top speed), the modes above
+    /// it as their residual flexibility at the meshes (quasi-static), the mesh force exact.
+    /// Much faster on models with stiff bearings (docs/simulate.md, "Modal truncation").
+    #[arg(long, conflicts_with = "reduced")]
+    pub truncated: bool,
+    /// Cutoff of --truncated, as a multiple of the highest excited frequency.
+    #[arg(long, default_value_t = gearsim::sim::truncation::DEFAULT_CUTOFF_FACTOR, requires = "truncated")]
+    pub cutoff_factor: f64,
 }
 
 /// Parse `start:stop:step` (rpm).
@@ -149,6 +158,46 @@ pub fn run(args: Args) -> Result<()> {
             model.dof_count()
         );
         opts.reduced = Some(std::sync::Arc::new(red));
+    }
+    if args.truncated {
+        let a = &loaded.case().analysis;
+        let top = args
+            .speed
+            .unwrap_or(a.speed_stop_rpm)
+            .max(match (&args.speeds, &args.ramp) {
+                (Some(t), _) => parse_speeds(t)?.last().copied().unwrap_or(0.0),
+                (None, Some(r)) => r
+                    .split(':')
+                    .filter_map(|p| p.trim().parse::<f64>().ok())
+                    .fold(0.0, f64::max),
+                (None, None) => 0.0,
+            });
+        if !(args.cutoff_factor.is_finite() && args.cutoff_factor > 0.0) {
+            bail!(
+                "--cutoff-factor {}: must be finite and > 0",
+                args.cutoff_factor
+            );
+        }
+        let tr = gearsim::sim::truncation::Truncation::new(
+            &model,
+            &gearsim::sim::truncation::TruncationOptions::for_speed(
+                &model,
+                top,
+                args.cutoff_factor,
+                args.participation.or(a.continuation.participation_factor),
+            ),
+        )
+        .with_context(|| format!("{}: cannot truncate the model", path.display()))?;
+        println!(
+            "modal truncation: {} of {} elastic modes kept (up to {:.0} Hz, cutoff {:.0} Hz at {top:.0} rpm), {} dropped as residual flexibility ({:.2e} of the mesh compliance)",
+            tr.dimension(),
+            tr.dimension() + tr.dropped,
+            tr.kept_rad_s.last().copied().unwrap_or(0.0) / (2.0 * std::f64::consts::PI),
+            tr.cutoff_rad_s / (2.0 * std::f64::consts::PI),
+            tr.dropped,
+            tr.residual_share(&model)
+        );
+        opts.truncation = Some(std::sync::Arc::new(tr));
     }
     if args.bifurcation {
         opts.periods_keep = 64;

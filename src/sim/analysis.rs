@@ -126,6 +126,9 @@ pub struct SimOptions {
     pub start: Start,
     /// Integrate this reduced model instead of the full one (default None: the full model).
     pub reduced: Option<std::sync::Arc<crate::reduced::ReducedModel>>,
+    /// Integrate this modal truncation with residual flexibility instead of the full model
+    /// (default None: the full model; see [`crate::sim::truncation`]).
+    pub truncation: Option<std::sync::Arc<crate::sim::truncation::Truncation>>,
 }
 
 impl Default for SimOptions {
@@ -142,6 +145,7 @@ impl Default for SimOptions {
             hysteresis: Hysteresis::EquivalentViscousAtMeshFrequency,
             start: Start::HarmonicBalance,
             reduced: None,
+            truncation: None,
         }
     }
 }
@@ -197,6 +201,7 @@ impl SimOptions {
         TimeModelOptions {
             hysteresis: self.hysteresis,
             reduced: self.reduced.clone(),
+            truncation: self.truncation.clone(),
         }
     }
 }
@@ -393,7 +398,7 @@ impl<'a> Runner<'a> {
                     }
                     if let Some(rec) = rec.as_deref_mut() {
                         rec.time_s.push(s.t);
-                        let dte = sys.dte(s.y);
+                        let dte = sys.dte(s.y, s.t);
                         for j in 0..m {
                             rec.p[j].push(p[j]);
                             rec.dp[j].push(dp[j]);

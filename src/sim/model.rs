@@ -53,6 +53,7 @@ use num_complex::Complex64;
 use std::f64::consts::PI;
 
 use super::ode::{Dopri5, OdeError, OdeSystem, Sample, Stats, Tolerances};
+use super::truncation::Truncation;
 use crate::condense::Condensation;
 use crate::error::ModelError;
 use crate::hb::fourier;
@@ -89,6 +90,11 @@ pub struct TimeModelOptions {
     /// model with stiff bearings are then quasi-static. Its loss factor is always the per-mode
     /// equivalent viscous damping (the reduced model carries it).
     pub reduced: Option<Arc<ReducedModel>>,
+    /// Integrate the kept modes of this modal truncation, the modes above its cutoff
+    /// answering quasi-statically through their residual flexibility at the meshes
+    /// (src/sim/truncation.rs): the step is set by accuracy at the mesh harmonics, not by
+    /// the stiff bearing modes. The loss factor follows `hysteresis`, projected on the modes.
+    pub truncation: Option<Arc<Truncation>>,
 }
 
 /// Errors of the time-domain analyses.
@@ -151,6 +157,79 @@ pub struct GearedSystem {
     /// For a reduced model: the projection M V of full states onto its coordinates, and the
     /// absolute tolerance of a coordinate (per unit of the mesh deflection scale).
     reduction: Option<Arc<ReducedModel>>,
+    /// For a modal truncation: the residual flexibility at the meshes (see [`TimeResidual`]).
+    residual: Option<TimeResidual>,
+}
+
+/// Largest number of meshes of a truncated model: the algebraic mesh relation is solved on
+/// the stack (fixed arrays), allocation-free at every right-hand side.
+pub const MAX_TRUNCATED_MESHES: usize = 8;
+
+/// The quasi-static part of a truncated model at the meshes (src/sim/truncation.rs):
+/// p_j = w_j.Phi q + e_j + static_p_j + sum_f force_p[f][j] s_f(t) - sum_k A_jk z_k.
+#[derive(Debug, Clone)]
+struct TimeResidual {
+    basis: Arc<Truncation>,
+    /// A_jk = w_j.R w_k (m/N), row-major m x m.
+    flexibility: Vec<f64>,
+    /// w_j.R f_static (m).
+    static_p: Vec<f64>,
+    /// w_j.R u_f (m/N) per periodic force f (unit load), then per mesh j.
+    force_p: Vec<Vec<f64>>,
+}
+
+/// Piece of the dead zone at p: 0 below -b, 1 inside the gap, 2 above b (b = 0: always 2,
+/// the linear law).
+fn piece(p: f64, b: f64) -> usize {
+    if p > b || b == 0.0 {
+        2
+    } else if p < -b {
+        0
+    } else {
+        1
+    }
+}
+
+/// Slope and offset of z~(p) = (k + dk) f_b(p) - k p on a piece: z~ = s p + c.
+fn piece_line(piece: usize, k: f64, dk: f64, b: f64) -> (f64, f64) {
+    match piece {
+        0 => (dk, (k + dk) * b),
+        1 => (-k, 0.0),
+        _ => (dk, -(k + dk) * b),
+    }
+}
+
+/// Solves the m x m system `a x = rhs` in place (row-major `a`, overwritten; partial
+/// pivoting). m <= MAX_TRUNCATED_MESHES; I + A S with small A is far from singular.
+fn solve_small(m: usize, a: &mut [f64], rhs: &mut [f64]) {
+    for c in 0..m {
+        let piv = (c..m)
+            .max_by(|&i, &j| a[i * m + c].abs().total_cmp(&a[j * m + c].abs()))
+            .unwrap_or(c);
+        if piv != c {
+            for k in 0..m {
+                a.swap(c * m + k, piv * m + k);
+            }
+            rhs.swap(c, piv);
+        }
+        let d = a[c * m + c];
+        for i in c + 1..m {
+            let f = a[i * m + c] / d;
+            if f != 0.0 {
+                for k in c..m {
+                    a[i * m + k] -= f * a[c * m + k];
+                }
+                rhs[i] -= f * rhs[c];
+            }
+        }
+    }
+    for c in (0..m).rev() {
+        let mut s = rhs[c];
+        for k in c + 1..m {
+            s -= a[c * m + k] * rhs[k];
+        }
+        rhs[c] = s / a[c * m + c];
+    }
 }
 
 /// Fundamental of a model as a multiple of the driver speed: the largest frequency of which
@@ -204,6 +283,12 @@ impl GearedSystem {
     ) -> Result<Self, ModelError> {
         check_speed_and_meshes(model, speed_rpm)?;
         if let Some(red) = &opts.reduced {
+            if opts.truncation.is_some() {
+                return Err(ModelError::input(
+                    "time-domain model",
+                    "a reduced model and a modal truncation were both asked for: choose one",
+                ));
+            }
             return Self::reduced(model, red.clone(), speed_rpm);
         }
         let n = model.dof_count();
@@ -238,9 +323,12 @@ impl GearedSystem {
                 }
             }
         }
+        let k_total = &g.stiffness + &g.mesh_stiffness;
+        if let Some(tr) = &opts.truncation {
+            return Self::truncated(model, Arc::clone(tr), speed_rpm, &k_total, &damping);
+        }
         let lu = RealLu::new(&g.mass, "mass matrix (time-domain model)")?;
         let minv = lu.inverse();
-        let k_total = &g.stiffness + &g.mesh_stiffness;
         let stiffness_acc = mat_to_row_major(&(&minv * &k_total));
         let damping_acc = mat_to_row_major(&(&minv * &damping));
         let mesh_couplings: Vec<Vec<f64>> = model
@@ -297,6 +385,106 @@ impl GearedSystem {
             &red.force_vectors,
             Some(Arc::clone(&red)),
         )
+    }
+
+    /// The modal truncation `tr` at driver speed `speed_rpm`: state [q, q'] of the kept
+    /// modes, K_r = Phi^T K_total Phi, D = Phi^T `damping` Phi (the full model's damping,
+    /// gyroscopic and loss-factor treatment), and the residual flexibility at the meshes.
+    fn truncated(
+        model: &Model,
+        tr: Arc<Truncation>,
+        speed_rpm: f64,
+        k_total: &Mat<f64>,
+        damping: &Mat<f64>,
+    ) -> Result<Self, ModelError> {
+        let m = model.meshes.len();
+        if m > MAX_TRUNCATED_MESHES {
+            return Err(ModelError::input(
+                "meshes",
+                format!(
+                    "the modal truncation handles at most {MAX_TRUNCATED_MESHES} meshes, the model has {m}: use the full model"
+                ),
+            ));
+        }
+        if tr.shapes.nrows() != model.dof_count() {
+            return Err(ModelError::input(
+                "truncation",
+                "the modal truncation was built for another model",
+            ));
+        }
+        let r = tr.dimension();
+        if r == 0 {
+            return Err(ModelError::input(
+                "truncation cutoff",
+                "no elastic mode lies below the cutoff: raise it",
+            ));
+        }
+        let phi = &tr.shapes;
+        let project = |a: &Mat<f64>| mat_to_row_major(&(phi.transpose() * a * phi));
+        let reduce = |u: &[f64]| -> Vec<f64> {
+            (0..r)
+                .map(|c| (0..u.len()).map(|i| phi[(i, c)] * u[i]).sum())
+                .collect()
+        };
+        let n = model.dof_count();
+        let mesh_couplings: Vec<Vec<f64>> = model
+            .meshes
+            .iter()
+            .map(|mm| {
+                let mut w = vec![0.0; n];
+                for &(i, c) in &mm.coupling {
+                    w[i] += c;
+                }
+                reduce(&w)
+            })
+            .collect();
+        let force_vectors: Vec<Vec<f64>> = model
+            .forces
+            .iter()
+            .map(|f| {
+                let mut u = vec![0.0; n];
+                u[f.dof] = 1.0;
+                reduce(&u)
+            })
+            .collect();
+        let at_meshes = |x: &[f64]| -> Vec<f64> {
+            model
+                .meshes
+                .iter()
+                .map(|mm| mm.coupling.iter().map(|&(i, c)| c * x[i]).sum())
+                .collect()
+        };
+        let residual = TimeResidual {
+            flexibility: tr.mesh_flexibility(model),
+            static_p: at_meshes(&tr.residual_static),
+            force_p: tr.residual_force.iter().map(|x| at_meshes(x)).collect(),
+            basis: Arc::clone(&tr),
+        };
+        if let Some(v) = residual
+            .flexibility
+            .iter()
+            .chain(&residual.static_p)
+            .chain(residual.force_p.iter().flatten())
+            .find(|v| !v.is_finite())
+        {
+            return Err(ModelError::numerics(
+                "truncated time-domain model",
+                format!("non-finite residual flexibility at the meshes ({v})"),
+            ));
+        }
+        let identity = Mat::<f64>::identity(r, r);
+        let mut sys = Self::from_parts(
+            model,
+            speed_rpm,
+            &identity,
+            (project(k_total), project(damping)),
+            &reduce(&model.static_force),
+            &mesh_couplings,
+            &force_vectors,
+            None,
+        )?;
+        sys.residual = Some(residual);
+        Ok(sys)
     }
 
     /// What the full and the reduced model share: meshes, forces, events and the static load
@@ -385,6 +573,7 @@ impl GearedSystem {
             events,
             static_loads_n: model.meshes.iter().map(|m| m.static_load_n).collect(),
             reduction,
+            residual: None,
         };
         if let Some(i) = sys
             .stiffness_acc
@@ -404,9 +593,13 @@ impl GearedSystem {
     /// A full state [x, v] of the model as a state of this system: itself for the full
     /// model, its projection for a reduced one (a state of this system's own size passes).
     pub fn state_of(&self, y: Vec<f64>) -> Vec<f64> {
-        match &self.reduction {
-            Some(red) if y.len() != 2 * self.n => red.project_state(&y),
-            _ => y,
+        if y.len() == 2 * self.n {
+            return y;
+        }
+        match (&self.reduction, &self.residual) {
+            (Some(red), _) => red.project_state(&y),
+            (None, Some(res)) => res.basis.project_state(&y),
+            (None, None) => y,
         }
     }
 
@@ -415,7 +608,7 @@ impl GearedSystem {
     /// displacement stays `relative` times the static mesh deflection.
     pub fn tolerances(&self, model: &Model, relative: f64) -> Tolerances {
         let mut tol = Self::suggested_tolerances(model, self.speed_rpm, relative);
-        if self.reduction.is_some() {
+        if self.reduction.is_some() || self.residual.is_some() {
             let d = tol.absolute / relative;
             let largest = self
                 .meshes
@@ -486,7 +679,197 @@ impl GearedSystem {
         (e, de)
     }
 
+    /// Second derivative e_j'' (m/s^2) of the kinematic excitation of mesh `j`.
+    fn excitation_acceleration(&self, j: usize, t: f64) -> f64 {
+        let m = &self.meshes[j];
+        let z = Complex64::from_polar(1.0, m.mesh_rad_s * t);
+        let mut zh = z;
+        let mut dde = 0.0;
+        for (h, eh) in m.ste_m.iter().enumerate() {
+            let hw = (h + 1) as f64 * m.mesh_rad_s;
+            // d2/dt2 of -Re(E z^h) = h^2 w^2 Re(E z^h).
+            dde += hw * hw * (eh * zh).re;
+            zh *= z;
+        }
+        for &(w, a) in &m.eccentricities {
+            dde -= w * w * (a * Complex64::from_polar(1.0, w * t)).re;
+        }
+        dde
+    }
+
+    /// d/dt dk_j(t) (N/m/s) of mesh j.
+    fn stiffness_variation_rate(&self, j: usize, t_s: f64) -> f64 {
+        let m = &self.meshes[j];
+        let z = Complex64::from_polar(1.0, m.mesh_rad_s * t_s);
+        let mut zh = z;
+        let mut rate = 0.0;
+        for (h, k) in m.stiffness_variation_n_per_m.iter().enumerate() {
+            rate -= (h + 1) as f64 * m.mesh_rad_s * (k * zh).im;
+            zh *= z;
+        }
+        rate
+    }
+
+    /// p_j and p_j' of every mesh into `p`, `dp` (length: mesh count). The full and reduced
+    /// models: p = w.x + e. A truncated model solves the algebraic relation of
+    /// src/sim/truncation.rs exactly (piece by piece of the dead zone) and adds to p' the
+    /// rate of the residual part when `rate` is true; otherwise `dp` is the kept modes' part
+    /// of p' (w.Phi q' + e'), the velocity the mesh damper acts on in that model.
+    fn mesh_states(&self, y: &[f64], t: f64, p: &mut [f64], dp: &mut [f64], rate: bool) {
+        let n = self.n;
+        let m = self.meshes.len();
+        let mut de_buf = [0.0; MAX_TRUNCATED_MESHES];
+        for (j, mesh) in self.meshes.iter().enumerate() {
+            let (e, de) = self.excitation(j, t);
+            let (mut pj, mut dpj) = (e, de);
+            for &(i, c) in &mesh.coupling {
+                pj += c * y[i];
+                dpj += c * y[n + i];
+            }
+            p[j] = pj;
+            dp[j] = dpj;
+            if j < MAX_TRUNCATED_MESHES {
+                de_buf[j] = de;
+            }
+        }
+        let Some(res) = &self.residual else {
+            return;
+        };
+        // Explicit part a_j and its rate: static and periodic loads through R, minus the
+        // residual response to the excitation terms k e + c e' of every mesh.
+        let mut a = [0.0; MAX_TRUNCATED_MESHES];
+        let mut da = [0.0; MAX_TRUNCATED_MESHES];
+        let mut kk = [0.0; MAX_TRUNCATED_MESHES];
+        let mut dk = [0.0; MAX_TRUNCATED_MESHES];
+        let mut bb = [0.0; MAX_TRUNCATED_MESHES];
+        let mut zx = [0.0; MAX_TRUNCATED_MESHES];
+        let mut dzx = [0.0; MAX_TRUNCATED_MESHES];
+        for j in 0..m {
+            let mesh = &self.meshes[j];
+            let (e, de) = (p[j] - self.modal_dte(j, y), de_buf[j]);
+            let k = mesh.force.law.stiffness_n_per_m();
+            let c = mesh.force.damping_n_s_per_m;
+            kk[j] = k;
+            bb[j] = mesh.force.law.half_backlash_m();
+            dk[j] = self.stiffness_variation_n_per_m(j, t);
+            zx[j] = k * e + c * de;
+            if rate {
+                dzx[j] = k * de + c * self.excitation_acceleration(j, t);
+            }
+            a[j] = p[j] + res.static_p[j];
+            da[j] = dp[j];
+        }
+        for (f, fp) in self.forces.iter().zip(&res.force_p) {
+            let z = f.amplitude * Complex64::from_polar(1.0, f.omega_rad_s * t);
+            let (s, ds) = (z.re, -f.omega_rad_s * z.im);
+            for j in 0..m {
+                a[j] += fp[j] * s;
+                da[j] += fp[j] * ds;
+            }
+        }
+        let fl = &res.flexibility;
+        for j in 0..m {
+            for k in 0..m {
+                a[j] -= fl[j * m + k] * zx[k];
+                da[j] -= fl[j * m + k] * dzx[k];
+            }
+        }
+        // p + A z~(p) = a, z~ = (k + dk) f_b(p) - k p piecewise linear: on a guessed piece
+        // per mesh the relation is linear; solve, re-read the pieces, repeat (one mesh: at
+        // most three tries, the left side being monotone in p). A multi-mesh cycle falls
+        // back to the fixed point p <- a - A z~(p), a contraction (Truncation::new checks
+        // that sum_k |A_jk| k_k <= 1/2).
+        let mut pieces = [2usize; MAX_TRUNCATED_MESHES];
+        for j in 0..m {
+            pieces[j] = piece(a[j], bb[j]);
+        }
+        let mut mat = [0.0; MAX_TRUNCATED_MESHES * MAX_TRUNCATED_MESHES];
+        let mut sol = [0.0; MAX_TRUNCATED_MESHES];
+        let mut slope = [0.0; MAX_TRUNCATED_MESHES];
+        let mut solved = false;
+        for _ in 0..3 * m + 3 {
+            let mut off = [0.0; MAX_TRUNCATED_MESHES];
+            for j in 0..m {
+                (slope[j], off[j]) = piece_line(pieces[j], kk[j], dk[j], bb[j]);
+            }
+            for j in 0..m {
+                sol[j] = a[j];
+                for k in 0..m {
+                    mat[j * m + k] = fl[j * m + k] * slope[k] + if j == k { 1.0 } else { 0.0 };
+                    sol[j] -= fl[j * m + k] * off[k];
+                }
+            }
+            solve_small(m, &mut mat[..m * m], &mut sol[..m]);
+            let mut same = true;
+            for j in 0..m {
+                let pc = piece(sol[j], bb[j]);
+                // A solution on the edge of its piece (p = +-b) belongs to both.
+                if pc != pieces[j] && (sol[j].abs() - bb[j]).abs() > 1e-14 * bb[j].max(1e-300) {
+                    pieces[j] = pc;
+                    same = false;
+                }
+            }
+            if same {
+                solved = true;
+                break;
+            }
+        }
+        if !solved {
+            sol[..m].copy_from_slice(&a[..m]);
+            for _ in 0..200 {
+                let mut next = [0.0; MAX_TRUNCATED_MESHES];
+                for j in 0..m {
+                    next[j] = a[j];
+                    for k in 0..m {
+                        let mesh = &self.meshes[k].force;
+                        let zt = mesh.elastic_force_n(sol[k], dk[k]) - kk[k] * sol[k];
+                        next[j] -= fl[j * m + k] * zt;
+                    }
+                }
+                sol[..m].copy_from_slice(&next[..m]);
+            }
+            for j in 0..m {
+                pieces[j] = piece(sol[j], bb[j]);
+                slope[j] = piece_line(pieces[j], kk[j], dk[j], bb[j]).0;
+            }
+        }
+        p[..m].copy_from_slice(&sol[..m]);
+        if !rate {
+            return;
+        }
+        // Rate: (I + A S) p' = a' - A dk' f_b(p), S = dz~/dp on the solution's pieces.
+        let mut rate = [0.0; MAX_TRUNCATED_MESHES];
+        for j in 0..m {
+            rate[j] = da[j];
+            for k in 0..m {
+                let ddk = if self.meshes[k].stiffness_variation_n_per_m.is_empty() {
+                    0.0
+                } else {
+                    self.stiffness_variation_rate(k, t)
+                        * self.meshes[k].force.law.dead_zone_m(sol[k])
+                };
+                rate[j] -= fl[j * m + k] * ddk;
+                mat[j * m + k] = fl[j * m + k] * slope[k] + if j == k { 1.0 } else { 0.0 };
+            }
+        }
+        solve_small(m, &mut mat[..m * m], &mut rate[..m]);
+        dp[..m].copy_from_slice(&rate[..m]);
+    }
+
+    /// w_j.x of the system's own coordinates (the kept modes' part of the DTE for a
+    /// truncated model).
+    fn modal_dte(&self, j: usize, y: &[f64]) -> f64 {
+        self.meshes[j].coupling.iter().map(|&(i, c)| c * y[i]).sum()
+    }
+
     fn mesh_p(&self, j: usize, y: &[f64], t: f64) -> (f64, f64) {
+        if self.residual.is_some() {
+            let mut p = [0.0; MAX_TRUNCATED_MESHES];
+            let mut dp = [0.0; MAX_TRUNCATED_MESHES];
+            let m = self.meshes.len();
+            self.mesh_states(y, t, &mut p[..m], &mut dp[..m], true);
+            return (p[j], dp[j]);
+        }
         let n = self.n;
         let (e, de) = self.excitation(j, t);
         let m = &self.meshes[j];
@@ -522,6 +905,17 @@ impl GearedSystem {
 
     /// [`GearedSystem::mesh_force`] into a caller's buffer (length: mesh count).
     pub fn mesh_force_into(&self, y: &[f64], t: f64, out: &mut [f64]) {
+        if self.residual.is_some() {
+            let m = self.meshes.len();
+            let mut p = [0.0; MAX_TRUNCATED_MESHES];
+            let mut dp = [0.0; MAX_TRUNCATED_MESHES];
+            self.mesh_states(y, t, &mut p[..m], &mut dp[..m], true);
+            for (j, o) in out.iter_mut().enumerate() {
+                let dk = self.stiffness_variation_n_per_m(j, t);
+                *o = self.meshes[j].force.force_n(p[j], dp[j], dk);
+            }
+            return;
+        }
         for (j, o) in out.iter_mut().enumerate() {
             let (p, dp) = self.mesh_p(j, y, t);
             let dk = self.stiffness_variation_n_per_m(j, t);
@@ -554,11 +948,16 @@ impl GearedSystem {
         dk
     }
 
-    /// Dynamic transmission error DTE_j = w_j.x of every mesh (m).
-    pub fn dte(&self, y: &[f64]) -> Vec<f64> {
-        self.meshes
-            .iter()
-            .map(|m| m.coupling.iter().map(|&(i, c)| c * y[i]).sum())
+    /// Dynamic transmission error DTE_j = w_j.x of every mesh (m) at time `t` (s): p_j - e_j,
+    /// with a truncated model's residual part included.
+    pub fn dte(&self, y: &[f64], t: f64) -> Vec<f64> {
+        if self.residual.is_some() {
+            return (0..self.meshes.len())
+                .map(|j| self.mesh_p(j, y, t).0 - self.excitation(j, t).0)
+                .collect();
+        }
+        (0..self.meshes.len())
+            .map(|j| self.modal_dte(j, y))
             .collect()
     }
 
@@ -648,12 +1047,25 @@ impl OdeSystem for GearedSystem {
             }
             *a = s;
         }
+        // A truncated model's p (the algebraic relation with the residual flexibility) and
+        // the kept modes' part of p', solved once for every mesh.
+        let mut res_p = [0.0; MAX_TRUNCATED_MESHES];
+        let mut res_dp = [0.0; MAX_TRUNCATED_MESHES];
+        if self.residual.is_some() {
+            let m = self.meshes.len();
+            self.mesh_states(y, t, &mut res_p[..m], &mut res_dp[..m], false);
+        }
         for (j, m) in self.meshes.iter().enumerate() {
             let (e, de) = self.excitation(j, t);
-            let mut p = e;
-            for &(i, c) in &m.coupling {
-                p += c * x[i];
-            }
+            let p = if self.residual.is_some() {
+                res_p[j]
+            } else {
+                let mut p = e;
+                for &(i, c) in &m.coupling {
+                    p += c * x[i];
+                }
+                p
+            };
             // Generalised mesh force beyond the linear k w w^T x + c w w^T v:
             // w (g(p) + k e + c e').
             // w (g(p) + k e + c e') plus, with a varying stiffness, dk(t) f_b(p).
@@ -692,6 +1104,16 @@ impl OdeSystem for GearedSystem {
     }
 
     fn events(&self, t: f64, y: &[f64], g: &mut [f64]) {
+        if self.residual.is_some() {
+            let m = self.meshes.len();
+            let mut p = [0.0; MAX_TRUNCATED_MESHES];
+            let mut dp = [0.0; MAX_TRUNCATED_MESHES];
+            self.mesh_states(y, t, &mut p[..m], &mut dp[..m], false);
+            for (gi, &(j, offset)) in g.iter_mut().zip(&self.events) {
+                *gi = p[j] - offset;
+            }
+            return;
+        }
         let mut last: Option<(usize, f64)> = None;
         for (gi, &(j, offset)) in g.iter_mut().zip(&self.events) {
             let p = match last {
