@@ -28,8 +28,10 @@
 //! right-hand side is two dense n x n products (M^-1 (K + K_mesh) and M^-1 (C + Omega G +
 //! C_mesh), precomputed). The shipped models have 12-110 dof, where this costs a few
 //! microseconds per evaluation; what limits the step is the stiffest mode (bearings), which
-//! an explicit method must resolve. Modal truncation with a static correction (dropping those
-//! modes) is the later option for large models; it is not done here.
+//! an explicit method must resolve. [`TimeModelOptions::truncation`] removes them: the kept
+//! modes are integrated and the dropped ones answer through their residual flexibility at
+//! the meshes (src/sim/truncation.rs; state [q, q'] of the kept modes, p from the algebraic
+//! relation solved per dead-zone piece in `mesh_states`).
 //!
 //! Hysteretic damping: the loss-factor matrix H (i H in the frequency domain) has no
 //! time-domain form. [`GearedSystem::new`] therefore refuses a model with a non-zero H;
