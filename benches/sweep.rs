@@ -95,6 +95,25 @@ fn benches(c: &mut Criterion) {
         b.iter(|| run(&model, &opts, &|| {}).expect("sweep runs"))
     });
     g.finish();
+
+    // Issue 11: the default (traced) and the stepped sweep of Kubo (301 speeds, both
+    // directions, the case's settings) on one and on two threads, for the single-thread speed-up
+    // against the baseline of the same run and the scaling from one to two threads.
+    let mut g = c.benchmark_group("kubo_issue11_threads");
+    g.sample_size(10);
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool builds");
+        g.bench_function(format!("traced_{threads}_threads"), |b| {
+            b.iter(|| pool.install(|| run(&model, &opts, &|| {}).expect("sweep runs")))
+        });
+        g.bench_function(format!("stepped_{threads}_threads"), |b| {
+            b.iter(|| pool.install(|| run(&model, &stepped_stable, &|| {}).expect("sweep runs")))
+        });
+    }
+    g.finish();
 }
 
 criterion_group!(sweeps, benches);

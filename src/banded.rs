@@ -265,6 +265,20 @@ impl BandedMatrix {
         Ok(())
     }
 
+    /// Position of entry `(i, j)` in [`BandedMatrix::storage_mut`], for assembling a matrix
+    /// many times from the same sparsity (the sweep's dynamic stiffness at every speed and
+    /// harmonic); [`BandedError::OutsideBand`] if `(i, j)` is outside the band.
+    pub fn storage_index(&self, i: usize, j: usize) -> Result<usize, BandedError> {
+        self.checked_index(i, j)
+    }
+
+    /// The band storage, written through the indices of [`BandedMatrix::storage_index`].
+    /// Entries outside the band (the fill-in rows) are cleared by the factorisation, so
+    /// writing only band entries is enough.
+    pub fn storage_mut(&mut self) -> &mut [Complex64] {
+        &mut self.data
+    }
+
     /// Sets every entry to zero, keeping the storage (for re-assembly without allocation).
     pub fn fill_zero(&mut self) {
         self.data.fill(ZERO);
@@ -324,8 +338,9 @@ pub struct BandedLu {
     pivots: Vec<usize>,
     /// `1 / u_jj`, so the solve multiplies instead of dividing.
     inv_diag: Vec<Complex64>,
-    /// `min |u_jj| / max |u_jj|`.
-    pivot_ratio: f64,
+    /// `min |u_jj|` and `max |u_jj|`.
+    pivot_min: f64,
+    pivot_max: f64,
 }
 
 impl BandedLu {
@@ -442,7 +457,8 @@ impl BandedLu {
             data,
             pivots,
             inv_diag,
-            pivot_ratio: min_abs / max_abs,
+            pivot_min: min_abs,
+            pivot_max: max_abs,
         })
     }
 
@@ -454,7 +470,13 @@ impl BandedLu {
     /// `min |u_jj| / max |u_jj|` over the diagonal of `U`: a cheap indicator of
     /// near-singularity (not a condition number; compare it with a threshold such as `1e-12`).
     pub fn pivot_ratio(&self) -> f64 {
-        self.pivot_ratio
+        self.pivot_min / self.pivot_max
+    }
+
+    /// `(min |u_jj|, max |u_jj|)` over the diagonal of `U` (units of the matrix), for judging
+    /// several independent blocks of one matrix together as [`BandedLu::pivot_ratio`] judges one.
+    pub fn pivot_extremes(&self) -> (f64, f64) {
+        (self.pivot_min, self.pivot_max)
     }
 
     /// Row interchanges: at elimination step `j`, row `j` was swapped with row `pivot_rows()[j]`.

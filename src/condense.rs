@@ -5,8 +5,9 @@
 //! At harmonic k (frequency w = k w0) each shaft block has the dynamic stiffness
 //!     D_s = K_s + i H_s + i w (C_s + Omega_s G_s) - w^2 M_s
 //! and the meshes couple the blocks by rank-one terms kappa_j w_j w_j^T, kappa_j = k_j + i w c_j.
-//! With the structure-only solves X_W = D^-1 W and X_F = D^-1 F (per block, dense LU: blocks
-//! are chains of nodes, so their matrices are banded: banded LU with pivoting, O(n b^2)), the structure receptance is alpha_s = W^T X_W and by Woodbury
+//! With the structure-only solves X_W = D^-1 W and X_F = D^-1 F (per block: blocks are chains
+//! of nodes, so their matrices are banded: banded LU with pivoting, O(n b^2)), the structure
+//! receptance is alpha_s = W^T X_W and by Woodbury
 //!     alpha  = (I + alpha_s kappa)^-1 alpha_s                (condensed mesh receptance)
 //!     p_lin  = (I + alpha_s kappa)^-1 (W^T X_F + e)          (linear mesh response)
 //!     x      = x_lin - X~_W G,   X~_W = X_W (I + kappa alpha_s)^-1,
@@ -17,9 +18,21 @@
 //! once per model with its rigid-body modes removed (`modal::StaticSolver`), so that a
 //! torsionally free drive train is handled exactly and the mean mesh force equals W.
 //! The hysteretic term i H is applied at k >= 1 only (a loss factor has no meaning at rest).
+//!
+//! Speed (issue 11): a shaft block's kept dof fall apart into independent groups that its
+//! matrices do not couple (torsion, axial motion, bending in both planes through the
+//! gyroscopic and bearing cross terms), so D_s is block-diagonal after a permutation. Each
+//! group is factorised on its own, with its own (smaller) bandwidth, and its non-zero entries
+//! of K, M, C, G and H are stored once per sweep in band storage, so that D_s is combined per
+//! speed and harmonic without reading the dense matrices ([`Condensation::at`]). Band
+//! elimination never mixes rows of different groups (their entries are exact zeros, so every
+//! pivot, multiplier and update is the one of the whole-block factorisation), so the result is
+//! the one of the whole-block path to the last bit but the sign of a zero;
+//! [`Condensation::at_reference`] keeps that path for the tests. See docs/sweep.md, "Speed".
 
 use faer::Mat;
 use num_complex::Complex64;
+use rayon::prelude::*;
 
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
@@ -59,6 +72,158 @@ pub struct SpeedPoint {
 /// period-n family balances n times as many of its own fundamental).
 pub const MAX_BALANCED_HARMONICS: usize = 200;
 
+/// One non-zero entry of a shaft block's matrices in the band storage of its group.
+#[derive(Debug, Clone, Copy)]
+struct BandEntry {
+    /// Index into the storage of `BandedMatrix::zeros(n, bandwidth, bandwidth)`.
+    index: usize,
+    stiffness: f64,
+    mass: f64,
+    damping: f64,
+    gyroscopic: f64,
+    hysteretic: f64,
+}
+
+/// A group of kept dof of a shaft block that no matrix entry couples to the others (a
+/// connected component of the blocks' sparsity): its own banded system.
+#[derive(Debug, Clone)]
+struct BandGroup {
+    /// Order of the group's system.
+    order: usize,
+    /// Half-bandwidth in the group's order (largest |a - c| of a non-zero entry).
+    bandwidth: usize,
+    /// The entries that any of K, M, C, G, H has non-zero, built once per sweep.
+    entries: Vec<BandEntry>,
+}
+
+/// The groups of one shaft block and where each kept dof sits in them.
+#[derive(Debug, Clone)]
+struct ShaftBands {
+    groups: Vec<BandGroup>,
+    /// Block dof -> (group, position in the group), for the kept dof.
+    place: Vec<Option<(usize, usize)>>,
+}
+
+/// The groups of a shaft block's `kept` dof, connected by `nonzero(i, j)` (block indices).
+fn shaft_bands(
+    block: &crate::model::ShaftBlock,
+    kept: &[usize],
+    nonzero: impl Fn(usize, usize) -> bool,
+) -> ShaftBands {
+    let n = block.mass.nrows();
+    let mut place: Vec<Option<(usize, usize)>> = vec![None; n];
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    // Flood fill over the kept dof; each group lists its dof in block order, which keeps the
+    // relative order (hence every pivot choice) of the whole-block elimination.
+    let mut group_of = vec![usize::MAX; n];
+    for &seed in kept {
+        if group_of[seed] != usize::MAX {
+            continue;
+        }
+        let g = members.len();
+        group_of[seed] = g;
+        let mut stack = vec![seed];
+        let mut list = Vec::new();
+        while let Some(i) = stack.pop() {
+            list.push(i);
+            for &j in kept {
+                if group_of[j] == usize::MAX && nonzero(i, j) {
+                    group_of[j] = g;
+                    stack.push(j);
+                }
+            }
+        }
+        list.sort_unstable();
+        members.push(list);
+    }
+    let groups = members
+        .iter()
+        .enumerate()
+        .map(|(g, list)| {
+            for (a, &i) in list.iter().enumerate() {
+                place[i] = Some((g, a));
+            }
+            let mut bandwidth = 0;
+            for (a, &i) in list.iter().enumerate() {
+                for (c, &j) in list.iter().enumerate() {
+                    if nonzero(i, j) {
+                        bandwidth = bandwidth.max(a.abs_diff(c));
+                    }
+                }
+            }
+            let shape = BandedMatrix::zeros(list.len(), bandwidth, bandwidth);
+            let mut entries = Vec::new();
+            for (a, &i) in list.iter().enumerate() {
+                for (c, &j) in list.iter().enumerate() {
+                    let parts = [
+                        block.stiffness[(i, j)],
+                        block.mass[(i, j)],
+                        block.damping[(i, j)],
+                        block.gyroscopic[(i, j)],
+                        block.hysteretic[(i, j)],
+                    ];
+                    if parts.iter().any(|&v| v != 0.0) {
+                        // Inside the band by construction of `bandwidth`.
+                        if let Ok(index) = shape.storage_index(a, c) {
+                            entries.push(BandEntry {
+                                index,
+                                stiffness: parts[0],
+                                mass: parts[1],
+                                damping: parts[2],
+                                gyroscopic: parts[3],
+                                hysteretic: parts[4],
+                            });
+                        }
+                    }
+                }
+            }
+            BandGroup {
+                order: list.len(),
+                bandwidth,
+                entries,
+            }
+        })
+        .collect();
+    ShaftBands { groups, place }
+}
+
+/// Which factorisation [`Condensation`] uses for the shaft blocks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BlockPath {
+    /// One band LU per independent group, assembled from the stored parts.
+    Groups,
+    /// One band LU per whole shaft block, assembled from the dense matrices (the reference).
+    WholeBlock,
+}
+
+/// The structure-only results of one harmonic, summed over the shafts.
+struct StructureResponse {
+    /// alpha_s = W^T D^-1 W (row-major m x m).
+    alpha_s: Vec<Complex64>,
+    /// W^T D^-1 F.
+    p_free: Vec<Complex64>,
+    /// D^-1 W at the observed dof (row-major observed x m).
+    xw_obs: Vec<Complex64>,
+    /// D^-1 F at the observed dof.
+    xf_obs: Vec<Complex64>,
+}
+
+/// What one harmonic contributes to a [`SpeedPoint`].
+struct HarmonicData {
+    receptance: Vec<Complex64>,
+    linear_response: Vec<Complex64>,
+    recovery: HarmonicRecovery,
+    excitation: Vec<Complex64>,
+}
+
+/// Per-task buffers of the harmonic solves: the m x m LU of the Woodbury step, and per shaft
+/// and group the band storage (given back zeroed by each factorisation) and right-hand sides.
+struct HarmonicWorkspace {
+    lu: DenseLu<Complex64>,
+    matrices: Vec<Vec<BandedMatrix>>,
+    rhs: Vec<Vec<Vec<Complex64>>>,
+}
+
 /// The condensation of a model, with what is independent of speed computed once.
 pub struct Condensation<'m> {
     model: &'m Model,
@@ -78,6 +243,8 @@ pub struct Condensation<'m> {
     recovery0: HarmonicRecovery,
     /// AFT samples (0: the hb default).
     time_samples: usize,
+    /// Per shaft: the independent groups of kept dof with their parts in band storage.
+    bands: Vec<ShaftBands>,
     /// Per shaft: the block dof that are solved (those connected, through non-zero matrix
     /// entries, to a mesh, a force or an observed dof), in block order.
     kept: Vec<Vec<usize>>,
@@ -116,6 +283,27 @@ fn mesh_elements(model: &Model, mesh_order: &[u64], harmonics: usize) -> Vec<Non
             })
         })
         .collect()
+}
+
+/// Where a shaft solve failed: the shaft and the frequency `w` (rad/s).
+fn shaft_context(shaft: &crate::model::ShaftModel, w: f64) -> String {
+    format!(
+        "dynamic stiffness of shaft \"{}\" at {:.1} Hz",
+        shaft.name,
+        w / (2.0 * std::f64::consts::PI)
+    )
+}
+
+/// Rejects a shaft's dynamic stiffness whose smallest over largest pivot `ratio` is below
+/// 1e-14 (singular or nearly so: a block resonance without damping).
+fn check_pivots(ratio: f64, context: impl Fn() -> String) -> Result<(), ModelError> {
+    if ratio < 1e-14 {
+        return Err(ModelError::numerics(
+            context(),
+            "the matrix is singular or nearly so",
+        ));
+    }
+    Ok(())
 }
 
 fn cz(re: f64) -> Complex64 {
@@ -273,6 +461,7 @@ impl<'m> Condensation<'m> {
         // plain bearings, whose gyroscopic block is singular at w = W Ip / Id) are left out of
         // the block solves: their response is zero and they would only make D singular.
         let mut kept = Vec::new();
+        let mut bands = Vec::new();
         let mut position = Vec::new();
         let mut bandwidth = Vec::new();
         for sh in &model.shafts {
@@ -324,11 +513,13 @@ impl<'m> Condensation<'m> {
                     }
                 }
             }
+            bands.push(shaft_bands(b, &k, nonzero));
             kept.push(k);
             position.push(pos);
             bandwidth.push(w);
         }
         Ok(Condensation {
+            bands,
             kept,
             position,
             bandwidth,
@@ -367,6 +558,16 @@ impl<'m> Condensation<'m> {
         &self.elements
     }
 
+    /// (order, half-bandwidth) of each independent group of kept dof, per shaft: the banded
+    /// systems [`Condensation::at`] factorises at every harmonic (for diagnostics and
+    /// benchmarks).
+    pub fn block_groups(&self) -> Vec<Vec<(usize, usize)>> {
+        self.bands
+            .iter()
+            .map(|sb| sb.groups.iter().map(|g| (g.order, g.bandwidth)).collect())
+            .collect()
+    }
+
     /// The observed dof (global indices), in the order of the recovery vectors.
     pub fn observed(&self) -> &[usize] {
         &self.observed
@@ -377,169 +578,43 @@ impl<'m> Condensation<'m> {
         Model::reference_speed_rad_s(speed_rpm) * self.fundamental.value()
     }
 
-    /// Condensed problem and recovery data at one driver speed (rpm).
+    /// Condensed problem and recovery data at one driver speed (rpm): one band LU per
+    /// independent group of each shaft block, assembled from the parts stored once per sweep.
     pub fn at(&self, speed_rpm: f64) -> Result<SpeedPoint, ModelError> {
-        let model = self.model;
-        let m = model.meshes.len();
-        let n_obs = self.observed.len();
-        let spin = Model::reference_speed_rad_s(speed_rpm);
+        self.at_with(speed_rpm, BlockPath::Groups)
+    }
+
+    /// The same as [`Condensation::at`] through one band LU per whole shaft block assembled
+    /// from the dense matrices at every speed and harmonic (the path before issue 11): the
+    /// reference of the tests of the faster path, slower but otherwise interchangeable.
+    pub fn at_reference(&self, speed_rpm: f64) -> Result<SpeedPoint, ModelError> {
+        self.at_with(speed_rpm, BlockPath::WholeBlock)
+    }
+
+    fn at_with(&self, speed_rpm: f64, path: BlockPath) -> Result<SpeedPoint, ModelError> {
+        let m = self.model.meshes.len();
         let w0 = self.fundamental_rad_s(speed_rpm);
         let mut receptance = vec![self.alpha0.clone()];
         let mut linear_response = vec![self.plin0.clone()];
         let mut recovery = vec![self.recovery0.clone()];
         let mut excitation = vec![vec![cz(0.0); m]];
-        // One set of LU buffers for the m x m inverses of every harmonic (called at every
-        // speed of a sweep, tens of thousands of times).
-        let mut lu = DenseLu::new(m);
-        for k in 1..=self.harmonics {
-            let w = k as f64 * w0;
-            let order = self.fundamental.times(Ratio::new(k as u64, 1));
-            // Kinematic excitation e_j of each mesh coordinate at this harmonic.
-            let mut e = vec![cz(0.0); m];
-            for (j, mesh) in model.meshes.iter().enumerate() {
-                let mo = self.mesh_order[j] as usize;
-                if k % mo == 0 {
-                    if let Some(ste) = mesh.ste_harmonics_m.get(k / mo - 1) {
-                        e[j] -= ste;
-                    }
-                }
-                for ecc in &mesh.eccentricities {
-                    if ecc.frequency == order {
-                        e[j] += ecc.amplitude_m;
-                    }
-                }
-            }
-            let mut alpha_s = vec![cz(0.0); m * m];
-            let mut p_free = vec![cz(0.0); m];
-            // Full-length structure responses at observed dof.
-            let mut xw_obs = vec![cz(0.0); n_obs * m];
-            let mut xf_obs = vec![cz(0.0); n_obs];
-            for (si, shaft) in model.shafts.iter().enumerate() {
-                let r = shaft.dofs.clone();
-                let b = &shaft.block;
-                let omega_s = shaft.speed_ratio * spin;
-                let bw = self.bandwidth[si];
-                let kept = &self.kept[si];
-                let pos = &self.position[si];
-                let ns = kept.len();
-                if ns == 0 {
-                    continue;
-                }
-                let d = BandedMatrix::from_dense_fn(ns, bw, bw, |a, c| {
-                    let (i, j) = (kept[a], kept[c]);
-                    Complex64::new(
-                        b.stiffness[(i, j)] - w * w * b.mass[(i, j)],
-                        b.hysteretic[(i, j)]
-                            + w * (b.damping[(i, j)] + omega_s * b.gyroscopic[(i, j)]),
-                    )
-                });
-                // Right-hand sides, column-major ns x (m + 1): the m mesh vectors, then the forces.
-                let mut rhs = vec![cz(0.0); ns * (m + 1)];
-                let mut touched = false;
-                for (j, mesh) in model.meshes.iter().enumerate() {
-                    for &(i, c) in &mesh.coupling {
-                        if let Some(a) = r.contains(&i).then(|| pos[i - r.start]).flatten() {
-                            rhs[j * ns + a] += c;
-                            touched = true;
-                        }
-                    }
-                }
-                for f in &model.forces {
-                    if f.frequency == order && r.contains(&f.dof) {
-                        let scale = if f.unbalance {
-                            let ws = model.shafts[f.shaft].speed_ratio * spin;
-                            ws * ws
-                        } else {
-                            1.0
-                        };
-                        if let Some(a) = pos[f.dof - r.start] {
-                            rhs[m * ns + a] += f.amplitude * scale;
-                            touched = true;
-                        }
-                    }
-                }
-                if !touched {
-                    continue;
-                }
-                let context = || {
-                    format!(
-                        "dynamic stiffness of shaft \"{}\" at {:.1} Hz",
-                        shaft.name,
-                        w / (2.0 * std::f64::consts::PI)
-                    )
-                };
-                let lu = BandedLu::factor(d)
-                    .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
-                if lu.pivot_ratio() < 1e-14 {
-                    return Err(ModelError::numerics(
-                        context(),
-                        "the matrix is singular or nearly so",
-                    ));
-                }
-                lu.solve_many_in_place(&mut rhs, m + 1)
-                    .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
-                let at = |i: usize, c: usize| {
-                    pos[i - r.start]
-                        .map(|a| rhs[c * ns + a])
-                        .unwrap_or_default()
-                };
-                for (a, mesh) in model.meshes.iter().enumerate() {
-                    for &(i, c) in &mesh.coupling {
-                        if r.contains(&i) {
-                            for bb in 0..m {
-                                alpha_s[a * m + bb] += at(i, bb) * c;
-                            }
-                            p_free[a] += at(i, m) * c;
-                        }
-                    }
-                }
-                for (o, &i) in self.observed.iter().enumerate() {
-                    if r.contains(&i) {
-                        for bb in 0..m {
-                            xw_obs[o * m + bb] = at(i, bb);
-                        }
-                        xf_obs[o] = at(i, m);
-                    }
-                }
-            }
-            let kappa: Vec<Complex64> = model
-                .meshes
-                .iter()
-                .map(|mesh| Complex64::new(mesh.stiffness_n_per_m, w * mesh.damping_n_s_per_m))
-                .collect();
-            // A = I + alpha_s kappa ; C = I + kappa alpha_s.
-            let mut a_mat = alpha_s.clone();
-            let mut c_mat = alpha_s.clone();
-            for i in 0..m {
-                for j in 0..m {
-                    a_mat[i * m + j] = alpha_s[i * m + j] * kappa[j];
-                    c_mat[i * m + j] = kappa[i] * alpha_s[i * m + j];
-                }
-                a_mat[i * m + i] += 1.0;
-                c_mat[i * m + i] += 1.0;
-            }
-            let singular = || {
-                ModelError::numerics(
-                    "mesh condensation",
-                    format!("singular coupled receptance at harmonic {k}, {speed_rpm} rpm"),
-                )
-            };
-            let a_inv = invert_small(&mut lu, &a_mat).ok_or_else(singular)?;
-            let c_inv = invert_small(&mut lu, &c_mat).ok_or_else(singular)?;
-            let alpha = matmul(&a_inv, &alpha_s, m, m, m);
-            let drive: Vec<Complex64> = p_free.iter().zip(&e).map(|(a, b)| a + b).collect();
-            let plin = matmul(&a_inv, &drive, m, m, 1);
-            let xw_tilde = matmul(&xw_obs, &c_inv, n_obs, m, m);
-            let kd: Vec<Complex64> = kappa.iter().zip(&drive).map(|(a, b)| a * b).collect();
-            let corr = matmul(&xw_tilde, &kd, n_obs, m, 1);
-            let x_lin: Vec<Complex64> = xf_obs.iter().zip(&corr).map(|(a, b)| a - b).collect();
-            receptance.push(alpha);
-            linear_response.push(plin);
-            recovery.push(HarmonicRecovery {
-                x_lin,
-                x_w: xw_tilde,
-            });
-            excitation.push(e);
+        // The harmonics are independent: in parallel, one workspace per rayon task (the
+        // arclength continuation asks for one speed at a time, so this is where a second
+        // thread finds work in the traced sweep). Results are kept in harmonic order and the
+        // first failing harmonic is the one reported, as on one thread.
+        let per_harmonic: Vec<Result<HarmonicData, ModelError>> = (1..=self.harmonics)
+            .into_par_iter()
+            .map_init(
+                || self.workspace(),
+                |ws, k| self.harmonic(k, speed_rpm, path, ws),
+            )
+            .collect();
+        for data in per_harmonic {
+            let data = data?;
+            receptance.push(data.receptance);
+            linear_response.push(data.linear_response);
+            recovery.push(data.recovery);
+            excitation.push(data.excitation);
         }
         let mut problem = HarmonicProblem::new(
             self.harmonics,
@@ -567,5 +642,318 @@ impl<'m> Condensation<'m> {
             excitation,
             mesh_orders: self.mesh_order.clone(),
         })
+    }
+
+    /// Buffers of one harmonic's solves, reused over the harmonics one task computes.
+    fn workspace(&self) -> HarmonicWorkspace {
+        let m = self.model.meshes.len();
+        HarmonicWorkspace {
+            lu: DenseLu::new(m),
+            matrices: self
+                .bands
+                .iter()
+                .map(|sb| {
+                    sb.groups
+                        .iter()
+                        .map(|g| BandedMatrix::zeros(g.order, g.bandwidth, g.bandwidth))
+                        .collect()
+                })
+                .collect(),
+            rhs: self
+                .bands
+                .iter()
+                .map(|sb| {
+                    sb.groups
+                        .iter()
+                        .map(|g| vec![cz(0.0); g.order * (m + 1)])
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    /// Receptance, linear response, recovery data and excitation of harmonic `k` >= 1 at
+    /// driver speed `speed_rpm` (rpm).
+    fn harmonic(
+        &self,
+        k: usize,
+        speed_rpm: f64,
+        path: BlockPath,
+        ws: &mut HarmonicWorkspace,
+    ) -> Result<HarmonicData, ModelError> {
+        let model = self.model;
+        let m = model.meshes.len();
+        let n_obs = self.observed.len();
+        let spin = Model::reference_speed_rad_s(speed_rpm);
+        let w0 = self.fundamental_rad_s(speed_rpm);
+        let w = k as f64 * w0;
+        let order = self.fundamental.times(Ratio::new(k as u64, 1));
+        // Kinematic excitation e_j of each mesh coordinate at this harmonic.
+        let mut e = vec![cz(0.0); m];
+        for (j, mesh) in model.meshes.iter().enumerate() {
+            let mo = self.mesh_order[j] as usize;
+            if k % mo == 0 {
+                if let Some(ste) = mesh.ste_harmonics_m.get(k / mo - 1) {
+                    e[j] -= ste;
+                }
+            }
+            for ecc in &mesh.eccentricities {
+                if ecc.frequency == order {
+                    e[j] += ecc.amplitude_m;
+                }
+            }
+        }
+        let StructureResponse {
+            alpha_s,
+            p_free,
+            xw_obs,
+            xf_obs,
+        } = match path {
+            BlockPath::Groups => {
+                self.structure_groups(w, spin, order, &mut ws.matrices, &mut ws.rhs)?
+            }
+            BlockPath::WholeBlock => self.structure_whole_block(w, spin, order)?,
+        };
+        let kappa: Vec<Complex64> = model
+            .meshes
+            .iter()
+            .map(|mesh| Complex64::new(mesh.stiffness_n_per_m, w * mesh.damping_n_s_per_m))
+            .collect();
+        // A = I + alpha_s kappa ; C = I + kappa alpha_s.
+        let mut a_mat = alpha_s.clone();
+        let mut c_mat = alpha_s.clone();
+        for i in 0..m {
+            for j in 0..m {
+                a_mat[i * m + j] = alpha_s[i * m + j] * kappa[j];
+                c_mat[i * m + j] = kappa[i] * alpha_s[i * m + j];
+            }
+            a_mat[i * m + i] += 1.0;
+            c_mat[i * m + i] += 1.0;
+        }
+        let singular = || {
+            ModelError::numerics(
+                "mesh condensation",
+                format!("singular coupled receptance at harmonic {k}, {speed_rpm} rpm"),
+            )
+        };
+        let a_inv = invert_small(&mut ws.lu, &a_mat).ok_or_else(singular)?;
+        let c_inv = invert_small(&mut ws.lu, &c_mat).ok_or_else(singular)?;
+        let alpha = matmul(&a_inv, &alpha_s, m, m, m);
+        let drive: Vec<Complex64> = p_free.iter().zip(&e).map(|(a, b)| a + b).collect();
+        let plin = matmul(&a_inv, &drive, m, m, 1);
+        let xw_tilde = matmul(&xw_obs, &c_inv, n_obs, m, m);
+        let kd: Vec<Complex64> = kappa.iter().zip(&drive).map(|(a, b)| a * b).collect();
+        let corr = matmul(&xw_tilde, &kd, n_obs, m, 1);
+        let x_lin: Vec<Complex64> = xf_obs.iter().zip(&corr).map(|(a, b)| a - b).collect();
+        Ok(HarmonicData {
+            receptance: alpha,
+            linear_response: plin,
+            recovery: HarmonicRecovery {
+                x_lin,
+                x_w: xw_tilde,
+            },
+            excitation: e,
+        })
+    }
+
+    /// Fills the right-hand sides of shaft `shaft` at excitation order `order` (driver spin
+    /// `spin`, rad/s): column j < m the coupling vector of mesh j, column m the forces, through
+    /// `add(place, column, value)` for every dof that `place` maps into the solved systems.
+    /// Returns whether anything loads the shaft (else its response is zero).
+    fn load_shaft<P: Copy>(
+        &self,
+        shaft: &crate::model::ShaftModel,
+        spin: f64,
+        order: Ratio,
+        place: impl Fn(usize) -> Option<P>,
+        mut add: impl FnMut(P, usize, Complex64),
+    ) -> bool {
+        let model = self.model;
+        let m = model.meshes.len();
+        let r = &shaft.dofs;
+        let mut touched = false;
+        for (j, mesh) in model.meshes.iter().enumerate() {
+            for &(i, c) in &mesh.coupling {
+                if let Some(at) = place(i) {
+                    add(at, j, cz(c));
+                    touched = true;
+                }
+            }
+        }
+        for f in &model.forces {
+            if f.frequency == order && r.contains(&f.dof) {
+                let scale = if f.unbalance {
+                    let ws = model.shafts[f.shaft].speed_ratio * spin;
+                    ws * ws
+                } else {
+                    1.0
+                };
+                if let Some(at) = place(f.dof) {
+                    add(at, m, f.amplitude * scale);
+                    touched = true;
+                }
+            }
+        }
+        touched
+    }
+
+    /// Adds shaft `r`'s part of alpha_s and W^T D^-1 F, and its observed responses, from
+    /// `at(i, column)`: the solution of right-hand side `column` at global dof `i`.
+    fn gather_shaft(
+        &self,
+        r: &std::ops::Range<usize>,
+        at: impl Fn(usize, usize) -> Complex64,
+        out: &mut StructureResponse,
+    ) {
+        let m = self.model.meshes.len();
+        for (a, mesh) in self.model.meshes.iter().enumerate() {
+            for &(i, c) in &mesh.coupling {
+                if r.contains(&i) {
+                    for bb in 0..m {
+                        out.alpha_s[a * m + bb] += at(i, bb) * c;
+                    }
+                    out.p_free[a] += at(i, m) * c;
+                }
+            }
+        }
+        for (o, &i) in self.observed.iter().enumerate() {
+            if r.contains(&i) {
+                for bb in 0..m {
+                    out.xw_obs[o * m + bb] = at(i, bb);
+                }
+                out.xf_obs[o] = at(i, m);
+            }
+        }
+    }
+
+    /// Zeroed structure results for this model's meshes and observed dof.
+    fn structure_zeros(&self) -> StructureResponse {
+        let m = self.model.meshes.len();
+        let n_obs = self.observed.len();
+        StructureResponse {
+            alpha_s: vec![cz(0.0); m * m],
+            p_free: vec![cz(0.0); m],
+            xw_obs: vec![cz(0.0); n_obs * m],
+            xf_obs: vec![cz(0.0); n_obs],
+        }
+    }
+
+    /// The structure-only solves of one harmonic (frequency `w`, rad/s, driver spin `spin`,
+    /// rad/s, excitation order `order`) through one band LU per whole shaft block.
+    fn structure_whole_block(
+        &self,
+        w: f64,
+        spin: f64,
+        order: Ratio,
+    ) -> Result<StructureResponse, ModelError> {
+        let m = self.model.meshes.len();
+        let mut out = self.structure_zeros();
+        for (si, shaft) in self.model.shafts.iter().enumerate() {
+            let r = shaft.dofs.clone();
+            let b = &shaft.block;
+            let omega_s = shaft.speed_ratio * spin;
+            let bw = self.bandwidth[si];
+            let kept = &self.kept[si];
+            let pos = &self.position[si];
+            let ns = kept.len();
+            if ns == 0 {
+                continue;
+            }
+            let d = BandedMatrix::from_dense_fn(ns, bw, bw, |a, c| {
+                let (i, j) = (kept[a], kept[c]);
+                Complex64::new(
+                    b.stiffness[(i, j)] - w * w * b.mass[(i, j)],
+                    b.hysteretic[(i, j)] + w * (b.damping[(i, j)] + omega_s * b.gyroscopic[(i, j)]),
+                )
+            });
+            let place = |i: usize| r.contains(&i).then(|| pos[i - r.start]).flatten();
+            // Right-hand sides, column-major ns x (m + 1): the m mesh vectors, then the forces.
+            let mut rhs = vec![cz(0.0); ns * (m + 1)];
+            if !self.load_shaft(shaft, spin, order, place, |a, column, v| {
+                rhs[column * ns + a] += v
+            }) {
+                continue;
+            }
+            let context = || shaft_context(shaft, w);
+            let lu =
+                BandedLu::factor(d).map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+            check_pivots(lu.pivot_ratio(), context)?;
+            lu.solve_many_in_place(&mut rhs, m + 1)
+                .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+            let at = |i: usize, c: usize| place(i).map(|a| rhs[c * ns + a]).unwrap_or_default();
+            self.gather_shaft(&r, at, &mut out);
+        }
+        Ok(out)
+    }
+
+    /// The structure-only solves of one harmonic (frequency `w`, rad/s, driver spin `spin`,
+    /// rad/s, excitation order `order`) through one band LU per independent group, with the
+    /// group's matrix combined from the stored parts into `matrices` and solved in `rhs`.
+    /// Errors and singularity judgement are those of the whole block: the smallest over the
+    /// largest pivot of all its groups.
+    fn structure_groups(
+        &self,
+        w: f64,
+        spin: f64,
+        order: Ratio,
+        matrices: &mut [Vec<BandedMatrix>],
+        rhs: &mut [Vec<Vec<Complex64>>],
+    ) -> Result<StructureResponse, ModelError> {
+        let m = self.model.meshes.len();
+        let mut out = self.structure_zeros();
+        for (si, shaft) in self.model.shafts.iter().enumerate() {
+            let r = shaft.dofs.clone();
+            let bands = &self.bands[si];
+            if bands.groups.is_empty() {
+                continue;
+            }
+            let place = |i: usize| r.contains(&i).then(|| bands.place[i - r.start]).flatten();
+            let rhs = &mut rhs[si];
+            for column in rhs.iter_mut() {
+                column.fill(cz(0.0));
+            }
+            if !self.load_shaft(shaft, spin, order, place, |(g, a), column, v| {
+                rhs[g][column * bands.groups[g].order + a] += v
+            }) {
+                continue;
+            }
+            let context = || shaft_context(shaft, w);
+            let omega_s = shaft.speed_ratio * spin;
+            let mut factors = Vec::with_capacity(bands.groups.len());
+            let (mut pivot_min, mut pivot_max) = (f64::INFINITY, 0.0_f64);
+            for (g, group) in bands.groups.iter().enumerate() {
+                let mut d = std::mem::replace(&mut matrices[si][g], BandedMatrix::zeros(0, 0, 0));
+                let data = d.storage_mut();
+                // The expression of the whole-block path, entry by entry (same rounding).
+                for e in &group.entries {
+                    data[e.index] = Complex64::new(
+                        e.stiffness - w * w * e.mass,
+                        e.hysteretic + w * (e.damping + omega_s * e.gyroscopic),
+                    );
+                }
+                let lu = BandedLu::factor(d)
+                    .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+                let (lo, hi) = lu.pivot_extremes();
+                pivot_min = pivot_min.min(lo);
+                pivot_max = pivot_max.max(hi);
+                factors.push(lu);
+            }
+            check_pivots(pivot_min / pivot_max, context)?;
+            for (g, lu) in factors.into_iter().enumerate() {
+                // A group without load has the zero response: no solve needed.
+                if rhs[g].iter().any(|z| *z != cz(0.0)) {
+                    lu.solve_many_in_place(&mut rhs[g], m + 1)
+                        .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+                }
+                matrices[si][g] = lu.into_matrix();
+            }
+            let at = |i: usize, c: usize| {
+                place(i)
+                    .map(|(g, a)| rhs[g][c * bands.groups[g].order + a])
+                    .unwrap_or_default()
+            };
+            self.gather_shaft(&r, at, &mut out);
+        }
+        Ok(out)
     }
 }

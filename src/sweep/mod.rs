@@ -824,9 +824,12 @@ fn stepped(
         }
         let speeds: Vec<f64> = order.iter().map(|&i| points[i].speed_rpm).collect();
         let branch = follow_branch(&speeds, lookup, &opts.solver, &branch_opts)?;
-        let mut results: Vec<(usize, SpeedResult)> = order
-            .into_iter()
-            .zip(branch)
+        // The branch is followed in order; each point's values and Floquet verdict are
+        // independent of the others, so they are computed in parallel (issue 11: two
+        // directions alone leave a thread idle when one branch is the longer job).
+        let solved: Vec<_> = order.into_iter().zip(branch).collect();
+        let mut results: Vec<(usize, SpeedResult)> = solved
+            .into_par_iter()
             .map(|(i, bp)| {
                 let speed = points[i].speed_rpm;
                 let r = SpeedResult::solved(
@@ -979,14 +982,19 @@ fn point_values(
         synthesize(&uy, &mut ws, &mut uy_t);
         let (f0x, f0y) = (fx[0].re, fy[0].re);
         let (u0x, u0y) = (ux[0].re, uy[0].re);
+        // The largest squared magnitude, one square root at the end: `hypot` per sample was a
+        // visible share of the sweep (issue 11); forces (N) and displacements (m) are far
+        // from where their squares over- or underflow.
+        let squared = |x: f64, y: f64| x * x + y * y;
         let mut dynamic: f64 = 0.0;
         let mut total: f64 = 0.0;
         let mut disp: f64 = 0.0;
         for t in 0..samples {
-            dynamic = dynamic.max((fx_t[t] - f0x).hypot(fy_t[t] - f0y));
-            total = total.max(fx_t[t].hypot(fy_t[t]));
-            disp = disp.max((ux_t[t] - u0x).hypot(uy_t[t] - u0y));
+            dynamic = dynamic.max(squared(fx_t[t] - f0x, fy_t[t] - f0y));
+            total = total.max(squared(fx_t[t], fy_t[t]));
+            disp = disp.max(squared(ux_t[t] - u0x, uy_t[t] - u0y));
         }
+        let (dynamic, total, disp) = (dynamic.sqrt(), total.sqrt(), disp.sqrt());
         bearings.push(BearingPoint {
             static_force_n: f0x.hypot(f0y),
             dynamic_force_n: dynamic,

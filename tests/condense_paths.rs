@@ -1,0 +1,195 @@
+//! The condensation's fast path (one band LU per independent group of a shaft block, assembled
+//! from parts stored once per sweep: `Condensation::at`) against the reference path (one band
+//! LU per whole shaft block assembled from the dense matrices: `Condensation::at_reference`),
+//! on every shipped case and on cases made to exercise gyroscopic coupling, non-proportional
+//! and cross-coupled bearing damping and a soft, strongly coupled rotor. Both solve the same
+//! equations; the fast path performs the same floating-point operations in the same order
+//! (docs/sweep.md, "Speed"), so the bound 1e-9 relative to the largest magnitude of each
+//! quantity (the issue's bound on results) has orders of magnitude to spare.
+
+use std::path::Path;
+
+use gearsim::case::{self, Case};
+use gearsim::condense::{Condensation, SpeedPoint};
+use gearsim::model::Model;
+use num_complex::Complex64;
+
+/// The bound of issue 11 on any change of results.
+const TOLERANCE: f64 = 1e-9;
+
+/// max |a - b| / max |b| over one quantity (0 when both are zero).
+fn relative_difference(a: &[Complex64], b: &[Complex64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "same layout");
+    let scale = b.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let diff = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
+    if scale == 0.0 {
+        diff
+    } else {
+        diff / scale
+    }
+}
+
+/// Largest relative difference of receptance, linear response and recovery over all
+/// harmonics of two speed points, with the name of the quantity.
+fn compare(fast: &SpeedPoint, reference: &SpeedPoint) -> (f64, String) {
+    let mut worst = (0.0, String::new());
+    let mut check = |what: String, a: &[Complex64], b: &[Complex64]| {
+        let d = relative_difference(a, b);
+        if d > worst.0 || worst.1.is_empty() {
+            worst = (d, what);
+        }
+    };
+    let h = reference.problem.harmonics;
+    assert_eq!(fast.problem.harmonics, h);
+    for k in 0..=h {
+        check(
+            format!("receptance at harmonic {k}"),
+            &fast.problem.receptance[k],
+            &reference.problem.receptance[k],
+        );
+        check(
+            format!("linear response at harmonic {k}"),
+            &fast.problem.linear_response[k],
+            &reference.problem.linear_response[k],
+        );
+        check(
+            format!("recovered linear response at harmonic {k}"),
+            &fast.recovery[k].x_lin,
+            &reference.recovery[k].x_lin,
+        );
+        check(
+            format!("recovered correction response at harmonic {k}"),
+            &fast.recovery[k].x_w,
+            &reference.recovery[k].x_w,
+        );
+    }
+    worst
+}
+
+/// Speeds over the case's range and beyond it (to the double of its top speed), 97 of them so
+/// that every case has points next to its resonances.
+fn speeds(case: &Case) -> Vec<f64> {
+    let a = &case.analysis;
+    let (lo, hi) = (a.speed_start_rpm.max(1.0), 2.0 * a.speed_stop_rpm);
+    (0..97).map(|i| lo + (hi - lo) * i as f64 / 96.0).collect()
+}
+
+/// Compares both paths on `model` at `speeds`, observing every dof; returns the worst.
+fn check_model(name: &str, model: &Model, speeds: &[f64]) -> f64 {
+    let observed: Vec<usize> = (0..model.dof_count()).collect();
+    let cond = Condensation::new(model, observed, 0).expect("condensation builds");
+    eprintln!(
+        "{name}: groups (order, half-bandwidth) per shaft {:?}",
+        cond.block_groups()
+    );
+    let mut worst = 0.0_f64;
+    for &speed in speeds {
+        let (fast, reference) = (cond.at(speed), cond.at_reference(speed));
+        match (fast, reference) {
+            (Ok(fast), Ok(reference)) => {
+                let (d, what) = compare(&fast, &reference);
+                assert!(
+                    d <= TOLERANCE,
+                    "{name} at {speed} rpm: {what} differs by {d:e} relative"
+                );
+                worst = worst.max(d);
+            }
+            (Err(a), Err(b)) => assert_eq!(
+                a.to_string().split(':').next(),
+                b.to_string().split(':').next(),
+                "{name} at {speed} rpm: both paths fail, in the same place"
+            ),
+            (a, b) => panic!(
+                "{name} at {speed} rpm: one path fails: fast {:?}, reference {:?}",
+                a.err(),
+                b.err()
+            ),
+        }
+    }
+    eprintln!("{name}: worst relative difference fast vs reference {worst:e}");
+    worst
+}
+
+fn shipped(name: &str) {
+    let loaded = case::load(Path::new(&format!("cases/{name}.toml"))).expect("case loads");
+    let model = Model::from_case(&loaded).expect("model builds");
+    check_model(name, &model, &speeds(loaded.case()));
+}
+
+#[test]
+fn fast_condensation_matches_reference_kubo() {
+    shipped("kubo");
+}
+
+#[test]
+fn fast_condensation_matches_reference_light_pair() {
+    shipped("light_pair");
+}
+
+#[test]
+fn fast_condensation_matches_reference_lin() {
+    shipped("lin");
+}
+
+#[test]
+fn fast_condensation_matches_reference_munro() {
+    shipped("munro");
+}
+
+#[test]
+fn fast_condensation_matches_reference_three_branches() {
+    shipped("three_branches");
+}
+
+#[test]
+fn fast_condensation_matches_reference_two_stage() {
+    shipped("two_stage");
+}
+
+#[test]
+fn fast_condensation_matches_reference_idler() {
+    shipped("idler");
+}
+
+#[test]
+fn fast_condensation_matches_reference_varying_stiffness() {
+    shipped("varying_stiffness");
+}
+
+/// Kubo with heavy, wide gears (polar inertia 100x) on soft bearings with cross-coupled and
+/// unequal, non-proportional damping and an unbalance, swept to 60 000 rpm: the gyroscopic
+/// terms couple the two bending planes with the speed, the damping is not a combination of M
+/// and K, and the groups of the fast path are then the whole bending motion.
+#[test]
+fn fast_condensation_matches_reference_gyroscopic_non_proportional() {
+    let loaded = case::load(Path::new("cases/kubo.toml"))
+        .expect("case loads")
+        .edit(|c| {
+            // The unbalance makes the fundamental the shaft speed: 2 mesh harmonics of the
+            // 25-tooth pair are 50 harmonics of it.
+            c.analysis.harmonics = 2;
+            for g in &mut c.gears {
+                g.polar_inertia_kg_m2 = Some(0.1);
+                g.diametral_inertia_kg_m2 = Some(0.05);
+                g.unbalance_kg_m = 1e-4;
+            }
+            for (i, b) in c.bearings.iter_mut().enumerate() {
+                b.kxx_n_per_m = 2e7 * (1.0 + i as f64);
+                b.kyy_n_per_m = 3e7;
+                b.kxy_n_per_m = 4e6;
+                b.kyx_n_per_m = -4e6;
+                b.cxx_n_s_per_m = 300.0;
+                b.cyy_n_s_per_m = 1200.0;
+                b.cxy_n_s_per_m = 150.0;
+                b.cyx_n_s_per_m = -80.0;
+            }
+        })
+        .expect("edited case is valid");
+    let model = Model::from_case(&loaded).expect("model builds");
+    let speeds: Vec<f64> = (0..121).map(|i| 100.0 + 500.0 * i as f64).collect();
+    check_model("gyroscopic kubo", &model, &speeds);
+}
