@@ -33,6 +33,7 @@
 use faer::Mat;
 use num_complex::Complex64;
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
@@ -224,9 +225,30 @@ struct HarmonicWorkspace {
     rhs: Vec<Vec<Vec<Complex64>>>,
 }
 
+/// A [`HarmonicWorkspace`] lent by [`Condensation`]'s pool, returned to it on drop.
+struct PooledWorkspace<'a> {
+    ws: HarmonicWorkspace,
+    pool: &'a Mutex<Vec<HarmonicWorkspace>>,
+}
+
+impl Drop for PooledWorkspace<'_> {
+    fn drop(&mut self) {
+        // An empty stand-in (no band or right-hand-side storage) takes the lent one's place.
+        let empty = HarmonicWorkspace {
+            lu: DenseLu::new(0),
+            matrices: Vec::new(),
+            rhs: Vec::new(),
+        };
+        let ws = std::mem::replace(&mut self.ws, empty);
+        self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
+    }
+}
+
 /// The condensation of a model, with what is independent of speed computed once.
 pub struct Condensation<'m> {
     model: &'m Model,
+    /// Buffers of the harmonic solves, lent to one rayon task at a time.
+    pool: Mutex<Vec<HarmonicWorkspace>>,
     observed: Vec<usize>,
     /// Fundamental as a multiple of the reference shaft speed.
     fundamental: Ratio,
@@ -519,6 +541,7 @@ impl<'m> Condensation<'m> {
             bandwidth.push(w);
         }
         Ok(Condensation {
+            pool: Mutex::new(Vec::new()),
             bands,
             kept,
             position,
@@ -605,8 +628,8 @@ impl<'m> Condensation<'m> {
         let per_harmonic: Vec<Result<HarmonicData, ModelError>> = (1..=self.harmonics)
             .into_par_iter()
             .map_init(
-                || self.workspace(),
-                |ws, k| self.harmonic(k, speed_rpm, path, ws),
+                || self.pooled_workspace(),
+                |ws, k| self.harmonic(k, speed_rpm, path, &mut ws.ws),
             )
             .collect();
         for data in per_harmonic {
@@ -642,6 +665,23 @@ impl<'m> Condensation<'m> {
             excitation,
             mesh_orders: self.mesh_order.clone(),
         })
+    }
+
+    /// A workspace from the pool (a new one if every pooled one is in use); it goes back to
+    /// the pool when the task ends, so a sweep allocates about one per thread instead of a
+    /// few per speed.
+    fn pooled_workspace(&self) -> PooledWorkspace<'_> {
+        // A poisoned pool only means another task panicked; its buffers are still buffers.
+        let ws = self
+            .pool
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop()
+            .unwrap_or_else(|| self.workspace());
+        PooledWorkspace {
+            ws,
+            pool: &self.pool,
+        }
     }
 
     /// Buffers of one harmonic's solves, reused over the harmonics one task computes.
@@ -923,6 +963,11 @@ impl<'m> Condensation<'m> {
             let (mut pivot_min, mut pivot_max) = (f64::INFINITY, 0.0_f64);
             for (g, group) in bands.groups.iter().enumerate() {
                 let mut d = std::mem::replace(&mut matrices[si][g], BandedMatrix::zeros(0, 0, 0));
+                if d.n() != group.order {
+                    // The storage was not given back (an earlier solve in this workspace
+                    // failed and returned early): start from fresh zeros.
+                    d = BandedMatrix::zeros(group.order, group.bandwidth, group.bandwidth);
+                }
                 let data = d.storage_mut();
                 // The expression of the whole-block path, entry by entry (same rounding).
                 for e in &group.entries {

@@ -193,3 +193,56 @@ fn fast_condensation_matches_reference_gyroscopic_non_proportional() {
     let speeds: Vec<f64> = (0..121).map(|i| 100.0 + 500.0 * i as f64).collect();
     check_model("gyroscopic kubo", &model, &speeds);
 }
+
+/// A light pair whose second bearing has no damping in y: mutation #1516 of the seeded tier
+/// (tests/mutations.rs), whose sweep once panicked in the fast path (a harmonic whose solve
+/// failed did not give its band storage back, and the next harmonic on the same buffers
+/// indexed an empty matrix). The mutation tier is the check that reaches the failing
+/// condensation; here the same sweep must end in a result or an error, and both paths must
+/// agree, failures included, with the sweep's observed dof, in both speed orders on one
+/// condensation's pooled buffers.
+#[test]
+fn fast_condensation_recovers_after_a_failed_harmonic() {
+    let loaded = case::load(Path::new("cases/light_pair.toml"))
+        .expect("case loads")
+        .edit(|c| {
+            c.bearings[1].cyy_n_s_per_m = 0.0;
+            let a = &mut c.analysis;
+            a.speed_step_rpm = (a.speed_stop_rpm - a.speed_start_rpm) / 4.0;
+            a.time_history_speeds_rpm.clear();
+        })
+        .expect("edited case is valid");
+    let model = Model::from_case(&loaded).expect("model builds");
+    let mut opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case().analysis);
+    opts.time_history_speeds_rpm.clear();
+    // A result or an error, never a panic.
+    let outcome = gearsim::sweep::run(&model, &opts, &|| {});
+    eprintln!(
+        "light_pair without y damping: sweep {}",
+        match &outcome {
+            Ok(_) => "ran".to_string(),
+            Err(e) => format!("failed: {e}"),
+        }
+    );
+    let observed: Vec<usize> = model
+        .bearings
+        .iter()
+        .flat_map(|b| [b.dof_x, b.dof_y])
+        .collect();
+    let cond = Condensation::new(&model, observed, 0).expect("condensation builds");
+    let mut failures = 0;
+    let speeds = speeds(loaded.case());
+    for &speed in speeds.iter().chain(speeds.iter().rev()) {
+        let (fast, reference) = (cond.at(speed), cond.at_reference(speed));
+        assert_eq!(fast.is_ok(), reference.is_ok(), "at {speed} rpm");
+        failures += fast.is_err() as usize;
+        if let (Ok(fast), Ok(reference)) = (fast, reference) {
+            let (d, what) = compare(&fast, &reference);
+            assert!(d <= TOLERANCE, "at {speed} rpm: {what} differs by {d:e}");
+        }
+    }
+    eprintln!(
+        "light_pair without y damping: {failures} of {} condensations fail on both paths",
+        2 * speeds.len()
+    );
+}
