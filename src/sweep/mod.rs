@@ -34,7 +34,7 @@ use crate::error::ModelError;
 use crate::hb::continuation::ContinuationError;
 use crate::hb::fourier::{self, FourierWorkspace};
 use crate::hb::{
-    self, follow_branch_with, summarize_mesh, time_history, BranchOptions, ContactRegime,
+    self, follow_branch, summarize_mesh, time_history, BranchOptions, ContactRegime,
     DescribingOptions, NewtonOptions, PointSolver, Relaxation, StartGuess,
 };
 use crate::model::Model;
@@ -799,10 +799,9 @@ fn stepped(
     };
     let cond = &families[0].cond;
     let branch_opts = BranchOptions::default();
-    // Each direction walks on its own speed points, condensed as the walk reaches them and
-    // dropped once the point's result is made, so that a long sweep never holds every
-    // speed's receptances at once (10^5 speeds: gigabytes). The condensation is done once
-    // per direction instead of once per speed; it is a small part of a point's cost.
+    // Each direction condenses its speed points as its walk reaches them and drops them, so
+    // that a long sweep never holds every speed's receptances at once (10^5 speeds:
+    // gigabytes); the values are made from the points condensed again.
     let solve_branch = |d: Direction| -> Result<Branch, SweepError> {
         if d == Direction::Independent {
             return independent_branch(model, &families[0], opts, &tracer, &|| {});
@@ -814,15 +813,26 @@ fn stepped(
         // The directions run side by side: the first one's points measure the progress (one
         // tick per speed, as the caller's count expects).
         let ticks = opts.directions.first() == Some(&d);
-        let results = follow_branch_with(
+        let branch = follow_branch(
             &speeds,
-            |s| cond.at(s),
-            &opts.solver,
-            &branch_opts,
-            |bp, point: SpeedPoint| {
+            |s| {
+                let p = cond.at(s).map(|p| p.problem);
                 if ticks {
                     progress();
                 }
+                p
+            },
+            &opts.solver,
+            &branch_opts,
+        )?;
+        // The branch is followed in order; each point's values and Floquet verdict are
+        // independent of the others, so they are computed in parallel (issue 11: two
+        // directions alone leave a thread idle when one branch is the longer job), each
+        // from its speed point condensed again rather than kept from the walk.
+        let mut points = branch
+            .into_par_iter()
+            .map(|bp| {
+                let point = cond.at(bp.parameter)?;
                 let speed = point.speed_rpm;
                 SpeedResult::solved(
                     model,
@@ -833,10 +843,7 @@ fn stepped(
                     opts.output_samples,
                     |x| (point_stability(&tracer, 0, speed, x), 1, None),
                 )
-            },
-        )?;
-        let mut points = results
-            .into_iter()
+            })
             .collect::<Result<Vec<_>, SweepError>>()?;
         if d == Direction::Down {
             points.reverse();
@@ -978,14 +985,19 @@ fn point_values(
         synthesize(&uy, &mut ws, &mut uy_t);
         let (f0x, f0y) = (fx[0].re, fy[0].re);
         let (u0x, u0y) = (ux[0].re, uy[0].re);
+        // The largest squared magnitude, one square root at the end: `hypot` per sample was a
+        // visible share of the sweep (issue 11); forces (N) and displacements (m) are far
+        // from where their squares over- or underflow.
+        let squared = |x: f64, y: f64| x * x + y * y;
         let mut dynamic: f64 = 0.0;
         let mut total: f64 = 0.0;
         let mut disp: f64 = 0.0;
         for t in 0..samples {
-            dynamic = dynamic.max((fx_t[t] - f0x).hypot(fy_t[t] - f0y));
-            total = total.max(fx_t[t].hypot(fy_t[t]));
-            disp = disp.max((ux_t[t] - u0x).hypot(uy_t[t] - u0y));
+            dynamic = dynamic.max(squared(fx_t[t] - f0x, fy_t[t] - f0y));
+            total = total.max(squared(fx_t[t], fy_t[t]));
+            disp = disp.max(squared(ux_t[t] - u0x, uy_t[t] - u0y));
         }
+        let (dynamic, total, disp) = (dynamic.sqrt(), total.sqrt(), disp.sqrt());
         bearings.push(BearingPoint {
             static_force_n: f0x.hypot(f0y),
             dynamic_force_n: dynamic,
