@@ -8,7 +8,8 @@
 //!   m x m complex systems of the describing-function method and the mesh condensation;
 //! - [`RealLu`]: LU of a faer matrix (mass and stiffness matrices of the model);
 //! - [`least_squares`]: Householder QR least squares (the fits of a parameter study);
-//! - [`symmetric_generalized_eigen`], [`complex_eigen`]: modal and Floquet eigenproblems.
+//! - [`symmetric_generalized_eigen`], [`complex_eigen`], [`real_eigen`]: modal and Floquet
+//!   eigenproblems, Ritz values.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::{factor as lu_factor, solve as lu_solve};
@@ -333,6 +334,26 @@ pub fn complex_eigen(a: &Mat<c64>) -> Result<(Vec<c64>, Mat<c64>), ModelError> {
     {
         return Err(ModelError::numerics(
             "complex eigenvalues",
+            "non-finite eigenvalue",
+        ));
+    }
+    Ok((values, evd.U().to_owned()))
+}
+
+/// Eigenvalues and right eigenvectors of a general real matrix (complex, in conjugate
+/// pairs): the Ritz values of the Krylov solver, cheaper than [`complex_eigen`] on a copy.
+pub fn real_eigen(a: &Mat<f64>) -> Result<(Vec<c64>, Mat<c64>), ModelError> {
+    let evd = a
+        .eigen()
+        .map_err(|e| ModelError::numerics("real eigenvalues", format!("{e:?}")))?;
+    let n = a.nrows();
+    let values: Vec<c64> = (0..n).map(|i| evd.S()[i]).collect();
+    if values
+        .iter()
+        .any(|v| !(v.re.is_finite() && v.im.is_finite()))
+    {
+        return Err(ModelError::numerics(
+            "real eigenvalues",
             "non-finite eigenvalue",
         ));
     }

@@ -1,7 +1,8 @@
 //! Modal analysis of the linear model (mesh at its mean stiffness).
 //!
 //! Undamped modes: K phi = w^2 M phi with K = structure + sum k_h w w^T, solved once as a
-//! dense symmetric generalised eigenproblem (models here have at most a few hundred dof).
+//! dense symmetric generalised eigenproblem up to [`DENSE_LIMIT_DOF`] dof, and beyond it for
+//! the lowest modes only by shift-invert block Krylov on sparse matrices ([`crate::krylov`]).
 //! Rigid-body modes (a torsionally free drive train, an axially free shaft ...) are found
 //! exactly, not as tiny frequencies: each shaft's six rigid motions span a candidate space,
 //! and the candidate modes whose frequency squared is below 1e-10 of the model's stiffness
@@ -11,14 +12,18 @@
 //! Modal damping ratios are the diagonal estimate zeta_i = phi_i^T C phi_i / (2 w_i) +
 //! phi_i^T H phi_i / (2 w_i^2) (hysteretic eta ~ 2 zeta). The Campbell diagram solves the
 //! damped, gyroscopic state-space problem at each speed (viscous damping; H omitted there
-//! because a hysteretic term has no time-domain state-space form).
+//! because a hysteretic term has no time-domain state-space form), in a scaled form: the
+//! unscaled state matrix has entries near 1e12 and its roots were only 1e-5 accurate (see
+//! `campbell_dense`, `campbell_sparse` and docs/modal.md).
 
 use faer::{c64, Mat};
 use serde::Serialize;
 
 use crate::error::ModelError;
+use crate::krylov::{self, KrylovOptions};
 use crate::linalg::{complex_eigen, symmetric_generalized_eigen, RealLu};
-use crate::model::{Dof, GlobalMatrices, Model, Motion, DOF_PER_NODE};
+use crate::model::{Dof, GlobalMatrices, Model, Motion, SparseGlobalMatrices, DOF_PER_NODE};
+use crate::sparse::{SparseLu, SparseMatrix};
 
 /// Relative threshold of the rigid-mode test (see the module doc).
 const RIGID_TOLERANCE: f64 = 1e-10;
@@ -116,6 +121,10 @@ pub struct Campbell {
     pub damping_ratios: Vec<Vec<f64>>,
     /// Per speed, per mode: whirl.
     pub whirl: Vec<Vec<Whirl>>,
+    /// Per speed, per mode: backward error of the root, ||(l^2 M + l D + K) x|| /
+    /// ((|l|^2 ||M|| + |l| ||D|| + ||K||) ||x||) (infinity norms of the matrices): a few
+    /// eps for a root solved to round-off.
+    pub backward_errors: Vec<Vec<f64>>,
 }
 
 /// Result of the modal analysis.
@@ -197,6 +206,16 @@ fn stiffness_scale(k: &Mat<f64>, m: &Mat<f64>) -> f64 {
     kmax / mmax.max(1e-300)
 }
 
+/// [`stiffness_scale`] of sparse matrices.
+fn sparse_stiffness_scale(k: &SparseMatrix, m: &SparseMatrix) -> f64 {
+    let diag_max = |a: &SparseMatrix| {
+        a.entries()
+            .filter(|e| e.0 == e.1)
+            .fold(0.0f64, |x, e| x.max(e.2.abs()))
+    };
+    diag_max(k) / diag_max(m).max(1e-300)
+}
+
 fn mat_vec(a: &Mat<f64>, x: &[f64]) -> Vec<f64> {
     (0..a.nrows())
         .map(|i| (0..a.ncols()).map(|j| a[(i, j)] * x[j]).sum())
@@ -208,6 +227,51 @@ pub fn rigid_body_modes(
     model: &Model,
     stiffness: &Mat<f64>,
     mass: &Mat<f64>,
+) -> Result<Vec<RigidMode>, ModelError> {
+    let scale = stiffness_scale(stiffness, mass);
+    rigid_modes_from(model, scale, |basis| {
+        (
+            basis.transpose() * stiffness * basis,
+            basis.transpose() * mass * basis,
+        )
+    })
+}
+
+/// [`rigid_body_modes`] from sparse matrices (large models: no dense n x n matrix).
+fn rigid_body_modes_sparse(
+    model: &Model,
+    stiffness: &SparseMatrix,
+    mass: &SparseMatrix,
+) -> Result<Vec<RigidMode>, ModelError> {
+    let scale = sparse_stiffness_scale(stiffness, mass);
+    rigid_modes_from(model, scale, |basis| {
+        let c = basis.ncols();
+        let kb: Vec<Vec<f64>> = (0..c)
+            .map(|j| stiffness.mul_vec(basis.col_as_slice(j)))
+            .collect();
+        let mb: Vec<Vec<f64>> = (0..c)
+            .map(|j| mass.mul_vec(basis.col_as_slice(j)))
+            .collect();
+        let proj = |a: &[Vec<f64>]| {
+            Mat::from_fn(c, c, |i, j| {
+                basis
+                    .col_as_slice(i)
+                    .iter()
+                    .zip(&a[j])
+                    .map(|(x, y)| x * y)
+                    .sum()
+            })
+        };
+        (proj(&kb), proj(&mb))
+    })
+}
+
+/// The rigid-mode search of [`rigid_body_modes`], given the frequency-squared scale and the
+/// projection (B^T K B, B^T M B) of the stiffness and mass on a candidate basis B.
+fn rigid_modes_from(
+    model: &Model,
+    scale: f64,
+    project: impl Fn(&Mat<f64>) -> (Mat<f64>, Mat<f64>),
 ) -> Result<Vec<RigidMode>, ModelError> {
     let n = model.dof_count();
     // Candidates: six rigid motions of each shaft about its node 0.
@@ -251,12 +315,10 @@ pub fn rigid_body_modes(
             cand.iter().filter(|c| (c.1 == 2) == axial).collect();
         let c = group.len();
         let basis = Mat::from_fn(n, c, |i, j| group[j].2[i]);
-        let kc = basis.transpose() * stiffness * &basis;
-        let mc = basis.transpose() * mass * &basis;
+        let (kc, mc) = project(&basis);
         let kc = Mat::from_fn(c, c, |i, j| 0.5 * (kc[(i, j)] + kc[(j, i)]));
         let mc = Mat::from_fn(c, c, |i, j| 0.5 * (mc[(i, j)] + mc[(j, i)]));
         let (values, vectors) = symmetric_generalized_eigen(&kc, &mc)?;
-        let scale = stiffness_scale(stiffness, mass);
         for (m, &lambda) in values.iter().enumerate() {
             if lambda.abs() > RIGID_TOLERANCE * scale {
                 continue;
@@ -335,12 +397,7 @@ impl ElasticModes {
             .map(|&i| &values[i])
             .find(|&&v| v < -1e-9 * scale)
         {
-            return Err(ModelError::input(
-                "shafts[].segments[].axial_load_n",
-                format!(
-                    "the stiffness with the axial loads' geometric stiffness is not positive (an elastic mode has w^2 = {lambda:.4e} rad^2/s^2): a compressive axial load is above the buckling load of its shaft; reduce it"
-                ),
-            ));
+            return Err(buckling_error(lambda));
         }
         Ok(ElasticModes {
             eigenvalues: keep.iter().map(|&i| values[i]).collect(),
@@ -401,34 +458,68 @@ impl ElasticModes {
     }
 }
 
-/// Undamped modes, damping estimates and the interference table.
-pub fn analyse(model: &Model, mode_count: usize) -> Result<ModalResult, ModelError> {
-    let elastic = ElasticModes::new(model)?;
-    let g = &elastic.matrices;
-    let rigid = elastic.rigid.clone();
-    let mut modes = Vec::new();
-    for (idx, &lambda) in elastic.eigenvalues.iter().enumerate() {
-        let phi = elastic.shape(idx);
-        if modes.len() >= mode_count {
-            break;
+/// Which eigen-solver the modal analysis uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// Dense up to [`DENSE_LIMIT_DOF`] dof, sparse beyond.
+    #[default]
+    Auto,
+    /// Dense eigen-solution of the whole model (every mode; cost grows as n^3).
+    Dense,
+    /// Sparse shift-invert block Krylov for the lowest modes only (see docs/modal.md).
+    Sparse,
+}
+
+/// Largest model (dof) that [`Solver::Auto`] solves densely: the dense Campbell diagram
+/// costs a 2n x 2n complex eigen-solution per speed (about 0.4 s at 300 dof, 30 s at
+/// 1 000), the sparse one a few sparse factorisations.
+pub const DENSE_LIMIT_DOF: usize = 300;
+
+impl Solver {
+    fn sparse_for(self, model: &Model) -> bool {
+        match self {
+            Solver::Auto => model.dof_count() > DENSE_LIMIT_DOF,
+            Solver::Dense => false,
+            Solver::Sparse => true,
         }
-        let omega = lambda.max(0.0).sqrt();
-        let energy = energy_shares(model, &g.stiffness, &phi, lambda);
-        let kc = quad(&g.damping, &phi);
-        let kh = quad(&g.hysteretic, &phi);
-        let damping_ratio = if omega > 0.0 {
-            kc / (2.0 * omega) + kh / (2.0 * lambda)
-        } else {
-            0.0
-        };
-        modes.push(Mode {
-            number: modes.len() + 1,
-            frequency_hz: omega / (2.0 * std::f64::consts::PI),
-            damping_ratio,
-            energy,
-            shape: phi,
-        });
     }
+}
+
+/// Undamped modes, damping estimates and the interference table ([`Solver::Auto`]).
+pub fn analyse(model: &Model, mode_count: usize) -> Result<ModalResult, ModelError> {
+    analyse_with(model, mode_count, Solver::Auto)
+}
+
+/// [`analyse`] with the eigen-solver chosen.
+pub fn analyse_with(
+    model: &Model,
+    mode_count: usize,
+    solver: Solver,
+) -> Result<ModalResult, ModelError> {
+    let (rigid, modes) = if solver.sparse_for(model) {
+        let sm = model.sparse_matrices()?;
+        let lowest = LowestModes::new(model, &sm, mode_count)?;
+        let modes = (0..lowest.values.len())
+            .map(|idx| {
+                let phi = lowest.shapes.col_as_slice(idx).to_vec();
+                let kc = sparse_quad(&sm.damping, &phi);
+                let kh = sparse_quad(&sm.hysteretic, &phi);
+                make_mode(model, idx, lowest.values[idx], phi, kc, kh)
+            })
+            .collect();
+        (lowest.rigid, modes)
+    } else {
+        let elastic = ElasticModes::new(model)?;
+        let g = &elastic.matrices;
+        let mut modes = Vec::new();
+        for (idx, &lambda) in elastic.eigenvalues.iter().enumerate().take(mode_count) {
+            let phi = elastic.shape(idx);
+            let kc = quad(&g.damping, &phi);
+            let kh = quad(&g.hysteretic, &phi);
+            modes.push(make_mode(model, idx, lambda, phi, kc, kh));
+        }
+        (elastic.rigid, modes)
+    };
     let mut interference = Vec::new();
     for mode in &modes {
         for mesh in &model.meshes {
@@ -452,23 +543,161 @@ pub fn analyse(model: &Model, mode_count: usize) -> Result<ModalResult, ModelErr
     })
 }
 
+/// Elastic mode `idx` (0-based) from w^2 = `lambda`, its mass-normalised shape and the
+/// quadratic forms phi^T C phi (`kc`) and phi^T H phi (`kh`).
+fn make_mode(model: &Model, idx: usize, lambda: f64, phi: Vec<f64>, kc: f64, kh: f64) -> Mode {
+    let omega = lambda.max(0.0).sqrt();
+    let energy = energy_shares(model, &phi, lambda);
+    let damping_ratio = if omega > 0.0 {
+        kc / (2.0 * omega) + kh / (2.0 * lambda)
+    } else {
+        0.0
+    };
+    Mode {
+        number: idx + 1,
+        frequency_hz: omega / (2.0 * std::f64::consts::PI),
+        damping_ratio,
+        energy,
+        shape: phi,
+    }
+}
+
+/// The lowest elastic modes of a large model by the sparse solver: K phi = w^2 M phi with
+/// the rigid-body modes deflated, shift-invert block Krylov ([`crate::krylov`]).
+pub struct LowestModes {
+    /// Rigid-body modes (found exactly, as in the dense path).
+    pub rigid: Vec<RigidMode>,
+    /// w^2 (rad^2/s^2) of the lowest elastic modes, ascending.
+    pub values: Vec<f64>,
+    /// Mass-normalised shapes, one column per entry of `values`.
+    pub shapes: Mat<f64>,
+    /// Backward error ||K phi - w^2 M phi|| / ((||K|| + w^2 ||M||) ||phi||) of each mode.
+    pub backward_errors: Vec<f64>,
+}
+
+/// Largest absolute row sum (the infinity norm).
+fn row_sum_norm(a: &SparseMatrix) -> f64 {
+    let mut rows = vec![0.0f64; a.nrows()];
+    for (i, _, v) in a.entries() {
+        rows[i] += v.abs();
+    }
+    rows.into_iter().fold(0.0, f64::max)
+}
+
+impl LowestModes {
+    /// The `count` lowest elastic modes of `model`, whose sparse matrices are `sm`.
+    pub fn new(model: &Model, sm: &SparseGlobalMatrices, count: usize) -> Result<Self, ModelError> {
+        let n = model.dof_count();
+        let k = SparseMatrix::combination(&[(1.0, &sm.stiffness), (1.0, &sm.mesh_stiffness)])?;
+        let m = &sm.mass;
+        let rigid = rigid_body_modes_sparse(model, &k, m)?;
+        let ksym = symmetric_part(&k)?;
+        // The shift: below every eigenvalue (K - sigma M is then positive definite on the
+        // elastic modes) and of the order of the lowest one, which min K_ii / M_ii bounds
+        // from above (the Rayleigh quotient of a unit vector).
+        let diag = |a: &SparseMatrix| {
+            let mut d = vec![0.0; n];
+            for (i, j, v) in a.entries() {
+                if i == j {
+                    d[i] = v;
+                }
+            }
+            d
+        };
+        let (kd, md) = (diag(&ksym), diag(m));
+        let bound = kd
+            .iter()
+            .zip(&md)
+            .filter(|(k, m)| **m > 0.0 && **k > 0.0)
+            .map(|(k, m)| k / m)
+            .fold(f64::INFINITY, f64::min);
+        let scale = sparse_stiffness_scale(&ksym, m);
+        let mut sigma = -if bound.is_finite() {
+            0.1 * bound
+        } else {
+            1e-6 * scale
+        };
+        // A shift on an eigenvalue (or a singular factor) moves further down.
+        let mut attempt = 0;
+        let lu = loop {
+            let shifted = SparseMatrix::combination(&[(1.0, &ksym), (-sigma, m)])?;
+            match SparseLu::new(&shifted, "shifted stiffness K - sigma M") {
+                Ok(lu) => break lu,
+                Err(e) if attempt >= 6 => return Err(e),
+                Err(_) => {
+                    attempt += 1;
+                    sigma *= 3.7;
+                }
+            }
+        };
+        // Deflate the rigid modes (their w^2 = 0 would dominate the shift-inverted operator).
+        let deflate: Vec<Vec<f64>> = rigid.iter().map(|r| r.shape.clone()).collect();
+        let pairs = krylov::lowest_symmetric(
+            n,
+            (row_sum_norm(&ksym), row_sum_norm(m)),
+            count,
+            &|x| ksym.mul_vec(x),
+            &|x| m.mul_vec(x),
+            &|b| lu.solve_in_place(b),
+            &deflate,
+            &KrylovOptions::default(),
+        )?;
+        // A negative w^2 (beyond round-off) is a buckled shaft, as in the dense path.
+        if let Some(&lambda) = pairs.values.iter().find(|&&v| v < -1e-9 * scale) {
+            return Err(buckling_error(lambda));
+        }
+        Ok(LowestModes {
+            rigid,
+            values: pairs.values,
+            shapes: pairs.vectors,
+            backward_errors: pairs.residuals,
+        })
+    }
+}
+
+/// The symmetric part (A + A^T) / 2 (cross-coupled bearings make K non-symmetric; the
+/// undamped analysis uses its symmetric part, as the dense path).
+fn symmetric_part(a: &SparseMatrix) -> Result<SparseMatrix, ModelError> {
+    let t: Vec<(usize, usize, f64)> = a
+        .entries()
+        .flat_map(|(i, j, v)| [(i, j, 0.5 * v), (j, i, 0.5 * v)])
+        .collect();
+    SparseMatrix::from_triplets(a.nrows(), a.nrows(), t)
+}
+
+fn buckling_error(lambda: f64) -> ModelError {
+    ModelError::input(
+        "shafts[].segments[].axial_load_n",
+        format!(
+            "the stiffness with the axial loads' geometric stiffness is not positive (an elastic mode has w^2 = {lambda:.4e} rad^2/s^2): a compressive axial load is above the buckling load of its shaft; reduce it"
+        ),
+    )
+}
+
 fn quad(a: &Mat<f64>, x: &[f64]) -> f64 {
     let ax = mat_vec(a, x);
     ax.iter().zip(x).map(|(a, b)| a * b).sum()
 }
 
+fn sparse_quad(a: &SparseMatrix, x: &[f64]) -> f64 {
+    let ax = a.mul_vec(x);
+    ax.iter().zip(x).map(|(a, b)| a * b).sum()
+}
+
 /// Strain energy of a mass-normalised mode split by kind of motion; structure stiffness does
-/// not couple dof of different kinds, so the split is exact.
-fn energy_shares(model: &Model, structure: &Mat<f64>, phi: &[f64], lambda: f64) -> EnergyShares {
-    let n = phi.len();
+/// not couple dof of different kinds, so the split is exact. Summed over the shaft blocks'
+/// stored entries, row by row: the same terms in the same order as over the dense matrix.
+fn energy_shares(model: &Model, phi: &[f64], lambda: f64) -> EnergyShares {
     let mut e = EnergyShares::default();
-    for i in 0..n {
-        let mi = model.dofs.locate(i).2.motion();
-        for j in 0..n {
-            if model.dofs.locate(j).2.motion() != mi {
+    for sh in &model.shafts {
+        let o = sh.dofs.start;
+        for (i, j, k) in sh.block.stiffness.entries() {
+            let (gi, gj) = (o + i, o + j);
+            let mi = model.dofs.locate(gi).2.motion();
+            if model.dofs.locate(gj).2.motion() != mi {
                 continue;
             }
-            let v = phi[i] * structure[(i, j)] * phi[j];
+            let v = phi[gi] * k * phi[gj];
             match mi {
                 Motion::Torsion => e.torsion += v,
                 Motion::Lateral => e.lateral += v,
@@ -493,13 +722,119 @@ fn energy_shares(model: &Model, structure: &Mat<f64>, phi: &[f64], lambda: f64) 
     }
 }
 
-/// Damped, gyroscopic modes at each speed: state-space eigenvalues of
+/// Damped, gyroscopic modes at each speed ([`Solver::Auto`]): state-space eigenvalues of
 /// [[0, I], [-M^-1 K, -M^-1 (C + W G)]]; `mode_count` lowest non-rigid modes per speed.
 pub fn campbell(
     model: &Model,
     speeds_rpm: &[f64],
     mode_count: usize,
 ) -> Result<Campbell, ModelError> {
+    campbell_with(model, speeds_rpm, mode_count, Solver::Auto)
+}
+
+/// One damped root: frequency (Hz), damping ratio, whirl, backward error.
+type Root = (f64, f64, Whirl, f64);
+
+/// [`campbell`] with the eigen-solver chosen.
+pub fn campbell_with(
+    model: &Model,
+    speeds_rpm: &[f64],
+    mode_count: usize,
+    solver: Solver,
+) -> Result<Campbell, ModelError> {
+    let per_speed: Vec<Vec<Root>> = if solver.sparse_for(model) {
+        campbell_sparse(model, speeds_rpm, mode_count)?
+    } else {
+        campbell_dense(model, speeds_rpm, mode_count)?
+    };
+    let mut result = Campbell {
+        speeds_rpm: speeds_rpm.to_vec(),
+        frequencies_hz: Vec::new(),
+        damping_ratios: Vec::new(),
+        whirl: Vec::new(),
+        backward_errors: Vec::new(),
+    };
+    for mut found in per_speed {
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        found.truncate(mode_count);
+        result
+            .frequencies_hz
+            .push(found.iter().map(|f| f.0).collect());
+        result
+            .damping_ratios
+            .push(found.iter().map(|f| f.1).collect());
+        result.whirl.push(found.iter().map(|f| f.2).collect());
+        result
+            .backward_errors
+            .push(found.iter().map(|f| f.3).collect());
+    }
+    Ok(result)
+}
+
+/// The root of lambda with right shape x (length n), if it is an elastic oscillating mode:
+/// one of each conjugate pair; rigid modes have |lambda| at round-off level, and a damped
+/// rigid mode gives a real root (no oscillation): neither is a mode here; nor a root whose
+/// shape is mostly a rigid-body motion. `mass_quad` gives x^H M x, `on_rigid` the squared
+/// mass-weighted projections on the rigid modes.
+fn elastic_root(
+    model: &Model,
+    lam: c64,
+    shape: &[c64],
+    mass_quad: f64,
+    on_rigid: f64,
+) -> Option<(f64, f64, Whirl)> {
+    if lam.im <= 1e-6 * lam.norm() || lam.norm() < 1e-3 {
+        return None;
+    }
+    if mass_quad > 0.0 && on_rigid > 0.5 * mass_quad {
+        return None;
+    }
+    Some((
+        lam.im / (2.0 * std::f64::consts::PI),
+        -lam.re / lam.norm(),
+        whirl_of(model, shape),
+    ))
+}
+
+/// ||(lambda^2 M + lambda D + K) x|| / ((|lambda|^2 ||M|| + |lambda| ||D|| + ||K||) ||x||):
+/// the backward error of a root of the quadratic eigenproblem, from the products M x, D x,
+/// K x and the norms (||M||, ||D||, ||K||).
+fn backward_error(lam: c64, mx: &[c64], dx: &[c64], kx: &[c64], x: &[c64], norms: [f64; 3]) -> f64 {
+    let r: f64 = (0..x.len())
+        .map(|i| (lam * lam * mx[i] + lam * dx[i] + kx[i]).norm_sqr())
+        .sum::<f64>()
+        .sqrt();
+    let xn: f64 = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+    let l = lam.norm();
+    r / ((l * l * norms[0] + l * norms[1] + norms[2]) * xn).max(f64::MIN_POSITIVE)
+}
+
+fn dense_norm_inf(a: &Mat<f64>) -> f64 {
+    (0..a.nrows())
+        .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+fn dense_cmul(a: &Mat<f64>, x: &[c64]) -> Vec<c64> {
+    (0..a.nrows())
+        .map(|i| (0..a.ncols()).map(|j| x[j] * a[(i, j)]).sum())
+        .collect()
+}
+
+/// Dense Campbell: the scaled state-space matrix of every speed, all its eigenvalues.
+///
+/// The state is scaled as z = [x; x' / w_s] with w_s = sqrt(max |(M^-1 K)_ij|): then
+/// A_s = [[0, w_s I], [-M^-1 K / w_s, -M^-1 D]] (a similarity transform of the unscaled
+/// [[0, I], [-M^-1 K, -M^-1 D]], same eigenvalues, same x part of the eigenvectors), whose
+/// blocks are of one size. The unscaled matrix has |A| ~ |M^-1 K| (1e13 for Kubo's stiff
+/// bearings), and the eigen-solver's error eps |A| is then 1e-3 rad/s on roots of 3e3 rad/s
+/// (relative 1e-6 .. 1e-5); scaled, |A_s| ~ sqrt(|M^-1 K|) and the error drops to eps
+/// sqrt(|M^-1 K|) (relative ~1e-12 on Kubo).
+fn campbell_dense(
+    model: &Model,
+    speeds_rpm: &[f64],
+    _mode_count: usize,
+) -> Result<Vec<Vec<Root>>, ModelError> {
     let n = model.dof_count();
     let g0 = model.global_matrices(0.0);
     let k_total = &g0.stiffness + &g0.mesh_stiffness;
@@ -508,46 +843,44 @@ pub fn campbell(
     let lu = RealLu::new(&g0.mass, "mass matrix")?;
     let minv = lu.inverse();
     let mk = -(&minv * &k_total);
-    let mut result = Campbell {
-        speeds_rpm: speeds_rpm.to_vec(),
-        frequencies_hz: Vec::new(),
-        damping_ratios: Vec::new(),
-        whirl: Vec::new(),
-    };
+    let w_s = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .fold(0.0f64, |a, (i, j)| a.max(mk[(i, j)].abs()))
+        .sqrt()
+        .max(1.0);
+    let (norm_m, norm_k) = (dense_norm_inf(&g0.mass), dense_norm_inf(&k_total));
+    let mut out = Vec::new();
     for &rpm in speeds_rpm {
         let g = model.global_matrices(Model::reference_speed_rad_s(rpm));
-        let mc = -(&minv * (&g.damping + &g.gyroscopic));
+        let d = &g.damping + &g.gyroscopic;
+        let mc = -(&minv * &d);
         let a = Mat::from_fn(2 * n, 2 * n, |i, j| {
             let v = match (i < n, j < n) {
                 (true, true) => 0.0,
                 (true, false) => {
                     if j - n == i {
-                        1.0
+                        w_s
                     } else {
                         0.0
                     }
                 }
-                (false, true) => mk[(i - n, j)],
+                (false, true) => mk[(i - n, j)] / w_s,
                 (false, false) => mc[(i - n, j - n)],
             };
             c64::new(v, 0.0)
         });
         let (values, vectors) = complex_eigen(&a)?;
-        let mut found: Vec<(f64, f64, Whirl)> = Vec::new();
-        for (m, lam) in values.iter().enumerate() {
-            // One of each conjugate pair; rigid modes have |lambda| at round-off level, and a
-            // damped rigid mode gives a real root (no oscillation): neither is a mode here.
+        let norm_d = dense_norm_inf(&d);
+        let mut found: Vec<Root> = Vec::new();
+        for (m, mu) in values.iter().enumerate() {
+            // Eigenvalues of A_s are those of A: the similarity keeps lambda.
+            let lam = *mu;
+            let shape: Vec<c64> = (0..n).map(|i| vectors[(i, m)]).collect();
             if lam.im <= 1e-6 * lam.norm() || lam.norm() < 1e-3 {
                 continue;
             }
-            let shape: Vec<c64> = (0..n).map(|i| vectors[(i, m)]).collect();
-            // A root whose shape is mostly a rigid-body motion is a rigid mode, not a whirl mode.
-            let norm_m: f64 = (0..n)
-                .map(|i| {
-                    let mu: c64 = (0..n).map(|j| shape[j] * g0.mass[(i, j)]).sum();
-                    (shape[i].conj() * mu).re
-                })
-                .sum();
+            let mx = dense_cmul(&g0.mass, &shape);
+            let norm_m_x: f64 = shape.iter().zip(&mx).map(|(a, b)| (a.conj() * b).re).sum();
             let on_rigid: f64 = rigid_m
                 .iter()
                 .map(|r| {
@@ -558,26 +891,137 @@ pub fn campbell(
                         .norm_sqr()
                 })
                 .sum();
-            if norm_m > 0.0 && on_rigid > 0.5 * norm_m {
-                continue;
+            if let Some((f, z, w)) = elastic_root(model, lam, &shape, norm_m_x, on_rigid) {
+                let dx = dense_cmul(&d, &shape);
+                let kx = dense_cmul(&k_total, &shape);
+                let be = backward_error(lam, &mx, &dx, &kx, &shape, [norm_m, norm_d, norm_k]);
+                found.push((f, z, w, be));
             }
-            found.push((
-                lam.im / (2.0 * std::f64::consts::PI),
-                -lam.re / lam.norm(),
-                whirl_of(model, &shape),
-            ));
         }
-        found.sort_by(|a, b| a.0.total_cmp(&b.0));
-        found.truncate(mode_count);
-        result
-            .frequencies_hz
-            .push(found.iter().map(|f| f.0).collect());
-        result
-            .damping_ratios
-            .push(found.iter().map(|f| f.1).collect());
-        result.whirl.push(found.iter().map(|f| f.2).collect());
+        out.push(found);
     }
-    Ok(result)
+    Ok(out)
+}
+
+/// Sparse Campbell: per speed, the roots nearest a real shift sigma < 0 by block Arnoldi on
+/// the shift-inverted, scaled state-space operator (see docs/modal.md).
+///
+/// Scaled time tau = w_r t and state z = [x; x' / w_r] give A_s = [[0, I], [-K/w_r^2,
+/// -D/w_r]] (M-weighted), mu = lambda / w_r; (A_s - s)^-1 [a; b] needs one solve with
+/// Q(sigma) = sigma^2 M + sigma D + K (real, sigma = s w_r):
+///     x = -w_r^2 Q(sigma)^-1 (M b + (D / w_r + s M) a),   v = a + s x.
+/// w_r is the highest wanted undamped frequency, sigma = -w_1 / 2 (w_1 the lowest elastic
+/// one): the roots nearest sigma are then those of lowest frequency, and the operator's
+/// dominant part is of order one.
+fn campbell_sparse(
+    model: &Model,
+    speeds_rpm: &[f64],
+    mode_count: usize,
+) -> Result<Vec<Vec<Root>>, ModelError> {
+    use rayon::prelude::*;
+    let n = model.dof_count();
+    let sm = model.sparse_matrices()?;
+    let k = SparseMatrix::combination(&[(1.0, &sm.stiffness), (1.0, &sm.mesh_stiffness)])?;
+    let undamped = LowestModes::new(model, &sm, mode_count.max(1))?;
+    let (w1, wr) = match (undamped.values.first(), undamped.values.last()) {
+        (Some(&a), Some(&b)) if a > 0.0 => (a.sqrt(), b.sqrt().max(a.sqrt())),
+        _ => return Ok(vec![Vec::new(); speeds_rpm.len()]),
+    };
+    let rigid_m: Vec<Vec<f64>> = undamped
+        .rigid
+        .iter()
+        .map(|r| sm.mass.mul_vec(&r.shape))
+        .collect();
+    let (norm_m, norm_k) = (row_sum_norm(&sm.mass), row_sum_norm(&k));
+    let m = &sm.mass;
+    let one_speed = |rpm: f64| -> Result<Vec<Root>, ModelError> {
+        let spin = Model::reference_speed_rad_s(rpm);
+        let d = SparseMatrix::combination(&[(1.0, &sm.damping), (spin, &sm.gyroscopic_per_rad_s)])?;
+        let mut sigma = -0.5 * w1;
+        let mut attempt = 0;
+        let lu = loop {
+            let q = SparseMatrix::combination(&[(sigma * sigma, m), (sigma, &d), (1.0, &k)])?;
+            match SparseLu::new(&q, "shifted dynamic stiffness sigma^2 M + sigma D + K") {
+                Ok(lu) => break lu,
+                Err(e) if attempt >= 6 => return Err(e),
+                // A shift on a root: move it.
+                Err(_) => {
+                    attempt += 1;
+                    sigma *= 1.37;
+                }
+            }
+        };
+        let s = sigma / wr;
+        let apply = |z: &[f64]| -> Vec<f64> {
+            let (a, b) = z.split_at(n);
+            let mut rhs = m.mul_vec(b);
+            d.mul_vec_add(1.0 / wr, a, &mut rhs);
+            m.mul_vec_add(s, a, &mut rhs);
+            lu.solve_in_place(&mut rhs);
+            let mut out = Vec::with_capacity(2 * n);
+            out.extend(rhs.iter().map(|v| -wr * wr * v));
+            let x: Vec<f64> = out.clone();
+            out.extend(a.iter().zip(&x).map(|(ai, xi)| ai + s * xi));
+            out
+        };
+        let lambda_of = |theta: c64| (c64::new(s, 0.0) + theta.inv()) * wr;
+        let rigid_test = |x: &[c64]| {
+            let mx: Vec<c64> = cmul(m, x);
+            let mq: f64 = x.iter().zip(&mx).map(|(a, b)| (a.conj() * b).re).sum();
+            let on: f64 = rigid_m
+                .iter()
+                .map(|r| r.iter().zip(x).map(|(a, b)| b * *a).sum::<c64>().norm_sqr())
+                .sum();
+            (mq, on)
+        };
+        let pairs = krylov::dominant_general(
+            2 * n,
+            mode_count,
+            &apply,
+            // The rigid roots (lambda = 0, defective) are neither wanted nor waited for.
+            &|theta| lambda_of(theta).norm() < 1e-6 * w1,
+            &|theta, z| {
+                let (mq, on) = rigid_test(&z[..n]);
+                elastic_root(model, lambda_of(theta), &z[..n], mq, on).is_some()
+            },
+            &KrylovOptions {
+                block_size: 6,
+                tolerance: 1e-10,
+                max_dimension: 1200,
+            },
+        )?;
+        let norm_d = row_sum_norm(&d);
+        let mut found = Vec::new();
+        for p in pairs {
+            let lam = lambda_of(p.value);
+            let x = &p.vector[..n];
+            let (mq, on) = rigid_test(x);
+            if let Some((f, z, w)) = elastic_root(model, lam, x, mq, on) {
+                let be = backward_error(
+                    lam,
+                    &cmul(m, x),
+                    &cmul(&d, x),
+                    &cmul(&k, x),
+                    x,
+                    [norm_m, norm_d, norm_k],
+                );
+                found.push((f, z, w, be));
+            }
+        }
+        Ok(found)
+    };
+    speeds_rpm.par_iter().map(|&rpm| one_speed(rpm)).collect()
+}
+
+/// A x for a real sparse A and complex x.
+fn cmul(a: &SparseMatrix, x: &[c64]) -> Vec<c64> {
+    let re: Vec<f64> = x.iter().map(|v| v.re).collect();
+    let im: Vec<f64> = x.iter().map(|v| v.im).collect();
+    a.mul_vec(&re)
+        .into_iter()
+        .zip(a.mul_vec(&im))
+        .map(|(r, i)| c64::new(r, i))
+        .collect()
 }
 
 /// Whirl of a complex mode shape: orbit sense of (ux, uy) at every node relative to the spin

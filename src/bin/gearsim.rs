@@ -74,6 +74,9 @@ enum Command {
         /// Number of speeds in the Campbell diagram over the case's speed range (2 to 2000).
         #[arg(long, default_value_t = 31, value_parser = clap::value_parser!(u16).range(2..=2000))]
         campbell_points: u16,
+        /// Eigen-solver: auto (dense up to 300 dof, sparse beyond), dense or sparse.
+        #[arg(long, default_value = "auto", value_parser = ["auto", "dense", "sparse"])]
+        solver: String,
     },
     /// Time-domain simulation of the same model: steady state at a speed (time histories,
     /// phase plane, Poincare section, spectrum), stepped sweeps, run-up/run-down, bifurcation
@@ -171,7 +174,8 @@ fn run() -> Result<()> {
             case,
             out,
             campbell_points,
-        } => modes(&case, out, campbell_points),
+            solver,
+        } => modes(&case, out, campbell_points, &solver),
     }
 }
 
@@ -189,10 +193,15 @@ fn load_with(
     Ok((loaded, model))
 }
 
-fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16) -> Result<()> {
+fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) -> Result<()> {
     let (loaded, model) = load(path)?;
     let a = &loaded.case().analysis;
-    let result = modal::analyse(&model, a.modes)?;
+    let solver = match solver {
+        "dense" => modal::Solver::Dense,
+        "sparse" => modal::Solver::Sparse,
+        _ => modal::Solver::Auto,
+    };
+    let result = modal::analyse_with(&model, a.modes, solver)?;
     let n = usize::from(campbell_points.max(2));
     let speeds: Vec<f64> = (0..n)
         .map(|i| {
@@ -201,7 +210,7 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16) -> Result<()> 
         .collect();
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
-    let campbell = modal::campbell(&model, &speeds, a.modes)?;
+    let campbell = modal::campbell_with(&model, &speeds, a.modes, solver)?;
     let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
     let files = commit_output(folder, "modes", (path, loaded.text()), true, &files)?;
     println!("{}", model.title);

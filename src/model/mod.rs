@@ -13,6 +13,7 @@
 //! damping asked of [`crate::mesh::kinematics`], its excitation of [`crate::mesh::excitation`])
 //! and loads (static mesh torques, unbalance, torque fluctuations).
 
+pub mod block;
 pub mod dofs;
 
 use faer::Mat;
@@ -31,27 +32,30 @@ use crate::elements::{Contribution, Element};
 use crate::error::ModelError;
 use crate::mesh::{kinematics, MeshModel};
 pub use crate::ratio::Ratio;
+use crate::sparse::SparseMatrix;
+pub use block::BlockMatrix;
 pub use dofs::{Dof, DofMap, Motion, DOF_PER_NODE};
 
-/// Dense matrices of one shaft block (size 6 * nodes).
+/// Matrices of one shaft block (size 6 * nodes), banded (see [`block`]): mass (kg, kg m^2),
+/// viscous damping (N s/m), gyroscopic (per rad/s of spin), hysteretic and stiffness (N/m).
 #[derive(Debug, Clone)]
 pub struct ShaftBlock {
-    pub mass: Mat<f64>,
-    pub damping: Mat<f64>,
+    pub mass: BlockMatrix,
+    pub damping: BlockMatrix,
     /// Per unit spin speed (rad/s) of this shaft.
-    pub gyroscopic: Mat<f64>,
-    pub hysteretic: Mat<f64>,
-    pub stiffness: Mat<f64>,
+    pub gyroscopic: BlockMatrix,
+    pub hysteretic: BlockMatrix,
+    pub stiffness: BlockMatrix,
 }
 
 impl ShaftBlock {
     fn zeros(n: usize) -> Self {
         ShaftBlock {
-            mass: Mat::zeros(n, n),
-            damping: Mat::zeros(n, n),
-            gyroscopic: Mat::zeros(n, n),
-            hysteretic: Mat::zeros(n, n),
-            stiffness: Mat::zeros(n, n),
+            mass: BlockMatrix::zeros(n),
+            damping: BlockMatrix::zeros(n),
+            gyroscopic: BlockMatrix::zeros(n),
+            hysteretic: BlockMatrix::zeros(n),
+            stiffness: BlockMatrix::zeros(n),
         }
     }
 
@@ -63,11 +67,11 @@ impl ShaftBlock {
                     for j in 0..DOF_PER_NODE {
                         let (li, lj) = (DOF_PER_NODE * a + i, DOF_PER_NODE * b + j);
                         let (gi, gj) = (DOF_PER_NODE * na + i, DOF_PER_NODE * nb + j);
-                        self.mass[(gi, gj)] += c.mass[(li, lj)];
-                        self.damping[(gi, gj)] += c.damping[(li, lj)];
-                        self.gyroscopic[(gi, gj)] += c.gyroscopic[(li, lj)];
-                        self.hysteretic[(gi, gj)] += c.hysteretic[(li, lj)];
-                        self.stiffness[(gi, gj)] += c.stiffness[(li, lj)];
+                        self.mass.add(gi, gj, c.mass[(li, lj)]);
+                        self.damping.add(gi, gj, c.damping[(li, lj)]);
+                        self.gyroscopic.add(gi, gj, c.gyroscopic[(li, lj)]);
+                        self.hysteretic.add(gi, gj, c.hysteretic[(li, lj)]);
+                        self.stiffness.add(gi, gj, c.stiffness[(li, lj)]);
                     }
                 }
             }
@@ -170,6 +174,26 @@ pub struct GlobalMatrices {
     pub mesh_stiffness: Mat<f64>,
 }
 
+/// The global matrices in sparse form, for models too large for dense n x n matrices (the
+/// modal analysis beyond its dense limit). Same contents as [`GlobalMatrices`], except that
+/// the gyroscopic matrix is per unit reference spin (rad/s): each shaft's block times its
+/// signed speed ratio.
+#[derive(Debug, Clone)]
+pub struct SparseGlobalMatrices {
+    /// Mass (kg, kg m^2).
+    pub mass: SparseMatrix,
+    /// Viscous damping of structure and meshes (N s/m).
+    pub damping: SparseMatrix,
+    /// Gyroscopic matrix per rad/s of the reference shaft's spin.
+    pub gyroscopic_per_rad_s: SparseMatrix,
+    /// Hysteretic matrix (N/m).
+    pub hysteretic: SparseMatrix,
+    /// Structural stiffness without the meshes (N/m).
+    pub stiffness: SparseMatrix,
+    /// Mean mesh stiffness sum k_h w w^T (N/m).
+    pub mesh_stiffness: SparseMatrix,
+}
+
 fn deg(x: f64) -> f64 {
     x * PI / 180.0
 }
@@ -207,13 +231,16 @@ impl Model {
         for s in &self.shafts {
             let o = s.dofs.start;
             let spin = s.speed_ratio * spin_rad_s;
-            for i in 0..s.dofs.len() {
-                for j in 0..s.dofs.len() {
-                    g.mass[(o + i, o + j)] = s.block.mass[(i, j)];
-                    g.damping[(o + i, o + j)] = s.block.damping[(i, j)];
-                    g.gyroscopic[(o + i, o + j)] = spin * s.block.gyroscopic[(i, j)];
-                    g.hysteretic[(o + i, o + j)] = s.block.hysteretic[(i, j)];
-                    g.stiffness[(o + i, o + j)] = s.block.stiffness[(i, j)];
+            let b = &s.block;
+            for (dense, block, factor) in [
+                (&mut g.mass, &b.mass, 1.0),
+                (&mut g.damping, &b.damping, 1.0),
+                (&mut g.gyroscopic, &b.gyroscopic, spin),
+                (&mut g.hysteretic, &b.hysteretic, 1.0),
+                (&mut g.stiffness, &b.stiffness, 1.0),
+            ] {
+                for (i, j, v) in block.entries() {
+                    dense[(o + i, o + j)] = factor * v;
                 }
             }
         }
@@ -226,6 +253,54 @@ impl Model {
             }
         }
         g
+    }
+}
+
+impl Model {
+    /// The global matrices in sparse form (see [`SparseGlobalMatrices`]), assembled from the
+    /// banded shaft blocks and the mesh couplings without any dense n x n matrix.
+    pub fn sparse_matrices(&self) -> Result<SparseGlobalMatrices, ModelError> {
+        let n = self.dof_count();
+        let blocks = |pick: fn(&ShaftBlock) -> &BlockMatrix, spin: bool| {
+            let mut t = Vec::new();
+            for s in &self.shafts {
+                let o = s.dofs.start;
+                let f = if spin { s.speed_ratio } else { 1.0 };
+                t.extend(
+                    pick(&s.block)
+                        .entries()
+                        .map(|(i, j, v)| (o + i, o + j, f * v)),
+                );
+            }
+            t
+        };
+        let mesh = |damping: bool| {
+            let mut t = Vec::new();
+            for m in &self.meshes {
+                let k = if damping {
+                    m.damping_n_s_per_m
+                } else {
+                    m.stiffness_n_per_m
+                };
+                for &(i, ci) in &m.coupling {
+                    for &(j, cj) in &m.coupling {
+                        t.push((i, j, k * ci * cj));
+                    }
+                }
+            }
+            t
+        };
+        let build = |t| SparseMatrix::from_triplets(n, n, t);
+        let mut damping = blocks(|b| &b.damping, false);
+        damping.extend(mesh(true));
+        Ok(SparseGlobalMatrices {
+            mass: build(blocks(|b| &b.mass, false))?,
+            damping: build(damping)?,
+            gyroscopic_per_rad_s: build(blocks(|b| &b.gyroscopic, true))?,
+            hysteretic: build(blocks(|b| &b.hysteretic, false))?,
+            stiffness: build(blocks(|b| &b.stiffness, false))?,
+            mesh_stiffness: build(mesh(false))?,
+        })
     }
 }
 
