@@ -159,7 +159,7 @@ pub fn lowest_symmetric(
             let mw = mmul(&w);
             let nm = dot(&w, &mw).max(0.0).sqrt();
             // A vector that the basis (nearly) contains adds nothing: drop it.
-            if k >= cap || !(nm > 1e-10 * before) {
+            if k >= cap || nm.is_nan() || nm <= 1e-10 * before {
                 continue;
             }
             let kw = kmul(&w);
@@ -236,7 +236,7 @@ fn symmetric_ritz(
         let xn = (vk * ym).norm_l2();
         let scale = (norms.0 + t.abs() * norms.1) * xn;
         let rel = r / scale.max(f64::MIN_POSITIVE);
-        if !(rel <= opts.tolerance) {
+        if rel.is_nan() || rel > opts.tolerance {
             return Ok(None);
         }
         residuals.push(rel);
@@ -374,7 +374,7 @@ fn orthogonalise_block(
     }
     let mut added = Vec::new();
     let mut dropped = Vec::new();
-    for j in 0..block.ncols() {
+    for (j, &size) in before.iter().enumerate() {
         let mut x = block.col_as_slice(j).to_vec();
         for _pass in 0..2 {
             for &a in &added {
@@ -384,7 +384,7 @@ fn orthogonalise_block(
             }
         }
         let nx = norm(&x);
-        if k + added.len() >= cap || !(nx > 1e-10 * before[j]) {
+        if k + added.len() >= cap || nx.is_nan() || nx <= 1e-10 * size {
             dropped.push(j);
             continue;
         }
@@ -443,7 +443,7 @@ fn general_ritz(
             res2 += (yv[residual_columns[a]].conj() * s).re;
         }
         let rel = res2.max(0.0).sqrt() / t.norm().max(f64::MIN_POSITIVE);
-        if !(rel <= opts.tolerance) {
+        if rel.is_nan() || rel > opts.tolerance {
             break;
         }
         // z = V y (real V, complex y): two matrix-vector products.

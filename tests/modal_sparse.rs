@@ -11,47 +11,14 @@
 //! 2.5e-8 relative, so the paths are compared at 1e-7 and each against the closed form or its
 //! backward error at 1e-9 / 1e-12.
 
+mod modal_common;
+
 use std::path::Path;
 
-use gearsim::case::{self, Case};
+use gearsim::case;
 use gearsim::modal::{self, Solver};
 use gearsim::model::Model;
-
-/// Kubo's rig with every shaft segment split in `split` (nodes renumbered).
-fn kubo_refined(split: usize) -> Model {
-    let loaded = case::load(Path::new("cases/kubo.toml"))
-        .expect("shipped case loads")
-        .edit(|c: &mut Case| {
-            for s in &mut c.shafts {
-                let mut segs = Vec::new();
-                for seg in &s.segments {
-                    for _ in 0..split {
-                        let mut q = seg.clone();
-                        q.length_m /= split as f64;
-                        segs.push(q);
-                    }
-                }
-                s.segments = segs;
-            }
-            for b in &mut c.bearings {
-                b.node *= split;
-            }
-            for g in &mut c.gears {
-                g.node *= split;
-            }
-            for d in &mut c.inertias {
-                d.node *= split;
-            }
-            for l in [c.drive.input.as_mut(), c.drive.output.as_mut()]
-                .into_iter()
-                .flatten()
-            {
-                l.node *= split;
-            }
-        })
-        .expect("refined case is valid");
-    Model::from_case(&loaded).expect("model builds")
-}
+use modal_common::kubo_refined;
 
 /// Undamped: frequencies within 1e-9, shapes within MAC 0.999999 of the dense subspace of
 /// the same frequency (repeated x/y frequencies make single dense shapes arbitrary).
@@ -119,7 +86,7 @@ fn sparse_undamped_modes_match_the_dense_ones_on_a_refined_kubo() {
 fn assert_campbell_paths_agree(model: &Model, speeds: &[f64], count: usize) {
     let dense = modal::campbell_with(model, speeds, count, Solver::Dense).unwrap();
     let sparse = modal::campbell_with(model, speeds, count, Solver::Sparse).unwrap();
-    for k in 0..speeds.len() {
+    for (k, rpm) in speeds.iter().enumerate() {
         assert_eq!(dense.frequencies_hz[k].len(), count);
         assert_eq!(sparse.frequencies_hz[k].len(), count);
         for m in 0..count {
@@ -127,14 +94,14 @@ fn assert_campbell_paths_agree(model: &Model, speeds: &[f64], count: usize) {
             assert!(
                 (d - s).abs() < 1e-7 * d,
                 "{} rpm mode {}: {d} vs {s}",
-                speeds[k],
+                rpm,
                 m + 1
             );
             let (zd, zs) = (dense.damping_ratios[k][m], sparse.damping_ratios[k][m]);
             assert!(
                 (zd - zs).abs() < 1e-7,
                 "{} rpm mode {} damping: {zd} vs {zs}",
-                speeds[k],
+                rpm,
                 m + 1
             );
             // The dense roots solve the quadratic eigenproblem near round-off. The sparse
