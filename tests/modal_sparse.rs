@@ -8,8 +8,8 @@
 //! the dense subspace of their (possibly repeated) frequency. Damped frequencies: the sparse
 //! roots have backward errors near 1e-16; the dense ones, even scaled, 1e-13, which on the
 //! lowest torsional roots (ill-conditioned next to the rigid drive-train torsion) means
-//! 2.5e-8 relative, so the paths are compared at 1e-7 and each against the closed form or its
-//! backward error at 1e-9 / 1e-12.
+//! 2.5e-8 relative, so the paths are compared at 1e-7, and the dense path against a closed
+//! form at 1e-9.
 
 mod modal_common;
 
