@@ -23,6 +23,7 @@
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::borrow::Borrow;
 
 use super::describing::{solve_point_describing, DescribingOptions};
 use super::newton::{solve_point, NewtonOptions};
@@ -232,6 +233,26 @@ where
     E: std::error::Error + 'static,
     F: Fn(f64) -> Result<HarmonicProblem, E>,
 {
+    follow_branch_with(parameters, problem_at, solver, opts, |point, _| point)
+}
+
+/// [`follow_branch`] for callers whose problems come with more than the problem (a sweep's
+/// speed point also carries the data to recover every dof): `problem_at` gives an item that
+/// borrows as the problem, and `visit` turns each point and the item of its parameter into
+/// the output, as soon as the point is solved, so that the items are not all held at once.
+pub fn follow_branch_with<E, P, F, V, R>(
+    parameters: &[f64],
+    problem_at: F,
+    solver: &PointSolver,
+    opts: &BranchOptions,
+    mut visit: V,
+) -> Result<Vec<R>, BranchError<E>>
+where
+    E: std::error::Error + 'static,
+    P: Borrow<HarmonicProblem>,
+    F: Fn(f64) -> Result<P, E>,
+    V: FnMut(BranchPoint, P) -> R,
+{
     for (index, &value) in parameters.iter().enumerate() {
         let bad = !value.is_finite()
             || (index >= 2
@@ -262,10 +283,11 @@ where
     let mut guess = Vec::new();
     let mut ws: Option<Workspace> = None;
     for &s in parameters {
-        let problem = build(s)?;
-        let ws = ws.get_or_insert_with(|| Workspace::new(&problem));
+        let item = build(s)?;
+        let problem: &HarmonicProblem = item.borrow();
+        let ws = ws.get_or_insert_with(|| Workspace::new(problem));
         if history.is_empty() {
-            let sol = solve(&problem, None, ws, s)?;
+            let sol = solve(problem, None, ws, s)?;
             let it = sol.status.iterations();
             let start = if sol.status.is_converged() {
                 push_history(&mut history, s, &sol.coeffs);
@@ -273,28 +295,34 @@ where
             } else {
                 StartGuess::Failed
             };
-            out.push(BranchPoint {
-                parameter: s,
-                solution: sol,
-                start,
-                solves: 1,
-                total_iterations: it,
-            });
+            out.push(visit(
+                BranchPoint {
+                    parameter: s,
+                    solution: sol,
+                    start,
+                    solves: 1,
+                    total_iterations: it,
+                },
+                item,
+            ));
             continue;
         }
         predict(&history, opts.predictor, s, &mut guess);
-        let first = solve_local(&problem, Some(&guess), ws, s)?;
+        let first = solve_local(problem, Some(&guess), ws, s)?;
         let mut solves = 1;
         let mut total = first.status.iterations();
         if first.status.is_converged() {
             push_history(&mut history, s, &first.coeffs);
-            out.push(BranchPoint {
-                parameter: s,
-                solution: first,
-                start: StartGuess::Predicted,
-                solves,
-                total_iterations: total,
-            });
+            out.push(visit(
+                BranchPoint {
+                    parameter: s,
+                    solution: first,
+                    start: StartGuess::Predicted,
+                    solves,
+                    total_iterations: total,
+                },
+                item,
+            ));
             continue;
         }
         // Stay on the branch if it goes on: subdivide the step from the last converged point.
@@ -316,7 +344,7 @@ where
                 } else {
                     Some(build(sq)?)
                 };
-                let pr = pq.as_ref().unwrap_or(&problem);
+                let pr = pq.as_ref().map_or(problem, |p| p.borrow());
                 predict(&local, opts.predictor, sq, &mut guess);
                 let sol = solve_local(pr, Some(&guess), ws, sq)?;
                 solves += 1;
@@ -335,39 +363,48 @@ where
             }
         }
         if let Some((sol, substeps)) = accepted {
-            out.push(BranchPoint {
-                parameter: s,
-                solution: sol,
-                start: StartGuess::Subdivided { substeps },
-                solves,
-                total_iterations: total,
-            });
+            out.push(visit(
+                BranchPoint {
+                    parameter: s,
+                    solution: sol,
+                    start: StartGuess::Subdivided { substeps },
+                    solves,
+                    total_iterations: total,
+                },
+                item,
+            ));
             continue;
         }
         // The branch has ended (a fold): jump, i.e. solve from the linear start with the
         // solver's full globalisation.
-        let linear = solve(&problem, None, ws, s)?;
+        let linear = solve(problem, None, ws, s)?;
         solves += 1;
         total += linear.status.iterations();
         if linear.status.is_converged() {
             // The jump breaks the branch: do not extrapolate across it.
             history.clear();
             push_history(&mut history, s, &linear.coeffs);
-            out.push(BranchPoint {
-                parameter: s,
-                solution: linear,
-                start: StartGuess::Linear,
-                solves,
-                total_iterations: total,
-            });
+            out.push(visit(
+                BranchPoint {
+                    parameter: s,
+                    solution: linear,
+                    start: StartGuess::Linear,
+                    solves,
+                    total_iterations: total,
+                },
+                item,
+            ));
         } else {
-            out.push(BranchPoint {
-                parameter: s,
-                solution: first,
-                start: StartGuess::Failed,
-                solves,
-                total_iterations: total,
-            });
+            out.push(visit(
+                BranchPoint {
+                    parameter: s,
+                    solution: first,
+                    start: StartGuess::Failed,
+                    solves,
+                    total_iterations: total,
+                },
+                item,
+            ));
         }
     }
     Ok(out)

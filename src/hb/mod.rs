@@ -55,8 +55,8 @@ use serde::{Deserialize, Serialize};
 /// The gear-mesh laws the mesh elements take (defined with the mesh, in [`crate::mesh::law`]).
 pub use crate::mesh::law::{MeshForce, MeshLaw};
 pub use branch::{
-    follow_branch, solve_independent, solve_independent_at, BranchError, BranchOptions,
-    BranchPoint, PointSolver, Predictor, StartGuess,
+    follow_branch, follow_branch_with, solve_independent, solve_independent_at, BranchError,
+    BranchOptions, BranchPoint, PointSolver, Predictor, StartGuess,
 };
 pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
 pub use element::{MeshContact, NonlinearElement};

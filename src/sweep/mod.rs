@@ -34,8 +34,8 @@ use crate::error::ModelError;
 use crate::hb::continuation::ContinuationError;
 use crate::hb::fourier::{self, FourierWorkspace};
 use crate::hb::{
-    self, follow_branch, summarize_mesh, time_history, BranchOptions, ContactRegime,
-    DescribingOptions, NewtonOptions, PointSolver, Relaxation, StartGuess,
+    self, follow_branch_with, summarize_mesh, time_history, BranchOptions, BranchPoint,
+    ContactRegime, DescribingOptions, NewtonOptions, PointSolver, Relaxation, StartGuess,
 };
 use crate::model::Model;
 use crate::sim::model::SimError;
@@ -799,9 +799,34 @@ fn stepped(
     };
     let cond = &families[0].cond;
     let branch_opts = BranchOptions::default();
-    // Each direction condenses its speed points as its walk reaches them and drops them, so
-    // that a long sweep never holds every speed's receptances at once (10^5 speeds:
-    // gigabytes); the values are made from the points condensed again.
+    // Each direction condenses its speed points as its walk reaches them and drops them once
+    // their values are made, so that a long sweep never holds every speed's receptances at
+    // once (10^5 speeds: gigabytes). Up to SHARED_SPEEDS speeds, the walks of two directions
+    // share one condensation of every speed, made beforehand in parallel.
+    let walking = opts
+        .directions
+        .iter()
+        .filter(|&&d| d != Direction::Independent)
+        .count();
+    let shared: Vec<SpeedPoint> = if walking > 1 && opts.speeds_rpm.len() <= SHARED_SPEEDS {
+        opts.speeds_rpm
+            .par_iter()
+            .map(|&s| cond.at(s))
+            .collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
+    let walk_point = |s: f64| -> Result<WalkPoint<'_>, ModelError> {
+        let held = opts
+            .speeds_rpm
+            .binary_search_by(|x| x.total_cmp(&s))
+            .ok()
+            .and_then(|i| shared.get(i));
+        match held {
+            Some(p) => Ok(WalkPoint::Shared(p)),
+            None => cond.at(s).map(WalkPoint::Own),
+        }
+    };
     let solve_branch = |d: Direction| -> Result<Branch, SweepError> {
         if d == Direction::Independent {
             return independent_branch(model, &families[0], opts, &tracer, &|| {});
@@ -813,38 +838,57 @@ fn stepped(
         // The directions run side by side: the first one's points measure the progress (one
         // tick per speed, as the caller's count expects).
         let ticks = opts.directions.first() == Some(&d);
-        let branch = follow_branch(
+        // The branch is followed in order; each point's values and Floquet verdict are
+        // independent of the others, so they are made in parallel (issue 11: two directions
+        // alone leave a thread idle when one branch is the longer job), a chunk of solved
+        // points at a time, so that only a chunk's speed points are held at once.
+        let make = |(bp, item): (BranchPoint, WalkPoint<'_>)| {
+            let point = item.point();
+            let speed = point.speed_rpm;
+            SpeedResult::solved(
+                model,
+                point,
+                PointStart::Branch(bp.start),
+                bp.solution,
+                bp.total_iterations,
+                opts.output_samples,
+                |x| (point_stability(&tracer, 0, speed, x), 1, None),
+            )
+        };
+        let mut chunk: Vec<(BranchPoint, WalkPoint<'_>)> = Vec::with_capacity(VALUE_CHUNK);
+        let mut points: Vec<SpeedResult> = Vec::with_capacity(speeds.len());
+        let mut failure: Option<SweepError> = None;
+        let mut flush = |chunk: &mut Vec<(BranchPoint, WalkPoint<'_>)>| {
+            let made: Vec<Result<SpeedResult, SweepError>> =
+                std::mem::take(chunk).into_par_iter().map(make).collect();
+            for r in made {
+                match r {
+                    Ok(r) => points.push(r),
+                    Err(e) => {
+                        failure.get_or_insert(e);
+                    }
+                }
+            }
+        };
+        follow_branch_with(
             &speeds,
-            |s| {
-                let p = cond.at(s).map(|p| p.problem);
+            walk_point,
+            &opts.solver,
+            &branch_opts,
+            |bp, point: WalkPoint<'_>| {
                 if ticks {
                     progress();
                 }
-                p
+                chunk.push((bp, point));
+                if chunk.len() == VALUE_CHUNK {
+                    flush(&mut chunk);
+                }
             },
-            &opts.solver,
-            &branch_opts,
         )?;
-        // The branch is followed in order; each point's values and Floquet verdict are
-        // independent of the others, so they are computed in parallel (issue 11: two
-        // directions alone leave a thread idle when one branch is the longer job), each
-        // from its speed point condensed again rather than kept from the walk.
-        let mut points = branch
-            .into_par_iter()
-            .map(|bp| {
-                let point = cond.at(bp.parameter)?;
-                let speed = point.speed_rpm;
-                SpeedResult::solved(
-                    model,
-                    &point,
-                    PointStart::Branch(bp.start),
-                    bp.solution,
-                    bp.total_iterations,
-                    opts.output_samples,
-                    |x| (point_stability(&tracer, 0, speed, x), 1, None),
-                )
-            })
-            .collect::<Result<Vec<_>, SweepError>>()?;
+        flush(&mut chunk);
+        if let Some(e) = failure {
+            return Err(e);
+        }
         if d == Direction::Down {
             points.reverse();
         }
@@ -876,6 +920,36 @@ fn stepped(
             .map(|(sm, m)| StabilitySummary::of(sm, *m)),
     })
 }
+
+/// Most speeds whose condensation the two walks of a stepped sweep share (held for the whole
+/// sweep: about 5 kB each on Kubo); longer sweeps condense per walk.
+const SHARED_SPEEDS: usize = 4096;
+
+/// A speed point a stepped walk stands on: condensed once for both directions, or for this
+/// walk alone.
+enum WalkPoint<'a> {
+    Shared(&'a SpeedPoint),
+    Own(SpeedPoint),
+}
+
+impl WalkPoint<'_> {
+    fn point(&self) -> &SpeedPoint {
+        match self {
+            WalkPoint::Shared(p) => p,
+            WalkPoint::Own(p) => p,
+        }
+    }
+}
+
+impl std::borrow::Borrow<hb::HarmonicProblem> for WalkPoint<'_> {
+    fn borrow(&self) -> &hb::HarmonicProblem {
+        &self.point().problem
+    }
+}
+
+/// Solved points of a stepped branch whose values are made together (in parallel), and so the
+/// most speed points a branch holds at once.
+const VALUE_CHUNK: usize = 256;
 
 /// Samples per period for outputs: enough to resolve the highest harmonic well.
 fn output_sample_count(harmonics: usize, asked: usize) -> usize {
