@@ -311,3 +311,88 @@ fn a_closed_stdout_ends_the_run_quietly() {
         result.status
     );
 }
+
+/// `simulate --truncated` as a user runs it: the modal truncation writes the same files as the
+/// full integration with a DSLR close to it (the fast default mode selection: within 1e-3 at
+/// this speed, tests/td_truncation.rs has the tight checks), and impossible settings are
+/// refused with what to change.
+#[test]
+fn simulate_truncated_runs_and_refuses_impossible_settings() {
+    let read = |dir: &PathBuf, column: &str| -> f64 {
+        let t = gearsim::output::read_csv(dir.join("sim_10000rpm_summary.csv")).unwrap();
+        t.numeric_column(column).unwrap()[0]
+    };
+    let full = temp_dir("sim_full");
+    let truncated = temp_dir("sim_truncated");
+    for (dir, extra) in [(&full, None), (&truncated, Some("--truncated"))] {
+        let mut args = vec![
+            "simulate",
+            "cases/kubo.toml",
+            "--speed",
+            "10000",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let out = gearsim(&args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for f in [
+            "sim_10000rpm_summary.csv",
+            "sim_10000rpm_time_history.csv",
+            "sim_10000rpm_spectrum.csv",
+        ] {
+            assert!(dir.join(f).exists(), "{args:?}: {f} missing");
+        }
+    }
+    let (a, b) = (
+        read(&full, "test_pair_dslr_max"),
+        read(&truncated, "test_pair_dslr_max"),
+    );
+    assert!(
+        ((a - b) / a).abs() < 1e-3,
+        "dslr_max full {a}, truncated {b}"
+    );
+    // The truncation was integrated, not the full model: its step is no longer set by the
+    // 100 kHz bearing modes (92 against 638 steps per period when measured).
+    let (full_steps, truncated_steps) = (
+        read(&full, "accepted_steps"),
+        read(&truncated, "accepted_steps"),
+    );
+    assert!(
+        truncated_steps < full_steps / 3.0,
+        "steps: full {full_steps}, truncated {truncated_steps}"
+    );
+    let out = gearsim(&[
+        "simulate",
+        "cases/kubo.toml",
+        "--speed",
+        "10000",
+        "--truncated",
+        "--cutoff-factor",
+        "0.01",
+        "--out",
+        temp_dir("sim_low_cutoff").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("raise the cutoff"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let out = gearsim(&[
+        "simulate",
+        "cases/kubo.toml",
+        "--speed",
+        "10000",
+        "--truncated",
+        "--reduced",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
+    let _ = std::fs::remove_dir_all(&full);
+    let _ = std::fs::remove_dir_all(&truncated);
+}
