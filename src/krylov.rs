@@ -464,7 +464,9 @@ fn general_ritz(
             return Ok(Some(pairs));
         }
     }
-    if exhausted && counted >= wanted {
+    // A basis of the whole space makes every pair exact: a model with fewer roots than asked
+    // for (a 12-dof pair asked for 12 elastic modes) gives all it has.
+    if exhausted && (counted >= wanted || k == n) {
         return Ok(Some(pairs));
     }
     Ok(None)

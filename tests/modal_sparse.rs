@@ -212,7 +212,9 @@ speed_step_rpm = 1000.0
     let model = Model::from_case(&loaded).unwrap();
     let (ip, id, kt) = (1.152e-3, 6.0e-4, 2.0e4);
     let speeds = [0.0, 10000.0, 30000.0];
-    for solver in [Solver::Dense] {
+    // The sparse path too: on so small a model its Krylov basis is the whole state space,
+    // and it must give every root there is (fewer than asked for) rather than fail.
+    for solver in [Solver::Dense, Solver::Sparse] {
         let c = modal::campbell_with(&model, &speeds, 6, solver).unwrap();
         for (k, &rpm) in speeds.iter().enumerate() {
             let w = Model::reference_speed_rad_s(rpm);
@@ -229,9 +231,16 @@ speed_step_rpm = 1000.0
                     c.frequencies_hz[k]
                 );
             }
+            // The sparse Ritz vectors of near-repeated roots are mixed (docs/modal.md): their
+            // backward errors are larger than the frequencies' accuracy suggests.
+            let bound = if solver == Solver::Sparse {
+                1e-9
+            } else {
+                1e-12
+            };
             for be in &c.backward_errors[k] {
                 assert!(
-                    *be < 1e-12,
+                    *be < bound,
                     "{solver:?} at {rpm} rpm: backward error {be:.2e}"
                 );
             }
