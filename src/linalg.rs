@@ -326,18 +326,7 @@ pub fn complex_eigen(a: &Mat<c64>) -> Result<(Vec<c64>, Mat<c64>), ModelError> {
     let evd = a
         .eigen()
         .map_err(|e| ModelError::numerics("complex eigenvalues", format!("{e:?}")))?;
-    let n = a.nrows();
-    let values: Vec<c64> = (0..n).map(|i| evd.S()[i]).collect();
-    if values
-        .iter()
-        .any(|v| !(v.re.is_finite() && v.im.is_finite()))
-    {
-        return Err(ModelError::numerics(
-            "complex eigenvalues",
-            "non-finite eigenvalue",
-        ));
-    }
-    Ok((values, evd.U().to_owned()))
+    checked_eigenpairs("complex eigenvalues", evd.S().column_vector(), evd.U())
 }
 
 /// Eigenvalues and right eigenvectors of a general real matrix (complex, in conjugate
@@ -346,18 +335,24 @@ pub fn real_eigen(a: &Mat<f64>) -> Result<(Vec<c64>, Mat<c64>), ModelError> {
     let evd = a
         .eigen()
         .map_err(|e| ModelError::numerics("real eigenvalues", format!("{e:?}")))?;
-    let n = a.nrows();
-    let values: Vec<c64> = (0..n).map(|i| evd.S()[i]).collect();
+    checked_eigenpairs("real eigenvalues", evd.S().column_vector(), evd.U())
+}
+
+/// The eigenvalues as a vector and the eigenvectors owned, or an error if any eigenvalue is
+/// not finite.
+fn checked_eigenpairs(
+    what: &str,
+    s: faer::ColRef<'_, c64>,
+    u: faer::MatRef<'_, c64>,
+) -> Result<(Vec<c64>, Mat<c64>), ModelError> {
+    let values: Vec<c64> = (0..s.nrows()).map(|i| s[i]).collect();
     if values
         .iter()
         .any(|v| !(v.re.is_finite() && v.im.is_finite()))
     {
-        return Err(ModelError::numerics(
-            "real eigenvalues",
-            "non-finite eigenvalue",
-        ));
+        return Err(ModelError::numerics(what, "non-finite eigenvalue"));
     }
-    Ok((values, evd.U().to_owned()))
+    Ok((values, u.to_owned()))
 }
 
 /// An LU factorisation of a square real matrix that refuses singular matrices.

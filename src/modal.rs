@@ -745,7 +745,7 @@ pub fn campbell_with(
     let per_speed: Vec<Vec<Root>> = if solver.sparse_for(model) {
         campbell_sparse(model, speeds_rpm, mode_count)?
     } else {
-        campbell_dense(model, speeds_rpm, mode_count)?
+        campbell_dense(model, speeds_rpm)?
     };
     let mut result = Campbell {
         speeds_rpm: speeds_rpm.to_vec(),
@@ -830,11 +830,7 @@ fn dense_cmul(a: &Mat<f64>, x: &[c64]) -> Vec<c64> {
 /// bearings), and the eigen-solver's error eps |A| is then 1e-3 rad/s on roots of 3e3 rad/s
 /// (relative 1e-6 .. 1e-5); scaled, |A_s| ~ sqrt(|M^-1 K|) and the error drops to eps
 /// sqrt(|M^-1 K|) (relative ~1e-12 on Kubo).
-fn campbell_dense(
-    model: &Model,
-    speeds_rpm: &[f64],
-    _mode_count: usize,
-) -> Result<Vec<Vec<Root>>, ModelError> {
+fn campbell_dense(model: &Model, speeds_rpm: &[f64]) -> Result<Vec<Vec<Root>>, ModelError> {
     let n = model.dof_count();
     let g0 = model.global_matrices(0.0);
     let k_total = &g0.stiffness + &g0.mesh_stiffness;

@@ -152,10 +152,11 @@ fn mat_vec(a: &Mat<f64>, x: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// The input vectors of a model: every mesh's coupling vector, every periodic force (unit
-/// amplitude at its dof), the static load. Rigid-body components are removed (a torque
-/// fluctuation also accelerates the free drive train rigidly, which no output here sees).
-fn inputs(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f64>> {
+/// The input vectors of a model, in this order: every mesh's coupling vector, every periodic
+/// force (unit amplitude at its dof), the static load. Rigid-body components are removed (a
+/// torque fluctuation also accelerates the free drive train rigidly, which no output here
+/// sees).
+pub(crate) fn input_vectors(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f64>> {
     let n = model.dof_count();
     let mut out = Vec::new();
     for mesh in &model.meshes {
@@ -170,9 +171,7 @@ fn inputs(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f64>> {
         u[f.dof] = 1.0;
         out.push(u);
     }
-    if model.static_force.iter().any(|&v| v != 0.0) {
-        out.push(model.static_force.clone());
-    }
+    out.push(model.static_force.clone());
     let mass = &elastic.matrices.mass;
     for u in &mut out {
         for r in &elastic.rigid {
@@ -183,6 +182,12 @@ fn inputs(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f64>> {
             }
         }
     }
+    out
+}
+
+/// [`input_vectors`] without those that vanish (no static load, a purely rigid input).
+fn inputs(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f64>> {
+    let mut out = input_vectors(model, elastic);
     out.retain(|u| u.iter().any(|&v| v != 0.0));
     out
 }

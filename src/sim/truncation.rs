@@ -41,7 +41,7 @@ use faer::Mat;
 use crate::error::ModelError;
 use crate::modal::{ElasticModes, StaticSolver};
 use crate::model::Model;
-use crate::reduced::{ReducedModel, ReductionOptions};
+use crate::reduced::{input_vectors, ReducedModel, ReductionOptions};
 
 /// Default factor of the cutoff over the highest excited frequency (see the module doc).
 pub const DEFAULT_CUTOFF_FACTOR: f64 = 2.0;
@@ -118,10 +118,6 @@ pub struct Truncation {
     pub residual_static: Vec<f64>,
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 impl Truncation {
     /// Truncates `model` at `opts.cutoff_rad_s`.
     pub fn new(model: &Model, opts: &TruncationOptions) -> Result<Self, ModelError> {
@@ -156,31 +152,7 @@ impl Truncation {
         let shapes = Mat::from_fn(n, r, |i, c| elastic.shapes[(i, kept[c])]);
         let mass_shapes = mass * &shapes;
         // Inputs: mesh couplings, unit periodic forces, the static load; rigid parts purged.
-        let mut inputs: Vec<Vec<f64>> = Vec::new();
-        for m in &model.meshes {
-            let mut w = vec![0.0; n];
-            for &(i, c) in &m.coupling {
-                w[i] += c;
-            }
-            inputs.push(w);
-        }
-        for f in &model.forces {
-            let mut u = vec![0.0; n];
-            u[f.dof] = 1.0;
-            inputs.push(u);
-        }
-        inputs.push(model.static_force.clone());
-        for u in &mut inputs {
-            for rm in &elastic.rigid {
-                let mr: Vec<f64> = (0..n)
-                    .map(|i| (0..n).map(|j| mass[(i, j)] * rm.shape[j]).sum())
-                    .collect();
-                let a = dot(&rm.shape, u);
-                for (ui, m) in u.iter_mut().zip(&mr) {
-                    *ui -= a * m;
-                }
-            }
-        }
+        let inputs = input_vectors(model, &elastic);
         let statics = StaticSolver::new(model)?;
         let rhs = Mat::from_fn(n, inputs.len(), |i, c| inputs[c][i]);
         let flex = statics.solve(&rhs)?;
