@@ -686,7 +686,8 @@ pub struct MeshSummary {
     /// where there is no stable periodic motion), and its speed (rpm).
     pub max_dslr: f64,
     pub max_dslr_speed_rpm: f64,
-    /// Speed of the max DSLR (the main resonance, where the sweep covers it) (rpm).
+    /// Speed of the main resonance (rpm): the largest DSLR near the gear-pair mode's
+    /// resonance speed, see [`main_resonance_speed`].
     pub resonance_speed_rpm: f64,
     /// Smallest min DSLR of the motion.
     pub min_dslr: f64,
@@ -976,6 +977,49 @@ fn ldp_curves(case: &Case, j: usize) -> Result<Option<LdpCurves>, String> {
     }))
 }
 
+/// Half width of the window around the gear-pair mode's resonance speed in which
+/// [`main_resonance_speed`] looks for the main DSLR peak, as a fraction of that speed: wide
+/// enough for the softening of a separating mesh (the peak moves down by 10-15 % with backlash,
+/// docs/study.md case IX) and the offset of the peak from the linear mode.
+pub const RESONANCE_WINDOW: f64 = 0.5;
+
+/// Speed (rpm) of the main resonance of mesh `mesh`: the speed of the largest DSLR of the
+/// motion (stable periodic solution, else the time integration; unstable and failed points
+/// left out) among the grid speeds within `centre` x (1 +- [`RESONANCE_WINDOW`]), `centre`
+/// being the gear-pair mode's resonance speed. Narrow side peaks far from it (a high mesh
+/// harmonic meeting a lightly damped motor mode at 1 300-1 400 rpm in the Kubo studies) are
+/// not the resonance a gear engineer means. Without a centre, or with no point in the window,
+/// the speed of the global maximum (`max_dslr_speed_rpm`); NaN without any value.
+pub fn main_resonance_speed(sweep: &SweepResult, mesh: usize, centre: Option<f64>) -> f64 {
+    let window = centre
+        .filter(|c| c.is_finite() && *c > 0.0)
+        .map(|c| (c * (1.0 - RESONANCE_WINDOW), c * (1.0 + RESONANCE_WINDOW)));
+    let peak = |window: Option<(f64, f64)>| {
+        let mut best = (f64::NAN, f64::NAN);
+        for p in sweep.branches.iter().flat_map(|b| &b.points) {
+            if matches!(
+                p.status(),
+                PointStatus::NotConverged | PointStatus::Unstable
+            ) {
+                continue;
+            }
+            if window.is_some_and(|(lo, hi)| p.speed_rpm < lo || p.speed_rpm > hi) {
+                continue;
+            }
+            if let Some((dslr_max, _)) = p.motion_dslr(mesh) {
+                if exceeds(dslr_max, best.1) {
+                    best = (p.speed_rpm, dslr_max);
+                }
+            }
+        }
+        best.0
+    };
+    match window.map(|w| peak(Some(w))) {
+        Some(speed) if speed.is_finite() => speed,
+        _ => peak(None),
+    }
+}
+
 /// `value` beats the running maximum `best` (NaN: nothing recorded yet).
 fn exceeds(value: f64, best: f64) -> bool {
     best.is_nan() || value > best
@@ -1047,6 +1091,7 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &[Option<LdpCurves>]) -> Var
         }
     }
     for (j, m) in s.meshes.iter_mut().enumerate() {
+        // Until the gear-pair mode is known (see `main_resonance_speed`).
         m.resonance_speed_rpm = m.max_dslr_speed_rpm;
         let l = ldp.get(j).and_then(|l| l.as_ref());
         if let Some(l) = l {
@@ -1096,6 +1141,12 @@ pub fn run(study: &Study, progress: &(dyn Fn() + Sync)) -> Result<StudyResult, S
                 summary.mesh_mode_hz = m.frequency_hz;
                 summary.mesh_mode_resonance_rpm =
                     60.0 * m.frequency_hz / sweep.fundamental_per_driver_rev;
+            }
+            // The gear-pair mode locates the main resonance of a single mesh; with several
+            // meshes it is one system mode, not each mesh's, and the global peak is taken.
+            let centre = (summary.meshes.len() == 1).then_some(summary.mesh_mode_resonance_rpm);
+            for (j, m) in summary.meshes.iter_mut().enumerate() {
+                m.resonance_speed_rpm = main_resonance_speed(&sweep, j, centre);
             }
             Ok(VariantResult {
                 label: v.label.clone(),

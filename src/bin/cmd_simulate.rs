@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 use gearsim::case;
 use gearsim::model::Model;
 use gearsim::output;
+
+use crate::console::{self, detail, say};
 use gearsim::sim::analysis::{self, Periodicity, SimOptions, SimSweep};
 use gearsim::sim::model::Hysteresis;
 use gearsim::sweep::{Direction, SweepOptions};
@@ -81,34 +83,13 @@ pub struct Args {
     pub cutoff_factor: f64,
 }
 
-/// Parse `start:stop:step` (rpm).
 /// Largest number of speeds of a time-domain sweep or bifurcation diagram.
 const MAX_SIMULATED_SPEEDS: usize = 10_000;
 
+/// `--speeds start:stop:step` (rpm): each speed is a time integration, hence the lower limit
+/// than a harmonic-balance sweep's.
 fn parse_speeds(text: &str) -> Result<Vec<f64>> {
-    let parts: Vec<&str> = text.split(':').collect();
-    if parts.len() != 3 {
-        bail!("--speeds {text:?}: expected start:stop:step in rpm, e.g. 4000:6000:100");
-    }
-    let mut v = [0.0f64; 3];
-    for (x, p) in v.iter_mut().zip(&parts) {
-        *x = p
-            .trim()
-            .parse()
-            .with_context(|| format!("--speeds {text:?}: {p:?} is not a number"))?;
-    }
-    let [a, b, s] = v;
-    if !(a > 0.0 && b >= a && s > 0.0 && a.is_finite() && b.is_finite()) {
-        bail!("--speeds {text:?}: need 0 < start <= stop and step > 0");
-    }
-    // Counted before anything is allocated: a tiny step would ask for billions of speeds.
-    let n = ((b - a) / s + 1e-9).floor() + 1.0;
-    if !(n <= MAX_SIMULATED_SPEEDS as f64) {
-        bail!(
-            "--speeds {text:?}: gives {n:.3e} speeds, above the limit of {MAX_SIMULATED_SPEEDS} (each is a time integration): use a larger step"
-        );
-    }
-    Ok((0..n as usize).map(|i| a + i as f64 * s).collect())
+    console::parse_speed_range("--speeds", text, MAX_SIMULATED_SPEEDS)
 }
 
 fn has_loss_factor(model: &Model) -> bool {
@@ -151,7 +132,7 @@ pub fn run(args: Args) -> Result<()> {
             ),
         )
         .with_context(|| format!("{}: cannot reduce the model", path.display()))?;
-        println!(
+        say!(
             "reduced model: {} elastic mode(s) and {} static correction(s) of {} dof",
             red.kept.len(),
             red.attachments,
@@ -188,7 +169,7 @@ pub fn run(args: Args) -> Result<()> {
             ),
         )
         .with_context(|| format!("{}: cannot truncate the model", path.display()))?;
-        println!(
+        say!(
             "modal truncation: {} of {} elastic modes kept (up to {:.0} Hz, cutoff {:.0} Hz at {top:.0} rpm), {} dropped as residual flexibility ({:.2e} of the mesh compliance)",
             tr.dimension(),
             tr.dimension() + tr.dropped,
@@ -206,13 +187,13 @@ pub fn run(args: Args) -> Result<()> {
         opts.periods_keep = k;
     }
     opts.min_transient_periods = opts.min_transient_periods.min(opts.max_transient_periods);
-    println!("{}", model.title);
+    say!("{}", model.title);
     if has_loss_factor(&model) {
         match opts.hysteresis {
-            Hysteresis::EquivalentViscousAtMeshFrequency => println!(
+            Hysteresis::EquivalentViscousAtMeshFrequency => say!(
                 "note: the loss factor (hysteretic damping) is replaced by the equivalent viscous damping at the mesh frequency (exact at the mesh fundamental, h times too much at harmonic h; see docs/simulate.md)"
             ),
-            Hysteresis::EquivalentViscousPerMode => println!(
+            Hysteresis::EquivalentViscousPerMode => say!(
                 "note: the loss factor (hysteretic damping) is replaced by the viscous damping that gives every mode its hysteretic modal damping eta/2 (see docs/simulate.md)"
             ),
             Hysteresis::Reject => {}
@@ -220,9 +201,29 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mesh_names: Vec<String> = model.meshes.iter().map(|m| m.name.clone()).collect();
     let start = std::time::Instant::now();
+    detail!(
+        "  settings: relative tolerance {:.1e}, {} periods kept, transient {}-{} periods, {} samples per period, model {}",
+        opts.relative_tolerance,
+        opts.periods_keep,
+        opts.min_transient_periods,
+        opts.max_transient_periods,
+        opts.samples_per_period,
+        if opts.truncation.is_some() {
+            "modal truncation"
+        } else if opts.reduced.is_some() {
+            "reduced"
+        } else {
+            "full"
+        }
+    );
     if let Some(speed) = args.speed {
-        let r = analysis::steady_response(&model, speed, &opts, None)
-            .with_context(|| format!("{}: simulation at {speed} rpm", path.display()))?;
+        let bar = console::progress_bar(0, "periods");
+        let r = analysis::steady_response_observed(&model, speed, &opts, None, &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        })
+        .with_context(|| format!("{}: simulation at {speed} rpm", path.display()))?;
+        bar.finish_and_clear();
         let elapsed = start.elapsed().as_secs_f64();
         let files = output::simulate::write_steady(folder.path(), &model.title, &mesh_names, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
@@ -238,7 +239,7 @@ pub fn run(args: Args) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(", "),
         };
-        println!(
+        say!(
             "{speed:.0} rpm ({mesh_hz}): {}, transient {} periods ({}), {} periods kept; {} steps ({:.0} per period), {elapsed:.2} s",
             s.periodicity.name(),
             s.transient_periods,
@@ -249,12 +250,48 @@ pub fn run(args: Args) -> Result<()> {
             r.stats.accepted_steps as f64 / (s.transient_periods + opts.periods_keep) as f64
         );
         for (n, m) in mesh_names.iter().zip(&s.meshes) {
-            println!(
+            say!(
                 "  mesh {n}: dslr_max {:.4}, dslr_min {:.4}, mean force {:.1} N, DTE p-p {:.3e} m",
-                m.dslr_max, m.dslr_min, m.mean_force_n, m.dte_peak_to_peak_m
+                m.dslr_max,
+                m.dslr_min,
+                m.mean_force_n,
+                m.dte_peak_to_peak_m
             );
         }
-        println!("wrote {} files to {}", files.len(), dir.display());
+        say!("wrote {} files to {}", files.len(), dir.display());
+        let mut json = console::json_head(
+            "simulate",
+            &loaded.name(),
+            path,
+            &dir,
+            &files,
+            elapsed,
+            None,
+        );
+        json.insert("analysis".into(), "steady_state".into());
+        json.insert("speed_rpm".into(), speed.into());
+        json.insert("periodicity".into(), s.periodicity.name().into());
+        json.insert("settled".into(), s.settled.into());
+        json.insert("transient_periods".into(), s.transient_periods.into());
+        json.insert("accepted_steps".into(), r.stats.accepted_steps.into());
+        json.insert(
+            "meshes".into(),
+            mesh_names
+                .iter()
+                .zip(&s.meshes)
+                .map(|(n, m)| {
+                    serde_json::json!({
+                        "mesh": n,
+                        "dslr_max": m.dslr_max,
+                        "dslr_min": m.dslr_min,
+                        "mean_force_n": m.mean_force_n,
+                        "dte_peak_to_peak_m": m.dte_peak_to_peak_m,
+                    })
+                })
+                .collect::<Vec<_>>()
+                .into(),
+        );
+        console::emit_json(json.into());
         return Ok(());
     }
     if let Some(text) = &args.ramp {
@@ -268,26 +305,61 @@ pub fn run(args: Args) -> Result<()> {
             bail!("--ramp {text:?}: expected from:to in rpm, e.g. 3000:6000");
         }
         let (from, to) = (parse(parts[0])?, parse(parts[1])?);
-        let r = analysis::speed_ramp(&model, from, to, args.duration, &opts)
-            .with_context(|| format!("{}: run from {from} to {to} rpm", path.display()))?;
+        // Progress in milliseconds of simulated time.
+        let bar = console::progress_bar(0, "ms simulated");
+        let r = analysis::speed_ramp_observed(
+            &model,
+            from,
+            to,
+            args.duration,
+            &opts,
+            &|done_s, total_s| {
+                bar.set_length((total_s * 1e3).ceil() as u64);
+                bar.set_position((done_s * 1e3) as u64);
+            },
+        )
+        .with_context(|| format!("{}: run from {from} to {to} rpm", path.display()))?;
+        bar.finish_and_clear();
         let elapsed = start.elapsed().as_secs_f64();
         let files = output::simulate::write_ramp(folder.path(), &model.title, &r)
             .with_context(|| format!("{}: writing the outputs", path.display()))?;
         let files = crate::commit_output(folder, "simulate", (path, loaded.text()), true, &files)?;
-        println!(
+        say!(
             "ramp {from:.0} -> {to:.0} rpm in {} s: {} periods, {} steps, {elapsed:.2} s",
             args.duration,
             r.period_start_s.len(),
             r.stats.accepted_steps
         );
+        let mut meshes = Vec::new();
         for (j, n) in r.mesh_names.iter().enumerate() {
             let (at, peak) = r.period_speed_rpm.iter().zip(&r.period_dslr_max[j]).fold(
                 (f64::NAN, f64::NEG_INFINITY),
                 |a, (&s, &d)| if d > a.1 { (s, d) } else { a },
             );
-            println!("  mesh {n}: largest DSLR {peak:.3} at {at:.0} rpm");
+            say!("  mesh {n}: largest DSLR {peak:.3} at {at:.0} rpm");
+            meshes.push(serde_json::json!({
+                "mesh": n,
+                "max_dslr": peak,
+                "max_dslr_speed_rpm": at,
+            }));
         }
-        println!("wrote {} files to {}", files.len(), dir.display());
+        say!("wrote {} files to {}", files.len(), dir.display());
+        let mut json = console::json_head(
+            "simulate",
+            &loaded.name(),
+            path,
+            &dir,
+            &files,
+            elapsed,
+            None,
+        );
+        json.insert("analysis".into(), "ramp".into());
+        json.insert("from_rpm".into(), from.into());
+        json.insert("to_rpm".into(), to.into());
+        json.insert("duration_s".into(), args.duration.into());
+        json.insert("periods".into(), r.period_start_s.len().into());
+        json.insert("meshes".into(), meshes.into());
+        console::emit_json(json.into());
         return Ok(());
     }
     let speeds = match &args.speeds {
@@ -299,7 +371,11 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         vec![Direction::Up, Direction::Down]
     };
-    let bar = crate::progress_bar((speeds.len() * directions.len()) as u64, "speed points");
+    if !console::get().quiet {
+        estimate_stepped_sweep(&model, &speeds, directions.len(), &opts, args.bifurcation)?;
+    }
+    let start = std::time::Instant::now();
+    let bar = console::progress_bar((speeds.len() * directions.len()) as u64, "speed points");
     let td = analysis::stepped_sweep(&model, &model.title, &speeds, &directions, &opts, &|| {
         bar.inc(1)
     })
@@ -315,7 +391,7 @@ pub fn run(args: Args) -> Result<()> {
         let r = gearsim::sweep::run(&model, &hb_opts, &|| {}).with_context(|| {
             format!("{}: harmonic-balance sweep for the overlay", path.display())
         })?;
-        println!(
+        detail!(
             "harmonic-balance sweep of the same speeds (overlay): {:.3} s",
             t.elapsed().as_secs_f64()
         );
@@ -325,9 +401,176 @@ pub fn run(args: Args) -> Result<()> {
     };
     let files = output::simulate::write_stepped_sweep(folder.path(), &td, hb.as_ref())
         .with_context(|| format!("{}: writing the outputs", path.display()))?;
-    let files = crate::commit_output(folder, "simulate", (path, loaded.text()), true, &files)?;
+    let failed: usize = td
+        .branches
+        .iter()
+        .flat_map(|b| &b.points)
+        .filter(|p| p.summary.is_none())
+        .count();
+    let files = crate::commit_output(
+        folder,
+        "simulate",
+        (path, loaded.text()),
+        failed == 0,
+        &files,
+    )?;
     summarize(&td, elapsed);
-    println!("wrote {} files to {}", files.len(), dir.display());
+    say!("wrote {} files to {}", files.len(), dir.display());
+    let incomplete = (failed > 0).then(|| {
+        format!(
+            "{}: the integration failed at {failed} speed point(s) (status failed in sim_dslr.csv); try a smaller --rtol or --truncated",
+            path.display()
+        )
+    });
+    let mut json = console::json_head(
+        "simulate",
+        &loaded.name(),
+        path,
+        &dir,
+        &files,
+        elapsed,
+        incomplete.as_deref(),
+    );
+    json.insert(
+        "analysis".into(),
+        if args.bifurcation {
+            "bifurcation"
+        } else {
+            "stepped_sweep"
+        }
+        .into(),
+    );
+    json.insert("speed_points".into(), speeds.len().into());
+    json.insert("branches".into(), stepped_branches_json(&td));
+    console::emit_json(json.into());
+    match incomplete {
+        Some(why) => Err(crate::Incomplete(why).into()),
+        None => Ok(()),
+    }
+}
+
+/// Per branch of a stepped time-domain sweep: the point counts and per mesh the largest DSLR
+/// and its speed (docs/cli.md, "JSON summary").
+fn stepped_branches_json(td: &SimSweep) -> serde_json::Value {
+    td.branches
+        .iter()
+        .map(|b| {
+            let with = |f: &dyn Fn(&analysis::PointSummary) -> bool| {
+                b.points
+                    .iter()
+                    .filter(|p| p.summary.as_ref().is_some_and(f))
+                    .count()
+            };
+            let meshes: Vec<serde_json::Value> = td
+                .mesh_names
+                .iter()
+                .enumerate()
+                .map(|(j, n)| {
+                    let (at, peak) = b
+                        .points
+                        .iter()
+                        .filter_map(|p| {
+                            p.summary
+                                .as_ref()
+                                .map(|s| (p.speed_rpm, s.meshes[j].dslr_max))
+                        })
+                        .fold((f64::NAN, f64::NAN), |a, x| {
+                            if a.1.is_nan() || x.1 > a.1 {
+                                x
+                            } else {
+                                a
+                            }
+                        });
+                    serde_json::json!({ "mesh": n, "max_dslr": peak, "max_dslr_speed_rpm": at })
+                })
+                .collect();
+            serde_json::json!({
+                "direction": b.direction.name(),
+                "points": b.points.len(),
+                "period1": with(&|s| s.periodicity == Periodicity::Period1),
+                "not_period1": with(&|s| s.periodicity != Periodicity::Period1),
+                "failed": b.points.iter().filter(|p| p.summary.is_none()).count(),
+                "meshes": meshes,
+            })
+        })
+        .collect::<Vec<_>>()
+        .into()
+}
+
+/// Above this estimated duration the estimate is a warning with ways to shorten the run.
+const LONG_RUN_S: f64 = 600.0;
+
+/// Time the first periods of the slowest speed and print the estimated duration of a
+/// stepped sweep or bifurcation diagram before it starts (it does not wait for an answer).
+///
+/// The integrator's step is set by the model's stiffness, not by the speed, so one period
+/// costs about in proportion to its length, 1 / speed: the probe's cost per period at the
+/// lowest speed, scaled by lowest / speed, summed over the grid for the shortest (every
+/// transient at its minimum) and longest (at its limit) runs. Branches run in parallel, one
+/// core each.
+fn estimate_stepped_sweep(
+    model: &Model,
+    speeds: &[f64],
+    branches: usize,
+    opts: &SimOptions,
+    bifurcation: bool,
+) -> Result<()> {
+    let Some(&lowest) = speeds.first() else {
+        return Ok(());
+    };
+    let probe_opts = SimOptions {
+        min_transient_periods: 1,
+        max_transient_periods: 1,
+        periods_keep: 2,
+        ..opts.clone()
+    };
+    let t = std::time::Instant::now();
+    let probe = analysis::steady_response(model, lowest, &probe_opts, None);
+    let probe_s = t.elapsed().as_secs_f64();
+    let Ok(probe) = probe else {
+        // The sweep will report the failure at this speed itself.
+        return Ok(());
+    };
+    let periods = (probe.summary.transient_periods + probe_opts.periods_keep).max(1) as f64;
+    let per_period_s = probe_s / periods;
+    let relative_length: f64 = speeds.iter().map(|&s| lowest / s).sum();
+    let parallel = branches.min(rayon::current_num_threads()).max(1) as f64;
+    let per_branch = |periods_per_point: usize| {
+        per_period_s * periods_per_point as f64 * relative_length * branches as f64 / parallel
+    };
+    let shortest = per_branch(opts.min_transient_periods + opts.periods_keep);
+    let longest = per_branch(opts.max_transient_periods + opts.periods_keep);
+    let what = if bifurcation {
+        "bifurcation diagram"
+    } else {
+        "stepped sweep"
+    };
+    say!(
+        "estimate: {} speed(s) x {branches} direction(s), {:.2} s per period at {lowest:.0} rpm: the {what} takes about {} to {} (transients of {} to {} periods)",
+        speeds.len(),
+        per_period_s,
+        console::human_duration(shortest),
+        console::human_duration(longest),
+        opts.min_transient_periods,
+        opts.max_transient_periods
+    );
+    let long = if shortest > LONG_RUN_S {
+        Some(format!("at least {}", console::human_duration(shortest)))
+    } else if longest > LONG_RUN_S {
+        Some(format!(
+            "up to {} if the transients last to their limit",
+            console::human_duration(longest)
+        ))
+    } else {
+        None
+    };
+    if let Some(long) = long {
+        say!(
+            "WARNING: this is a long run ({long}). To shorten it: fewer speeds (--speeds start:stop:step: a larger step, or only the range of interest), fewer kept periods (--periods, now {}), a shorter transient limit (--max-transient, now {}), or --truncated (about 100x fewer operations per period on models with stiff bearings, docs/simulate.md)",
+            opts.periods_keep,
+            opts.max_transient_periods
+        );
+    }
     Ok(())
 }
 
@@ -344,7 +587,7 @@ fn summarize(td: &SimSweep, elapsed: f64) {
         .flat_map(|b| b.points.iter())
         .map(|p| p.periods)
         .sum();
-    println!(
+    say!(
         "stepped sweep: {} speed(s) x {} direction(s), {periods} periods, {steps} steps, {elapsed:.2} s",
         td.branches.first().map_or(0, |b| b.points.len()),
         td.branches.len()
@@ -373,16 +616,16 @@ fn summarize(td: &SimSweep, elapsed: f64) {
             );
         }
         if not_p1.is_empty() {
-            println!("  {} sweep: every point period-1", b.direction.name());
+            say!("  {} sweep: every point period-1", b.direction.name());
         } else {
-            println!(
+            say!(
                 "  {} sweep: NOT period-1 at {} rpm",
                 b.direction.name(),
                 not_p1.join(", ")
             );
         }
         if !failed.is_empty() {
-            println!(
+            say!(
                 "  {} sweep: integration FAILED at {failed:?} rpm (status failed in sim_dslr.csv)",
                 b.direction.name()
             );

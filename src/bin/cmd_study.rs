@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 
 use gearsim::{output, study};
 
+use crate::console::{self, detail, say};
+
 /// Arguments of `gearsim study`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -27,11 +29,16 @@ fn fmt(v: f64, digits: usize) -> String {
     }
 }
 
-fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
+fn run_one(path: &Path, dir: PathBuf) -> Result<StudyOutcome> {
     let start = std::time::Instant::now();
     let s = study::load(path)?;
     let folder = crate::begin_output(&dir)?;
-    let bar = crate::progress_bar(study::total_speed_points(&s) as u64, "speed points");
+    let bar = console::progress_bar(study::total_speed_points(&s) as u64, "speed points");
+    detail!(
+        "  settings: {} variant(s), {} speed points in all",
+        s.variants.len(),
+        study::total_speed_points(&s)
+    );
     let result = study::run(&s, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
@@ -43,13 +50,13 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
         .map(|v| v.summary.not_converged_points)
         .sum();
     let files = crate::commit_output(folder, "study", (path, &s.text), failed == 0, &files)?;
-    println!("{}", result.title);
-    println!(
+    say!("{}", result.title);
+    say!(
         "{} variant(s), {} speed points, run in {elapsed:.2} s",
         result.variants.len(),
         study::total_speed_points(&s)
     );
-    println!("  variant                                   max_dslr  at_rpm   regime        min_dslr  k_mean_n_per_m  ste_pp_m    max_bearing_n");
+    say!("  variant                                   max_dslr  at_rpm   regime        min_dslr  k_mean_n_per_m  ste_pp_m    max_bearing_n");
     for v in &result.variants {
         let s = &v.summary;
         // One line per mesh, named after the mesh when there are several.
@@ -59,7 +66,7 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
             } else {
                 format!("{} [mesh {}]", v.label, m.name)
             };
-            println!(
+            say!(
                 "  {:40}  {:>8}  {:>7}  {:12}  {:>8}  {:>14}  {:>10}  {:>10}{}",
                 label,
                 fmt(m.max_dslr, 3),
@@ -87,25 +94,172 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
         }
     }
     for f in &result.fits {
-        println!(
-            "  fit {} of {} against {}: coefficients {:?}, R^2 {:.5}",
-            f.kind, f.y, f.x, f.coefficients, f.r_squared
-        );
+        say!("{}", describe_fit(f));
     }
-    println!("wrote {} files to {}", files.len(), dir.display());
-    if failed > 0 {
-        return Err(crate::Incomplete(format!(
+    say!("wrote {} files to {}", files.len(), dir.display());
+    let incomplete = (failed > 0).then(|| {
+        format!(
             "{}: {failed} speed point(s) of the variants did not converge (status not_converged in sweeps.csv)",
             path.display()
-        ))
-        .into());
+        )
+    });
+    let mut json = console::json_head(
+        "study",
+        &result.name,
+        path,
+        &dir,
+        &files,
+        elapsed,
+        incomplete.as_deref(),
+    );
+    json.insert("title".into(), result.title.clone().into());
+    json.insert("variants".into(), variants_json(&result));
+    json.insert(
+        "fits".into(),
+        result
+            .fits
+            .iter()
+            .map(|f| {
+                serde_json::json!({
+                    "x": f.x,
+                    "y": f.y,
+                    "kind": f.kind,
+                    "coefficients": f.coefficients,
+                    "r_squared": f.r_squared,
+                    "points": f.points,
+                })
+            })
+            .collect::<Vec<_>>()
+            .into(),
+    );
+    Ok(StudyOutcome {
+        json: json.into(),
+        incomplete,
+    })
+}
+
+/// What one study of the command line produced: its JSON summary and, if points did not
+/// converge, the message of exit code 2.
+struct StudyOutcome {
+    json: serde_json::Value,
+    incomplete: Option<String>,
+}
+
+/// Per variant: the point counts and per mesh the largest DSLR, its speed and the resonance.
+fn variants_json(result: &study::StudyResult) -> serde_json::Value {
+    result
+        .variants
+        .iter()
+        .map(|v| {
+            let s = &v.summary;
+            serde_json::json!({
+                "label": v.label,
+                "not_converged": s.not_converged_points,
+                "not_periodic": s.not_periodic_points,
+                "unstable": s.unstable_points,
+                "mesh_mode_hz": s.mesh_mode_hz,
+                "mesh_mode_resonance_rpm": s.mesh_mode_resonance_rpm,
+                "max_bearing_dynamic_force_n": s.max_bearing_dynamic_force_n,
+                "meshes": s.meshes.iter().map(|m| serde_json::json!({
+                    "mesh": m.name,
+                    "max_dslr": m.max_dslr,
+                    "max_dslr_speed_rpm": m.max_dslr_speed_rpm,
+                    "resonance_speed_rpm": m.resonance_speed_rpm,
+                    "min_dslr": m.min_dslr,
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect::<Vec<_>>()
+        .into()
+}
+
+/// The unit a column name ends in, for the console ("" for a ratio such as DSLR).
+fn unit_of(name: &str) -> &'static str {
+    const SUFFIXES: [(&str, &str); 11] = [
+        ("_n_per_m", "N/m"),
+        ("_rpm", "rpm"),
+        ("_hz", "Hz"),
+        ("_mm", "mm"),
+        ("_deg", "deg"),
+        ("_pa", "Pa"),
+        ("_kg", "kg"),
+        ("_n_m", "N m"),
+        ("_m", "m"),
+        ("_n", "N"),
+        ("_s", "s"),
+    ];
+    SUFFIXES
+        .iter()
+        .find(|(suffix, _)| name.ends_with(suffix))
+        .map_or("", |(_, unit)| unit)
+}
+
+/// A regression in words: the fitted law with named coefficients and the sensitivity an
+/// engineer reads from it (the slope with its units, or the exponent of a power law).
+fn describe_fit(f: &study::Fit) -> String {
+    let (x, y) = (&f.x, &f.y);
+    let c = |i: usize| f.coefficients.get(i).copied().unwrap_or(f64::NAN);
+    let quality = format!("{} points, R^2 {:.4}", f.points, f.r_squared);
+    match f.kind {
+        "linear" => {
+            let (xu, yu) = (unit_of(x), unit_of(y));
+            let slope_unit = match (yu, xu) {
+                ("", "") => String::new(),
+                ("", xu) => format!(" per {xu}"),
+                (yu, "") => format!(" {yu}"),
+                (yu, xu) => format!(" {yu}/{xu}"),
+            };
+            format!(
+                "  fit (linear, {quality}): d({y})/d({x}) = {}{slope_unit}; {y} = {} + {} * {x}",
+                sig(c(1)),
+                sig(c(0)),
+                sig(c(1))
+            )
+        }
+        "log_log_linear" => format!(
+            "  fit (power law, {quality}): {y} ~ {x}^{}, exponent d log({y})/d log({x}) = {}; {y} = {} * {x}^{}",
+            sig(c(1)),
+            sig(c(1)),
+            sig(10f64.powf(c(0))),
+            sig(c(1))
+        ),
+        "log_log_quadratic" => format!(
+            "  fit (log-log quadratic, {quality}): log10({y}) = {} + {} L + {} L^2 with L = log10({x}); local exponent d log({y})/d log({x}) = {} + {} L",
+            sig(c(0)),
+            sig(c(1)),
+            sig(c(2)),
+            sig(c(1)),
+            sig(2.0 * c(2))
+        ),
+        other => format!(
+            "  fit ({other}, {quality}) of {y} against {x}: coefficients {:?}",
+            f.coefficients
+        ),
     }
-    Ok(())
+}
+
+/// Four significant digits.
+fn sig(v: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{v:.3e}")
+    } else {
+        let decimals = if a == 0.0 {
+            0
+        } else {
+            (3 - a.log10().floor() as i32).max(0) as usize
+        };
+        format!("{v:.decimals$}")
+    }
 }
 
 /// Run the command.
 pub fn run(args: Args) -> Result<()> {
     let many = args.files.len() > 1;
+    let mut outcomes = Vec::new();
     for file in &args.files {
         let name = file
             .file_stem()
@@ -116,7 +270,22 @@ pub fn run(args: Args) -> Result<()> {
             (Some(o), true) => o.join(&name),
             (None, _) => Path::new("out").join("studies").join(&name),
         };
-        run_one(file, dir)?;
+        outcomes.push(run_one(file, dir)?);
+    }
+    // One JSON object on stdout, whatever the number of study files.
+    let incomplete: Vec<String> = outcomes
+        .iter()
+        .filter_map(|o| o.incomplete.clone())
+        .collect();
+    console::emit_json(serde_json::json!({
+        "gearsim_version": env!("CARGO_PKG_VERSION"),
+        "command": "study",
+        "exit_status": if incomplete.is_empty() { 0 } else { 2 },
+        "status": if incomplete.is_empty() { "complete" } else { "incomplete" },
+        "studies": outcomes.iter().map(|o| o.json.clone()).collect::<Vec<_>>(),
+    }));
+    if !incomplete.is_empty() {
+        return Err(crate::Incomplete(incomplete.join("; ")).into());
     }
     Ok(())
 }

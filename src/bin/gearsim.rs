@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 
 mod cmd_simulate;
 mod cmd_study;
+mod console;
+
+use console::{detail, say};
 
 use gearsim::case::{self, LoadedCase};
 use gearsim::model::Model;
@@ -21,6 +24,17 @@ use gearsim::{modal, output};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print nothing but errors (on stderr): no progress, no summary lines.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Print more: solver settings, timings of each stage, the reason of every point that did
+    /// not converge.
+    #[arg(short, long, global = true)]
+    verbose: bool,
+    /// Print a machine-readable summary (one JSON object, docs/cli.md) on stdout; the human
+    /// summary then goes to stderr.
+    #[arg(long, global = true)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
@@ -51,6 +65,9 @@ enum Command {
         /// (period-n, unstable or not periodic): writes confirmation.csv.
         #[arg(long)]
         confirm: bool,
+        /// Speeds as start:stop:step (rpm), instead of the case's analysis.speed_* range.
+        #[arg(long)]
+        speeds: Option<String>,
     },
     /// Load distribution of every mesh that has an [meshes.ldp] table: loaded static
     /// transmission error, unloaded TE, secant and tangent mesh stiffness, pairs in contact and
@@ -121,7 +138,9 @@ fn main() {
             eprintln!("incomplete: {i}");
             std::process::exit(2);
         }
-        eprintln!("error: {e:#}");
+        let message = format!("{e:#}");
+        console::emit_json_error(&message);
+        eprintln!("error: {message}");
         std::process::exit(1);
     }
 }
@@ -157,7 +176,23 @@ pub(crate) fn commit_output(
 
 fn run() -> Result<()> {
     faer::set_global_parallelism(faer::Par::Seq);
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    let name = match &cli.command {
+        Command::Simulate(_) => "simulate",
+        Command::Study(_) => "study",
+        Command::Ste { .. } => "ste",
+        Command::Sweep { .. } => "sweep",
+        Command::Modes { .. } => "modes",
+    };
+    console::init(
+        console::Console {
+            quiet: cli.quiet,
+            verbose: cli.verbose,
+            json: cli.json,
+        },
+        name,
+    );
+    match cli.command {
         Command::Simulate(args) => cmd_simulate::run(args),
         Command::Study(args) => cmd_study::run(args),
         Command::Ste { case, out } => run_ste(&case, out),
@@ -169,7 +204,19 @@ fn run() -> Result<()> {
             sweep,
             stepped,
             confirm,
-        } => run_sweep(&case, out, harmonics, method, sweep, stepped, confirm),
+            speeds,
+        } => run_sweep(
+            &case,
+            out,
+            SweepOverrides {
+                harmonics,
+                method,
+                sweep,
+                speeds,
+                stepped,
+                confirm,
+            },
+        ),
         Command::Modes {
             case,
             out,
@@ -201,7 +248,16 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) 
         "sparse" => modal::Solver::Sparse,
         _ => modal::Solver::Auto,
     };
+    detail!(
+        "  settings: {} modes, solver {solver:?}, {} dof, Campbell at {campbell_points} speeds {:.0}-{:.0} rpm",
+        a.modes,
+        model.dof_count(),
+        a.speed_start_rpm,
+        a.speed_stop_rpm
+    );
+    let start = std::time::Instant::now();
     let result = modal::analyse_with(&model, a.modes, solver)?;
+    let modes_s = start.elapsed().as_secs_f64();
     let n = usize::from(campbell_points.max(2));
     let speeds: Vec<f64> = (0..n)
         .map(|i| {
@@ -210,23 +266,26 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) 
         .collect();
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
+    // The Campbell solution reports no progress of its own: a spinner with the elapsed time
+    // shows that a big model is still being solved.
+    let spinner = console::spinner(&format!("Campbell diagram at {n} speeds"));
     let campbell = modal::campbell_with(&model, &speeds, a.modes, solver)?;
+    spinner.finish_and_clear();
+    let solve_s = start.elapsed().as_secs_f64();
     let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
     let files = commit_output(folder, "modes", (path, loaded.text()), true, &files)?;
-    println!("{}", model.title);
-    println!(
+    say!("{}", model.title);
+    say!(
         "{} dof, {} rigid-body mode(s):",
         model.dof_count(),
         result.rigid_modes.len()
     );
     for r in &result.rigid_modes {
-        println!("  rigid: {}", r.description);
+        say!("  rigid: {}", r.description);
     }
-    println!(
-        " mode  frequency_hz  damping  character                   torsion lateral  axial   mesh"
-    );
+    say!(" mode  frequency_hz  damping  character                   torsion lateral  axial   mesh");
     for m in &result.modes {
-        println!(
+        say!(
             "{:5}  {:12.2}  {:7.4}  {:26}  {:6.3}  {:6.3} {:6.3} {:6.3}",
             m.number,
             m.frequency_hz,
@@ -238,52 +297,124 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) 
             m.energy.mesh
         );
     }
-    println!("wrote {} files to {}", files.len(), dir.display());
+    detail!(
+        "  timings: modes {modes_s:.3} s, Campbell {:.3} s",
+        solve_s - modes_s
+    );
+    say!("wrote {} files to {}", files.len(), dir.display());
+    let mut json = console::json_head("modes", &loaded.name(), path, &dir, &files, solve_s, None);
+    json.insert("dof".into(), model.dof_count().into());
+    json.insert(
+        "rigid_modes".into(),
+        result
+            .rigid_modes
+            .iter()
+            .map(|r| r.description.clone())
+            .collect::<Vec<_>>()
+            .into(),
+    );
+    json.insert(
+        "modes".into(),
+        result
+            .modes
+            .iter()
+            .map(|m| {
+                serde_json::json!({
+                    "number": m.number,
+                    "frequency_hz": m.frequency_hz,
+                    "damping_ratio": m.damping_ratio,
+                    "character": m.energy.character(),
+                    "energy_share": {
+                        "torsion": m.energy.torsion,
+                        "lateral": m.energy.lateral,
+                        "axial": m.energy.axial,
+                        "mesh": m.energy.mesh,
+                    },
+                })
+            })
+            .collect::<Vec<_>>()
+            .into(),
+    );
+    json.insert("campbell_speeds".into(), n.into());
+    console::emit_json(json.into());
     Ok(())
 }
 
-fn run_sweep(
-    path: &Path,
-    out: Option<PathBuf>,
+/// The options of `gearsim sweep` that change the case's analysis.
+struct SweepOverrides {
     harmonics: Option<usize>,
     method: Option<String>,
     sweep: Option<String>,
+    speeds: Option<String>,
     stepped: bool,
     confirm: bool,
-) -> Result<()> {
+}
+
+fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()> {
     use gearsim::case::{Method, SweepDirection};
+    let t_load = std::time::Instant::now();
+    // Parsed before the case is read: a bad range is the option's error, whatever the case.
+    let speeds = match &o.speeds {
+        Some(t) => Some(console::parse_speed_range(
+            "--speeds",
+            t,
+            gearsim::case::MAX_SPEED_POINTS,
+        )?),
+        None => None,
+    };
     let (loaded, model) = load_with(path, |c| {
-        if let Some(h) = harmonics {
+        if let Some(h) = o.harmonics {
             c.analysis.harmonics = h;
         }
-        match method.as_deref() {
+        match o.method.as_deref() {
             Some("newton") => c.analysis.method = Method::Newton,
             Some("describing-function") => c.analysis.method = Method::DescribingFunction,
             _ => {}
         }
-        match sweep.as_deref() {
+        match o.sweep.as_deref() {
             Some("forward") => c.analysis.sweep = SweepDirection::Forward,
             Some("backward") => c.analysis.sweep = SweepDirection::Backward,
             Some("both") => c.analysis.sweep = SweepDirection::Both,
             Some("independent") => c.analysis.sweep = SweepDirection::Independent,
             _ => {}
         }
-        if stepped {
+        if o.stepped {
             c.analysis.continuation.enabled = false;
         }
+        if let Some(v) = &speeds {
+            // The case's range follows the option, so that everything derived from it (the
+            // narrow-resonance windows, the manifest's record) agrees with the grid.
+            let (first, last) = (v[0], v[v.len() - 1]);
+            c.analysis.speed_start_rpm = first;
+            c.analysis.speed_stop_rpm = last;
+            if v.len() > 1 {
+                c.analysis.speed_step_rpm = v[1] - v[0];
+            }
+            // Time histories outside the requested range would fall on its end points.
+            c.analysis
+                .time_history_speeds_rpm
+                .retain(|&s| s >= first && s <= last);
+        }
     })?;
-    let opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case().analysis);
+    let mut opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case().analysis);
+    if let Some(v) = speeds {
+        opts.speeds_rpm = v;
+    }
+    let load_s = t_load.elapsed().as_secs_f64();
+    print_sweep_settings(&loaded.case().analysis, &opts);
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
-    let bar = progress_bar(opts.speeds_rpm.len() as u64, "speed points");
+    let points = opts.speeds_rpm.len() * opts.directions.len();
+    let bar = console::progress_bar(points as u64, "speed points");
     let start = std::time::Instant::now();
     let result = gearsim::sweep::run(&model, &opts, &|| bar.inc(1))
         .with_context(|| format!("{}: sweep failed", path.display()))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed();
+    let t_write = std::time::Instant::now();
     let files = output::sweep::write_sweep(folder.path(), &result)?;
-    println!("{}", model.title);
-    println!(
+    say!("{}", model.title);
+    say!(
         "{} speed points x {} branch(es), {} harmonics of the fundamental, solved in {:.3} s",
         opts.speeds_rpm.len(),
         result.branches.len(),
@@ -293,7 +424,8 @@ fn run_sweep(
     print_mesh_phasing(&model);
     print_sweep_summary(&result);
     let mut files = files;
-    if confirm {
+    let mut confirmation = serde_json::Value::Null;
+    if o.confirm {
         let found = gearsim::sweep::confirm::confirm(
             &model,
             &result,
@@ -306,7 +438,8 @@ fn run_sweep(
             )
         })?;
         let agree = found.iter().filter(|c| c.agree).count();
-        println!(
+        confirmation = serde_json::json!({ "points": found.len(), "agree": agree });
+        say!(
             "  confirmed by time integration: {agree} of {} point(s) agree (confirmation.csv)",
             found.len()
         );
@@ -323,7 +456,7 @@ fn run_sweep(
             }
         };
         for c in found.iter().filter(|c| !c.agree) {
-            println!(
+            say!(
                 "    {} sweep at {:.0} rpm: sweep {} (period {:?}, DSLR {}), integration {} (DSLR {})",
                 c.direction.name(),
                 c.speed_rpm,
@@ -348,11 +481,94 @@ fn run_sweep(
         failed.is_none(),
         &files,
     )?;
-    println!("wrote {} files to {}", files.len(), dir.display());
+    detail!(
+        "  timings: case and model {load_s:.3} s, sweep {:.3} s, writing {:.3} s",
+        elapsed.as_secs_f64(),
+        t_write.elapsed().as_secs_f64()
+    );
+    say!("wrote {} files to {}", files.len(), dir.display());
+    let failed = failed.map(|why| format!("{}: {why}", path.display()));
+    let mut json = console::json_head(
+        "sweep",
+        &loaded.name(),
+        path,
+        &dir,
+        &files,
+        elapsed.as_secs_f64(),
+        failed.as_deref(),
+    );
+    json.insert("harmonics".into(), result.harmonics.into());
+    json.insert("speed_points".into(), opts.speeds_rpm.len().into());
+    json.insert("branches".into(), sweep_branches_json(&result));
+    if !confirmation.is_null() {
+        json.insert("confirmation".into(), confirmation);
+    }
+    console::emit_json(json.into());
     match failed {
-        Some(why) => Err(Incomplete(format!("{}: {why}", path.display())).into()),
+        Some(why) => Err(Incomplete(why).into()),
         None => Ok(()),
     }
+}
+
+/// The solver settings of a sweep (--verbose).
+fn print_sweep_settings(a: &gearsim::case::Analysis, opts: &gearsim::sweep::SweepOptions) {
+    let first = opts.speeds_rpm.first().copied().unwrap_or(f64::NAN);
+    let last = opts.speeds_rpm.last().copied().unwrap_or(f64::NAN);
+    detail!(
+        "  settings: {} speeds {first:.1}-{last:.1} rpm, directions {}, method {:?}, {} harmonics, tolerance {:.1e}, at most {} iterations, time samples {} (0: automatic), {}",
+        opts.speeds_rpm.len(),
+        opts.directions
+            .iter()
+            .map(|d| d.name())
+            .collect::<Vec<_>>()
+            .join("+"),
+        a.method,
+        a.harmonics,
+        a.tolerance,
+        a.max_iterations,
+        a.time_samples,
+        if opts.continuation.enabled {
+            "arclength continuation"
+        } else {
+            "stepped sweep"
+        }
+    );
+}
+
+/// Per branch of a sweep: the point counts by status and per mesh the largest DSLR and its
+/// speed (docs/cli.md, "JSON summary").
+fn sweep_branches_json(result: &gearsim::sweep::SweepResult) -> serde_json::Value {
+    use gearsim::sweep::PointStatus;
+    let branches: Vec<serde_json::Value> = result
+        .branches
+        .iter()
+        .map(|b| {
+            let count = |st: PointStatus| b.points.iter().filter(|p| p.status() == st).count();
+            let meshes: Vec<serde_json::Value> = result
+                .mesh_names
+                .iter()
+                .enumerate()
+                .map(|(j, m)| {
+                    let (speed, dslr) = b.max_dslr(j).unwrap_or((f64::NAN, f64::NAN));
+                    serde_json::json!({
+                        "mesh": m,
+                        "max_dslr": dslr,
+                        "max_dslr_speed_rpm": speed,
+                    })
+                })
+                .collect();
+            serde_json::json!({
+                "direction": b.direction.name(),
+                "points": b.points.len(),
+                "converged": count(PointStatus::Converged),
+                "not_converged": count(PointStatus::NotConverged),
+                "unstable": count(PointStatus::Unstable),
+                "not_periodic": count(PointStatus::NotPeriodic),
+                "meshes": meshes,
+            })
+        })
+        .collect();
+    branches.into()
 }
 
 /// What a sweep left without a result, and what to try (None: every point has one).
@@ -376,6 +592,22 @@ fn sweep_failures(result: &gearsim::sweep::SweepResult) -> Option<String> {
     } else {
         format!("{failed} of {all} speed points did not converge (status not_converged in dslr.csv); {hint}")
     })
+}
+
+/// Why a point has no result, in words (--verbose).
+fn failure_reason(reason: &gearsim::sweep::PointFailure) -> &'static str {
+    use gearsim::hb::NotConvergedReason as R;
+    use gearsim::sweep::PointFailure as F;
+    match reason {
+        F::Solver(R::MaxIterations) => "iteration limit reached before the tolerance",
+        F::Solver(R::Stalled) => "Newton stalled: the residual did not halve",
+        F::Solver(R::LineSearchFailed) => "no step reduced the residual",
+        F::Solver(R::NonFinite) => "the residual became NaN or infinite",
+        F::Solver(R::Diverged) => "the describing-function iteration diverged",
+        F::Solver(R::SingularSystem) => "singular system",
+        F::NoSteadyState => "no solution to follow and the time integration gave nothing",
+        F::NoCurve => "no harmonic-balance solution to start a curve from",
+    }
 }
 
 /// Speeds as compact ranges of consecutive grid points: "1300-1450, 2000 rpm".
@@ -406,7 +638,7 @@ fn speed_ranges(all: &[f64], picked: &[f64]) -> String {
 fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
     use gearsim::sweep::PointStatus;
     if let Some(s) = &result.stability_model {
-        println!(
+        say!(
             "  stability: {} on {} elastic mode(s) (up to {:.0} Hz) and {} static correction(s); {} weakly coupled mode(s) left out",
             s.method,
             s.modes_kept,
@@ -419,7 +651,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
         let mut periods: Vec<usize> = result.curves.iter().map(|c| c.period).collect();
         periods.sort_unstable();
         periods.dedup();
-        println!(
+        say!(
             "  traced {} solution curve(s) (period {}) through {} points",
             result.curves.len(),
             periods
@@ -442,7 +674,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
                     )
                 })
                 .collect();
-            println!("  bifurcations: {}", list.join("; "));
+            say!("  bifurcations: {}", list.join("; "));
         }
     }
     for b in &result.branches {
@@ -451,9 +683,9 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
         for (j, m) in result.mesh_names.iter().enumerate() {
             match b.max_dslr(j) {
                 Some((speed, dslr)) => {
-                    println!("  {name} sweep, mesh {m}: max DSLR {dslr:.3} at {speed:.0} rpm")
+                    say!("  {name} sweep, mesh {m}: max DSLR {dslr:.3} at {speed:.0} rpm")
                 }
-                None => println!("  {name} sweep, mesh {m}: no point with a result"),
+                None => say!("  {name} sweep, mesh {m}: no point with a result"),
             }
         }
         for jmp in result.jumps.iter().filter(|j| j.direction == b.direction) {
@@ -461,7 +693,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
                 Some(c) => format!("curve {c}"),
                 None => "no stable periodic motion".to_string(),
             };
-            println!(
+            say!(
                 "  {name} sweep: jump at {:.1} rpm ({}) to {} at {:.0} rpm",
                 jmp.jump.from_speed_rpm,
                 jmp.jump.cause.replace('_', " "),
@@ -484,7 +716,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
                 .filter(|p| p.period() == Some(n))
                 .map(|p| p.speed_rpm)
                 .collect();
-            println!(
+            say!(
                 "  {name} sweep: period-{n} motion at {}",
                 speed_ranges(&speeds, &at)
             );
@@ -500,25 +732,36 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
         let chaotic = with(PointStatus::NotPeriodic);
         let flagged = with(PointStatus::Unstable);
         if !chaotic.is_empty() {
-            println!(
+            say!(
                 "  {name} sweep: NO stable periodic motion at {} (time integration; marked not_periodic)",
                 speed_ranges(&speeds, &chaotic)
             );
         }
         if !flagged.is_empty() {
-            println!(
+            say!(
                 "  {name} sweep: UNSTABLE solutions at {} (marked unstable)",
                 speed_ranges(&speeds, &flagged)
             );
         }
         if unstable.is_empty() && chaotic.is_empty() && flagged.is_empty() {
-            println!("  {name} sweep: every point converged and stable");
+            say!("  {name} sweep: every point converged and stable");
         } else if !unstable.is_empty() {
-            println!(
+            say!(
                 "  {name} sweep: {} point(s) did NOT converge (marked not_converged in the CSV files): {}",
                 unstable.len(),
                 speed_ranges(&speeds, &unstable)
             );
+        }
+        for p in &b.points {
+            if let gearsim::sweep::PointOutcome::NotConverged { reason } = &p.outcome {
+                detail!(
+                    "    {name} sweep at {:.1} rpm: not converged ({}), {} iterations, relative residual {:.2e}",
+                    p.speed_rpm,
+                    failure_reason(reason),
+                    p.iterations,
+                    p.relative_residual
+                );
+            }
         }
     }
 }
@@ -531,32 +774,20 @@ fn print_max_dslr(direction: &str, mesh: &str, points: impl Iterator<Item = (f64
         |a, x| if x.1 > a.1 { x } else { a },
     );
     if best.1.is_finite() {
-        println!(
+        say!(
             "  {direction} sweep, mesh {mesh}: max DSLR {:.3} at {:.0} rpm",
-            best.1, best.0
+            best.1,
+            best.0
         );
     } else {
-        println!("  {direction} sweep, mesh {mesh}: no point with a result");
+        say!("  {direction} sweep, mesh {mesh}: no point with a result");
     }
-}
-
-/// A progress bar on a terminal, nothing when the output is piped.
-fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
-        "{{bar:40}} {{pos}}/{{len}} {what} {{elapsed}}"
-    )) {
-        bar.set_style(style);
-    }
-    bar
 }
 
 fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
+    let start = std::time::Instant::now();
     let loaded = case::load(path)?;
+    let mut meshes_json = Vec::new();
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
     let mut staged = Vec::new();
@@ -567,11 +798,11 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
         let result = gearsim::ldp::analyze(input)
             .with_context(|| format!("{}: meshes[{i}].ldp", path.display()))?;
         let files = output::ste::write_ste(folder.path(), &mesh.name, &result)?;
-        println!("mesh {}:", mesh.name);
-        println!("  load_n  ste_p-p_m    mean_stiffness_n_per_m  contact_ratio  operating_pressure_angle_deg");
+        say!("mesh {}:", mesh.name);
+        say!("  load_n  ste_p-p_m    mean_stiffness_n_per_m  contact_ratio  operating_pressure_angle_deg");
         for lc in &result.load_cases {
             let s = &lc.summary;
-            println!(
+            say!(
                 "  {:6.0}  {:.4e}  {:.4e}              {:.4}         {:.3}",
                 s.load_n,
                 s.ste_peak_to_peak_m,
@@ -580,6 +811,19 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
                 s.operating_pressure_angle_rad.to_degrees()
             );
         }
+        meshes_json.push(serde_json::json!({
+            "mesh": mesh.name,
+            "load_cases": result.load_cases.iter().map(|lc| {
+                let s = &lc.summary;
+                serde_json::json!({
+                    "load_n": s.load_n,
+                    "ste_peak_to_peak_m": s.ste_peak_to_peak_m,
+                    "mean_mesh_stiffness_n_per_m": s.mean_mesh_stiffness_secant_n_per_m,
+                    "contact_ratio": s.contact_ratio,
+                    "operating_pressure_angle_deg": s.operating_pressure_angle_rad.to_degrees(),
+                })
+            }).collect::<Vec<_>>(),
+        }));
         staged.extend(files);
     }
     if !any {
@@ -589,7 +833,18 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
         );
     }
     let files = commit_output(folder, "ste", (path, loaded.text()), true, &staged)?;
-    println!("wrote {} files to {}", files.len(), dir.display());
+    say!("wrote {} files to {}", files.len(), dir.display());
+    let mut json = console::json_head(
+        "ste",
+        &loaded.name(),
+        path,
+        &dir,
+        &files,
+        start.elapsed().as_secs_f64(),
+        None,
+    );
+    json.insert("meshes".into(), meshes_json.into());
+    console::emit_json(json.into());
     Ok(())
 }
 
@@ -614,5 +869,5 @@ fn print_mesh_phasing(model: &gearsim::model::Model) {
             format!("{} {:.4} ({source})", m.name, m.mesh_phase)
         })
         .collect();
-    println!("  mesh phasing (delay in mesh cycles): {}", list.join(", "));
+    say!("  mesh phasing (delay in mesh cycles): {}", list.join(", "));
 }

@@ -202,8 +202,8 @@ impl Table {
         out.finish()
     }
 
-    /// Write the table as a GitHub Markdown table, numbers to 4 significant digits; numeric
-    /// columns are right-aligned. Non-finite numbers are refused as in [`Table::write_csv`].
+    /// Write the table as a GitHub Markdown table, numbers to 4 significant digits (a column
+    /// of whole numbers without decimals); numeric columns are right-aligned. Non-finite numbers are refused as in [`Table::write_csv`].
     pub fn write_markdown(&self, path: impl AsRef<Path>) -> Result<(), OutputError> {
         let path = path.as_ref();
         self.check_finite(path)?;
@@ -220,10 +220,22 @@ impl Table {
                 .iter()
                 .map(|&n| if n { "---:" } else { ":---" }.to_string()),
         );
+        // A column of whole numbers (point counts, speeds on a grid) is printed without
+        // decimals: `2`, not `2.000`.
+        let whole: Vec<bool> = (0..self.columns.len())
+            .map(|c| {
+                numeric[c]
+                    && self.rows.iter().all(|r| match r[c] {
+                        Cell::Num(v) => v.fract() == 0.0 && v.abs() < 1e15,
+                        Cell::Text(_) => false,
+                    })
+            })
+            .collect();
         for row in &self.rows {
             push_markdown_row(
                 &mut out,
-                row.iter().map(|cell| match cell {
+                row.iter().zip(&whole).map(|(cell, &whole)| match cell {
+                    Cell::Num(v) if whole => format!("{v:.0}"),
                     Cell::Num(v) => format_significant(*v, 4),
                     Cell::Text(t) => markdown_text(t),
                 }),

@@ -524,6 +524,7 @@ fn run_point(
     y0: Vec<f64>,
     opts: &SimOptions,
     record: bool,
+    progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<PointRun, SimError> {
     let m = sys.mesh_count();
     let loads = sys.static_loads_n().to_vec();
@@ -550,6 +551,8 @@ fn run_point(
             hist_p[j].push(r.poincare[j].0);
         }
         k += 1;
+        // Until it settles the transient may last to its limit.
+        progress(k, opts.max_transient_periods + opts.periods_keep);
         if k >= opts.min_transient_periods.max(1) {
             let len = k;
             // Largest lag-n difference over the meshes (relative to |W_j|) at periods `from..len`.
@@ -602,6 +605,7 @@ fn run_point(
     // always recorded; `record` only decides whether they are returned.
     for i in 0..opts.periods_keep {
         let r = run.period(transient + i, Some(&mut rec))?;
+        progress(transient + i + 1, transient + opts.periods_keep);
         for j in 0..m {
             max_f[j] = max_f[j].max(r.max_f[j]);
             min_f[j] = min_f[j].min(r.min_f[j]);
@@ -715,6 +719,19 @@ pub fn steady_response(
     opts: &SimOptions,
     initial: Option<Vec<f64>>,
 ) -> Result<SteadyResponse, SimError> {
+    steady_response_observed(model, speed_rpm, opts, initial, &|_, _| {})
+}
+
+/// [`steady_response`] reporting its progress: `progress(periods_done, periods_total)` after
+/// each integrated period of the excitation, where the total is the transient limit plus the
+/// kept window until the transient settles, and the true count after.
+pub fn steady_response_observed(
+    model: &Model,
+    speed_rpm: f64,
+    opts: &SimOptions,
+    initial: Option<Vec<f64>>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SteadyResponse, SimError> {
     opts.validate()?;
     let sys = GearedSystem::with_options(model, speed_rpm, &opts.model_options())?;
     let (y0, from) = match initial {
@@ -724,7 +741,8 @@ pub fn steady_response(
     // A full-model state given to a reduced model is projected onto its coordinates.
     let y0 = sys.state_of(y0);
     check_initial(&sys, &y0)?;
-    let (mut summary, rec, extra, final_state, stats) = run_point(model, &sys, y0, opts, true)?;
+    let (mut summary, rec, extra, final_state, stats) =
+        run_point(model, &sys, y0, opts, true, progress)?;
     summary.started_from = from.to_string();
     let period = sys.period_s();
     let dt = period / opts.samples_per_period as f64;
@@ -813,7 +831,7 @@ fn sweep_branch(
             None => start_state(model, s, opts.start)?,
         };
         let y0 = sys.state_of(y0);
-        let point = match run_point(model, &sys, y0, opts, false) {
+        let point = match run_point(model, &sys, y0, opts, false, &|_, _| {}) {
             Ok((mut summary, _, _, fin, stats)) => {
                 summary.started_from = from.to_string();
                 y = Some(fin);
@@ -939,6 +957,19 @@ pub fn speed_ramp(
     duration_s: f64,
     opts: &SimOptions,
 ) -> Result<RampResponse, SimError> {
+    speed_ramp_observed(model, from_rpm, to_rpm, duration_s, opts, &|_, _| {})
+}
+
+/// [`speed_ramp`] reporting its progress: `progress(time_done_s, duration_s)` after each
+/// integrated period.
+pub fn speed_ramp_observed(
+    model: &Model,
+    from_rpm: f64,
+    to_rpm: f64,
+    duration_s: f64,
+    opts: &SimOptions,
+    progress: &(dyn Fn(f64, f64) + Sync),
+) -> Result<RampResponse, SimError> {
     opts.validate()?;
     if !(from_rpm > 0.0 && to_rpm > 0.0 && from_rpm.is_finite() && to_rpm.is_finite()) {
         return Err(ModelError::input("speed", "ramp speeds must be finite and > 0 rpm").into());
@@ -1001,6 +1032,7 @@ pub fn speed_ramp(
             out.speed_rpm.push(speed);
         }
         t += period;
+        progress(t.min(duration_s), duration_s);
     }
     Ok(out)
 }
