@@ -167,17 +167,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
 #[test]
 fn a_run_with_points_that_did_not_converge_exits_2_and_says_what_to_try() {
     let dir = temp_dir("incomplete");
-    std::fs::create_dir_all(&dir).unwrap();
-    // A relative tolerance of 1e-300 is below round-off: no point can converge.
-    let text = std::fs::read_to_string("cases/lin.toml").unwrap();
-    let case = dir.join("unreachable_tolerance.toml");
-    let edited = text
-        .replace("tolerance = 1e-9", "tolerance = 1e-300")
-        .replace("speed_start_rpm = 1000.0", "speed_start_rpm = 9000.0")
-        .replace("speed_stop_rpm = 16000.0", "speed_stop_rpm = 10000.0")
-        .replace("speed_step_rpm = 50.0", "speed_step_rpm = 500.0");
-    assert_ne!(edited, text);
-    std::fs::write(&case, edited).unwrap();
+    let case = unconvergeable_case(&dir);
     let out_dir = dir.join("out");
     let out = gearsim(&[
         "sweep",
@@ -395,4 +385,402 @@ fn simulate_truncated_runs_and_refuses_impossible_settings() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&truncated);
+}
+
+/// The fields of one CSV line (quoted fields may hold commas; no line breaks in them).
+fn csv_fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    for ch in line.chars() {
+        match ch {
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field)),
+            _ => field.push(ch),
+        }
+    }
+    fields.push(field);
+    fields
+}
+
+/// The values of column `name` of a CSV file.
+fn csv_column(path: &std::path::Path, name: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = csv_fields(lines.next().unwrap());
+    let c = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("{}: no column {name}", path.display()));
+    lines.map(|l| csv_fields(l)[c].clone()).collect()
+}
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(&stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not one JSON object ({e}):\n{stdout}\nstderr:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+#[test]
+fn quiet_prints_nothing_on_success() {
+    let dir = temp_dir("quiet");
+    for (args, sub) in [
+        (
+            vec![
+                "sweep",
+                "cases/kubo.toml",
+                "--speeds",
+                "5000:6000:500",
+                "--quiet",
+            ],
+            "sweep",
+        ),
+        (vec!["--quiet", "modes", "cases/kubo.toml"], "modes"),
+        (vec!["ste", "cases/kubo.toml", "-q"], "ste"),
+    ] {
+        let out_dir = dir.join(sub);
+        let mut a = args.clone();
+        a.extend(["--out", out_dir.to_str().unwrap()]);
+        let out = gearsim(&a);
+        assert_eq!(out.status.code(), Some(0), "{a:?}");
+        assert!(
+            out.stdout.is_empty() && out.stderr.is_empty(),
+            "{a:?} not quiet:\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(out_dir.join(format!("manifest_{sub}.toml")).is_file());
+    }
+    // Errors still show.
+    let out = gearsim(&["sweep", "no/such/case.toml", "--quiet"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/case.toml"));
+    // --verbose says more than the default: the solver settings and the timings.
+    let out = gearsim(&[
+        "sweep",
+        "cases/kubo.toml",
+        "--speeds",
+        "5000:6000:500",
+        "--verbose",
+        "--out",
+        dir.join("verbose").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("settings:") && text.contains("timings:") && text.contains("max DSLR"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--json`: stdout is one JSON object (the human summary goes to stderr), whose maxima are
+/// those of the written tables; `--speeds` gives exactly the requested grid.
+#[test]
+fn json_summary_parses_and_agrees_with_the_written_tables() {
+    let dir = temp_dir("json");
+    let out_dir = dir.join("sweep");
+    let out = gearsim(&[
+        "sweep",
+        "cases/kubo.toml",
+        "--stepped",
+        "--speeds",
+        "9000:13000:250",
+        "--json",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let j = json_of(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("max DSLR"));
+    assert_eq!(j["command"], "sweep");
+    assert_eq!(j["case"], "kubo");
+    assert_eq!(j["exit_status"], 0);
+    assert_eq!(j["status"], "complete");
+    assert!(j["solve_time_s"].as_f64().unwrap() >= 0.0);
+    let files: Vec<&str> = j["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert!(files.iter().any(|f| f.ends_with("dslr.csv")), "{files:?}");
+    for f in &files {
+        assert!(std::path::Path::new(f).is_file(), "{f} listed but missing");
+    }
+    // The grid: 9000, 9250, ..., 13000 in each direction, nothing else.
+    let dslr = out_dir.join("dslr.csv");
+    let speeds = csv_column(&dslr, "speed_rpm");
+    let directions = csv_column(&dslr, "direction");
+    let expected: Vec<f64> = (0..17).map(|i| 9000.0 + 250.0 * i as f64).collect();
+    for dir_name in ["up", "down"] {
+        let mut got: Vec<f64> = speeds
+            .iter()
+            .zip(&directions)
+            .filter(|(_, d)| *d == dir_name)
+            .map(|(s, _)| s.parse().unwrap())
+            .collect();
+        got.sort_by(f64::total_cmp);
+        assert_eq!(got, expected, "{dir_name}");
+    }
+    // Per branch: the largest dslr_max of the stable converged rows of dslr.csv.
+    let values = csv_column(&dslr, "test_pair_dslr_max");
+    let status = csv_column(&dslr, "status");
+    let stability = csv_column(&dslr, "stability");
+    let branches = j["branches"].as_array().unwrap();
+    assert_eq!(branches.len(), 2);
+    for b in branches {
+        let name = b["direction"].as_str().unwrap();
+        let (mut best, mut at) = (f64::NEG_INFINITY, f64::NAN);
+        for i in 0..values.len() {
+            if directions[i] == name && status[i] == "converged" && stability[i] != "unstable" {
+                let v: f64 = values[i].parse().unwrap();
+                if v > best {
+                    best = v;
+                    at = speeds[i].parse().unwrap();
+                }
+            }
+        }
+        let m = &b["meshes"][0];
+        assert_eq!(m["mesh"], "test_pair");
+        assert_eq!(m["max_dslr"].as_f64().unwrap(), best, "{name}");
+        assert_eq!(m["max_dslr_speed_rpm"].as_f64().unwrap(), at, "{name}");
+        assert_eq!(b["points"], 17);
+        let counted = ["converged", "not_converged", "unstable", "not_periodic"]
+            .iter()
+            .map(|k| b[k].as_u64().unwrap())
+            .sum::<u64>();
+        assert_eq!(counted, 17, "{name}: counts add up");
+    }
+    // modes: the natural frequencies of modes.csv.
+    let modes_dir = dir.join("modes");
+    let out = gearsim(&[
+        "modes",
+        "cases/kubo.toml",
+        "--json",
+        "--out",
+        modes_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let j = json_of(&out);
+    let csv: Vec<f64> = csv_column(&modes_dir.join("modes.csv"), "frequency_hz")
+        .iter()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let json: Vec<f64> = j["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert_eq!(json, csv);
+    assert_eq!(j["dof"], 84);
+    // An error is a JSON object too, with exit status 1.
+    let out = gearsim(&["modes", "no/such/case.toml", "--json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let j = json_of(&out);
+    assert_eq!(j["exit_status"], 1);
+    assert!(j["error"].as_str().unwrap().contains("no/such/case.toml"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_speed_ranges_are_refused_naming_the_option() {
+    for (range, says) in [
+        ("6000:5000:100", "below the start"),
+        ("5000:6000:0", "step must be > 0"),
+        ("5000:6000:-10", "step must be > 0"),
+        ("5000:six:100", "is not a number"),
+        ("5000:6000", "start:stop:step"),
+        ("1:1000000:0.001", "above the limit"),
+    ] {
+        for verb in ["sweep", "simulate"] {
+            let mut args = vec![verb, "cases/kubo.toml", "--speeds", range];
+            if verb == "simulate" {
+                args.push("--sweep");
+            }
+            let out = gearsim(&args);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+            assert!(
+                err.contains("--speeds") && err.contains(says),
+                "{args:?}: {err}"
+            );
+        }
+    }
+}
+
+/// A copy of cases/lin.toml whose tolerance no point can reach (a relative tolerance of
+/// 1e-300 is below round-off), on a short grid: every speed point ends not_converged.
+fn unconvergeable_case(dir: &std::path::Path) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let text = std::fs::read_to_string("cases/lin.toml").unwrap();
+    let edited = text
+        .replace("tolerance = 1e-9", "tolerance = 1e-300")
+        .replace("speed_start_rpm = 1000.0", "speed_start_rpm = 9000.0")
+        .replace("speed_stop_rpm = 16000.0", "speed_stop_rpm = 10000.0")
+        .replace("speed_step_rpm = 50.0", "speed_step_rpm = 500.0");
+    assert_ne!(edited, text);
+    let case = dir.join("unreachable_tolerance.toml");
+    std::fs::write(&case, edited).unwrap();
+    case
+}
+
+/// Exit codes of every command (docs/cli.md): 0 complete, 1 input error, 2 written but
+/// incomplete; and the JSON's exit_status says the same.
+#[test]
+fn exit_codes_of_every_command() {
+    let dir = temp_dir("exit_codes");
+    let case = unconvergeable_case(&dir);
+    let case = case.to_str().unwrap();
+    // 2: sweep (JSON too), study over the unconvergeable case.
+    let out = gearsim(&[
+        "sweep",
+        case,
+        "--stepped",
+        "--json",
+        "--out",
+        dir.join("sweep").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let j = json_of(&out);
+    assert_eq!(j["exit_status"], 2);
+    assert_eq!(j["status"], "incomplete");
+    assert!(j["branches"][0]["not_converged"].as_u64().unwrap() > 0);
+    let study = dir.join("study.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "base = {case:?}\ntitle = \"unconvergeable\"\n[analysis]\ncontinuation = {{ enabled = false }}\n\n[[vary]]\nfield = \"meshes[0].damping_ratio\"\nvalues = [0.05, 0.1]\n"
+        ),
+    )
+    .unwrap();
+    let out = gearsim(&[
+        "study",
+        study.to_str().unwrap(),
+        "--json",
+        "--out",
+        dir.join("study").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let j = json_of(&out);
+    assert_eq!(j["exit_status"], 2);
+    assert!(
+        j["studies"][0]["variants"][0]["not_converged"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    // summary.md: counts are whole numbers, printed without decimals.
+    let md = std::fs::read_to_string(dir.join("study").join("summary.md")).unwrap();
+    let mut lines = md.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split('|')
+        .map(|c| c.trim().to_string())
+        .collect();
+    let c = header
+        .iter()
+        .position(|h| h == "not_converged_points")
+        .expect("summary.md has not_converged_points");
+    for row in lines.skip(1) {
+        let cell = row.split('|').nth(c).unwrap().trim();
+        assert!(
+            !cell.contains('.') && cell.parse::<u64>().unwrap() > 0,
+            "count {cell:?} in {row}"
+        );
+    }
+    // 1: an input error, for every command.
+    for args in [
+        vec!["sweep", "no/such/case.toml"],
+        vec!["modes", "no/such/case.toml"],
+        vec!["ste", "no/such/case.toml"],
+        vec!["simulate", "no/such/case.toml", "--speed", "5000"],
+        vec!["study", "no/such/study.toml"],
+    ] {
+        let out = gearsim(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/"));
+    }
+    // 0: complete runs of every command are checked in the tests above and below.
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The study's resonance speed is the main DSLR peak near the gear-pair mode, not a narrow
+/// side peak (docs/study.md): case study IX at backlash 0.005 mm, zeta 0.1 has its largest
+/// DSLR at 1 400 rpm (a mesh harmonic meeting the motor mode), the main resonance near the
+/// gear-pair mode's 14 841 rpm.
+#[test]
+fn study_resonance_speed_is_the_main_peak_near_the_gear_pair_mode() {
+    let dir = temp_dir("resonance");
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = std::fs::canonicalize("cases/kubo.toml").unwrap();
+    let text = std::fs::read_to_string("cases/studies/tooth_separation.toml").unwrap();
+    let edited = text
+        .replace("base = \"../kubo.toml\"", &format!("base = {:?}", base))
+        .replace("speed_start_rpm = 1000.0", "speed_start_rpm = 1400.0")
+        .replace("speed_stop_rpm = 25000.0", "speed_stop_rpm = 15800.0")
+        .replace("speed_step_rpm = 200.0", "speed_step_rpm = 800.0")
+        .replace(
+            "values = [0.0, 0.005e-3, 0.05e-3, 0.1e-3]",
+            "values = [0.005e-3]",
+        )
+        .replace(
+            "label_values = [0.0, 0.005, 0.05, 0.1]",
+            "label_values = [0.005]",
+        )
+        .replace("values = [0.1, 0.08]", "values = [0.1]");
+    let study = dir.join("tooth_separation_reduced.toml");
+    std::fs::write(&study, &edited).unwrap();
+    let out_dir = dir.join("out");
+    let out = gearsim(&[
+        "study",
+        study.to_str().unwrap(),
+        "--json",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j = json_of(&out);
+    let v = &j["studies"][0]["variants"][0];
+    let mode_rpm = v["mesh_mode_resonance_rpm"].as_f64().unwrap();
+    let m = &v["meshes"][0];
+    let resonance = m["resonance_speed_rpm"].as_f64().unwrap();
+    println!(
+        "gear-pair mode {mode_rpm:.0} rpm, resonance {resonance:.0} rpm, max DSLR {} at {} rpm",
+        m["max_dslr"], m["max_dslr_speed_rpm"]
+    );
+    assert!((mode_rpm - 14841.0).abs() < 50.0, "{mode_rpm}");
+    // Backlash softens the mesh: the peak lies a little below the linear mode.
+    assert!(
+        resonance < mode_rpm && resonance > 0.85 * mode_rpm,
+        "{resonance}"
+    );
+    // Independently, from sweeps.csv: the largest DSLR of the grid at or above 5 000 rpm
+    // (well clear of the motor-mode peak) is at the resonance speed.
+    let sweeps = out_dir.join("sweeps.csv");
+    let speeds = csv_column(&sweeps, "speed_rpm");
+    let dslr = csv_column(&sweeps, "dslr_max");
+    let status = csv_column(&sweeps, "status");
+    let (mut best, mut at) = (f64::NEG_INFINITY, f64::NAN);
+    for i in 0..speeds.len() {
+        let s: f64 = speeds[i].parse().unwrap();
+        if s >= 5000.0 && status[i] != "not_converged" && status[i] != "unstable" {
+            let d: f64 = dslr[i].parse().unwrap();
+            if d > best {
+                (best, at) = (d, s);
+            }
+        }
+    }
+    assert_eq!(resonance, at, "main peak {best} at {at} rpm");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -524,15 +524,26 @@ fn estimate_stepped_sweep(
         periods_keep: 2,
         ..opts.clone()
     };
-    let t = std::time::Instant::now();
-    let probe = analysis::steady_response(model, lowest, &probe_opts, None);
-    let probe_s = t.elapsed().as_secs_f64();
-    let Ok(probe) = probe else {
+    // The time at the end of each probe period: the first period (with the start from rest)
+    // is left out of the cost per period.
+    let ends = std::sync::Mutex::new(Vec::new());
+    let probe = analysis::steady_response_observed(model, lowest, &probe_opts, None, &|_, _| {
+        if let Ok(mut e) = ends.lock() {
+            e.push(std::time::Instant::now());
+        }
+    });
+    if probe.is_err() {
         // The sweep will report the failure at this speed itself.
         return Ok(());
+    }
+    let ends = ends.into_inner().unwrap_or_default();
+    let (Some(first), Some(last)) = (ends.first(), ends.last()) else {
+        return Ok(());
     };
-    let periods = (probe.summary.transient_periods + probe_opts.periods_keep).max(1) as f64;
-    let per_period_s = probe_s / periods;
+    if ends.len() < 2 {
+        return Ok(());
+    }
+    let per_period_s = last.duration_since(*first).as_secs_f64() / (ends.len() - 1) as f64;
     let relative_length: f64 = speeds.iter().map(|&s| lowest / s).sum();
     let parallel = branches.min(rayon::current_num_threads()).max(1) as f64;
     let per_branch = |periods_per_point: usize| {

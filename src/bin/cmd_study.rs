@@ -56,7 +56,7 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<StudyOutcome> {
         result.variants.len(),
         study::total_speed_points(&s)
     );
-    say!("  variant                                   max_dslr  at_rpm   regime        min_dslr  k_mean_n_per_m  ste_pp_m    max_bearing_n");
+    say!("  variant                                   max_dslr  at_rpm  resonance_rpm  regime        min_dslr  k_mean_n_per_m  ste_pp_m    max_bearing_n");
     for v in &result.variants {
         let s = &v.summary;
         // One line per mesh, named after the mesh when there are several.
@@ -67,10 +67,11 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<StudyOutcome> {
                 format!("{} [mesh {}]", v.label, m.name)
             };
             say!(
-                "  {:40}  {:>8}  {:>7}  {:12}  {:>8}  {:>14}  {:>10}  {:>10}{}",
+                "  {:40}  {:>8}  {:>7}  {:>13}  {:12}  {:>8}  {:>14}  {:>10}  {:>10}{}",
                 label,
                 fmt(m.max_dslr, 3),
                 fmt(m.max_dslr_speed_rpm, 0),
+                fmt(m.resonance_speed_rpm, 0),
                 match m.regime_at_max {
                     Some(gearsim::hb::ContactRegime::NoImpact) => "no_impact",
                     Some(gearsim::hb::ContactRegime::SingleSided) => "single_sided",
@@ -175,8 +176,9 @@ fn variants_json(result: &study::StudyResult) -> serde_json::Value {
 
 /// The unit a column name ends in, for the console ("" for a ratio such as DSLR).
 fn unit_of(name: &str) -> &'static str {
-    const SUFFIXES: [(&str, &str); 11] = [
+    const SUFFIXES: [(&str, &str); 12] = [
         ("_n_per_m", "N/m"),
+        ("_um", "um"),
         ("_rpm", "rpm"),
         ("_hz", "Hz"),
         ("_mm", "mm"),
@@ -210,10 +212,11 @@ fn describe_fit(f: &study::Fit) -> String {
                 (yu, xu) => format!(" {yu}/{xu}"),
             };
             format!(
-                "  fit (linear, {quality}): d({y})/d({x}) = {}{slope_unit}; {y} = {} + {} * {x}",
+                "  fit (linear, {quality}): d({y})/d({x}) = {}{slope_unit}; {y} = {} {} {} * {x}",
                 sig(c(1)),
                 sig(c(0)),
-                sig(c(1))
+                sign(c(1)),
+                sig(c(1).abs())
             )
         }
         "log_log_linear" => format!(
@@ -224,17 +227,29 @@ fn describe_fit(f: &study::Fit) -> String {
             sig(c(1))
         ),
         "log_log_quadratic" => format!(
-            "  fit (log-log quadratic, {quality}): log10({y}) = {} + {} L + {} L^2 with L = log10({x}); local exponent d log({y})/d log({x}) = {} + {} L",
+            "  fit (log-log quadratic, {quality}): log10({y}) = {} {} {} L {} {} L^2 with L = log10({x}); local exponent d log({y})/d log({x}) = {} {} {} L",
             sig(c(0)),
+            sign(c(1)),
+            sig(c(1).abs()),
+            sign(c(2)),
+            sig(c(2).abs()),
             sig(c(1)),
-            sig(c(2)),
-            sig(c(1)),
-            sig(2.0 * c(2))
+            sign(c(2)),
+            sig(2.0 * c(2).abs())
         ),
         other => format!(
             "  fit ({other}, {quality}) of {y} against {x}: coefficients {:?}",
             f.coefficients
         ),
+    }
+}
+
+/// The operator before a term of value `v` written by its magnitude.
+fn sign(v: f64) -> &'static str {
+    if v < 0.0 {
+        "-"
+    } else {
+        "+"
     }
 }
 

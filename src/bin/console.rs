@@ -176,17 +176,17 @@ pub fn parse_speed_range(option: &str, text: &str, max_points: usize) -> Result<
     if !(a.is_finite() && b.is_finite() && s.is_finite()) {
         bail!("{option} {text:?}: start, stop and step must be finite");
     }
-    if !(a > 0.0) {
+    if a <= 0.0 {
         bail!("{option} {text:?}: the start speed must be > 0 rpm");
     }
     if b < a {
         bail!("{option} {text:?}: the stop speed {b} is below the start speed {a}");
     }
-    if !(s > 0.0) {
+    if s <= 0.0 {
         bail!("{option} {text:?}: the step must be > 0 rpm");
     }
     let n = ((b - a) / s + 1e-9).floor() + 1.0;
-    if !(n <= max_points as f64) {
+    if n > max_points as f64 {
         bail!(
             "{option} {text:?}: gives {n:.3e} speeds, above the limit of {max_points}: use a larger step"
         );
