@@ -95,7 +95,7 @@ fn benches(c: &mut Criterion) {
     hb.directions = vec![Direction::Up];
     hb.time_history_speeds_rpm.clear();
     g.bench_function("harmonic_balance_sweep_up_same_5_speeds", |b| {
-        b.iter(|| sweep::run(&model, &hb, &|| {}).expect("sweep runs"))
+        b.iter(|| sweep::run(&model, &hb).expect("sweep runs"))
     });
     g.finish();
 }

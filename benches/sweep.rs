@@ -36,7 +36,7 @@ fn benches(c: &mut Criterion) {
     for h in [5usize, 10, 20] {
         let model = kubo(|c| c.analysis.harmonics = h);
         g.bench_function(format!("harmonics_{h}"), |b| {
-            b.iter(|| run(&model, &opts, &|| {}).expect("sweep runs"))
+            b.iter(|| run(&model, &opts).expect("sweep runs"))
         });
     }
     // Model size: every shaft segment split in four (4x the nodes).
@@ -69,7 +69,7 @@ fn benches(c: &mut Criterion) {
         }
     });
     g.bench_function("harmonics_10_model_4x_nodes", |b| {
-        b.iter(|| run(&model, &opts, &|| {}).expect("sweep runs"))
+        b.iter(|| run(&model, &opts).expect("sweep runs"))
     });
     g.finish();
 
@@ -84,15 +84,15 @@ fn benches(c: &mut Criterion) {
     stepped.continuation.enabled = false;
     stepped.continuation.stability = gearsim::case::StabilityMethod::None;
     g.bench_function("stepped_no_stability_baseline", |b| {
-        b.iter(|| run(&model, &stepped, &|| {}).expect("sweep runs"))
+        b.iter(|| run(&model, &stepped).expect("sweep runs"))
     });
     let mut stepped_stable = options();
     stepped_stable.continuation.enabled = false;
     g.bench_function("stepped_with_stability", |b| {
-        b.iter(|| run(&model, &stepped_stable, &|| {}).expect("sweep runs"))
+        b.iter(|| run(&model, &stepped_stable).expect("sweep runs"))
     });
     g.bench_function("traced_with_stability", |b| {
-        b.iter(|| run(&model, &opts, &|| {}).expect("sweep runs"))
+        b.iter(|| run(&model, &opts).expect("sweep runs"))
     });
     g.finish();
 
@@ -107,10 +107,10 @@ fn benches(c: &mut Criterion) {
             .build()
             .expect("thread pool builds");
         g.bench_function(format!("traced_{threads}_threads"), |b| {
-            b.iter(|| pool.install(|| run(&model, &opts, &|| {}).expect("sweep runs")))
+            b.iter(|| pool.install(|| run(&model, &opts).expect("sweep runs")))
         });
         g.bench_function(format!("stepped_{threads}_threads"), |b| {
-            b.iter(|| pool.install(|| run(&model, &stepped_stable, &|| {}).expect("sweep runs")))
+            b.iter(|| pool.install(|| run(&model, &stepped_stable).expect("sweep runs")))
         });
     }
     g.finish();

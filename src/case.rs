@@ -15,10 +15,12 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
+pub use crate::case_builder::CaseBuilder;
 use crate::error::{CaseError, FieldError};
 
 /// A whole case: materials, shafts and what sits on them, meshes and the analysis settings.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+/// `Case::default()` is an empty case (to fill in code; see [`CaseBuilder`]).
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
     /// Free text shown in outputs.
@@ -315,7 +317,7 @@ pub struct Mesh {
     pub ldp: Option<crate::ldp::LdpInput>,
 }
 
-fn default_line_of_action_deg() -> f64 {
+pub(crate) fn default_line_of_action_deg() -> f64 {
     90.0
 }
 
@@ -415,8 +417,8 @@ fn default_ste_column() -> String {
 /// The `kind`-tagged table form of [`SteSource`]. serde's internally tagged enums buffer
 /// their content and lose the path of a bad key (`meshes[0].ste: invalid type` without
 /// `peak_to_peak_m`); this reads the table, takes `kind` off and deserialises the rest as the
-/// variant with its key path tracked (passed on to [`crate::input::from_toml`] by the
-/// [`crate::input::SUB_FIELD`] marker).
+/// variant with its key path tracked (passed on to `crate::input::from_toml` by the
+/// `crate::input::SUB_FIELD` marker).
 pub mod ste_kind_table {
     use super::SteSource;
     use serde::{Deserializer, Serializer};
@@ -838,6 +840,29 @@ impl Continuation {
     }
 }
 
+/// The settings a case file gets for the keys it leaves out (one source: the serde defaults
+/// below), and no speed range (0, 0, 0 rpm: set one, validation rejects a zero step).
+impl Default for Analysis {
+    fn default() -> Self {
+        Analysis {
+            speed_start_rpm: 0.0,
+            speed_stop_rpm: 0.0,
+            speed_step_rpm: 0.0,
+            harmonics: default_harmonics(),
+            sweep: SweepDirection::default(),
+            method: Method::default(),
+            tolerance: default_tolerance(),
+            max_iterations: default_max_iterations(),
+            relaxation: default_relaxation(),
+            time_samples: 0,
+            time_history_speeds_rpm: Vec::new(),
+            modes: default_mode_count(),
+            output_dir: None,
+            continuation: Continuation::default(),
+        }
+    }
+}
+
 fn default_harmonics() -> usize {
     5
 }
@@ -985,7 +1010,19 @@ impl LoadedCase {
     }
 }
 
-/// Read, parse and validate a case file.
+/// Read, parse and validate a case file. A wrong value is a [`CaseError::Invalid`] naming
+/// the file, line and field.
+///
+/// # Examples
+///
+/// ```
+/// use gearsim::case;
+/// let loaded = case::load(std::path::Path::new("cases/kubo.toml")).unwrap();
+/// assert_eq!(loaded.name(), "kubo");
+/// assert_eq!(loaded.case().meshes[0].static_load_n, 2295.0);
+/// let err = case::load(std::path::Path::new("cases/no_such.toml")).unwrap_err();
+/// assert!(err.to_string().starts_with("cases/no_such.toml: cannot read"), "{err}");
+/// ```
 pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
     let text = crate::input::read_text(path).map_err(|message| CaseError::Io {
         file: path.to_path_buf(),

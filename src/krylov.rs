@@ -57,6 +57,7 @@ pub struct SymmetricPairs {
     /// Backward error ||K x - lambda M x|| / ((||K|| + |lambda| ||M||) ||x||) of each pair.
     pub residuals: Vec<f64>,
     /// Basis dimension at convergence.
+    #[allow(dead_code)] // a diagnostic for debugging the eigen-solver; nothing reads it
     pub dimension: usize,
 }
 
@@ -262,6 +263,7 @@ pub struct RitzPair {
     /// Unit eigenvector.
     pub vector: Vec<c64>,
     /// ||Op z - theta z|| / |theta| for the unit vector z.
+    #[allow(dead_code)] // a diagnostic for debugging the eigen-solver; nothing reads it
     pub residual: f64,
 }
 

@@ -2,7 +2,7 @@
 //!
 //! Undamped modes: K phi = w^2 M phi with K = structure + sum k_h w w^T, solved once as a
 //! dense symmetric generalised eigenproblem up to [`DENSE_LIMIT_DOF`] dof, and beyond it for
-//! the lowest modes only by shift-invert block Krylov on sparse matrices ([`crate::krylov`]).
+//! the lowest modes only by shift-invert block Krylov on sparse matrices (`src/krylov.rs`).
 //! Rigid-body modes (a torsionally free drive train, an axially free shaft ...) are found
 //! exactly, not as tiny frequencies: each shaft's six rigid motions span a candidate space,
 //! and the candidate modes whose frequency squared is below 1e-10 of the model's stiffness
@@ -133,6 +133,23 @@ pub struct ModalResult {
     pub rigid_modes: Vec<RigidMode>,
     pub modes: Vec<Mode>,
     pub interference: Vec<Interference>,
+}
+
+impl ModalResult {
+    /// Natural frequencies of the elastic modes (Hz), ascending.
+    pub fn frequencies_hz(&self) -> Vec<f64> {
+        self.modes.iter().map(|m| m.frequency_hz).collect()
+    }
+
+    /// The mode with the largest share of its strain energy in the mesh springs: the
+    /// gear-pair (mesh) mode that the transmission error excites most (None: no mode, or
+    /// no mesh).
+    pub fn mesh_mode(&self) -> Option<&Mode> {
+        self.modes
+            .iter()
+            .filter(|m| m.energy.mesh > 0.0)
+            .max_by(|a, b| a.energy.mesh.total_cmp(&b.energy.mesh))
+    }
 }
 
 /// The static problem with rigid modes removed: solves K_tot x = b for loads orthogonal to
@@ -485,7 +502,21 @@ impl Solver {
     }
 }
 
-/// Undamped modes, damping estimates and the interference table ([`Solver::Auto`]).
+/// Undamped modes, damping estimates and the interference table ([`Solver::Auto`]);
+/// `mode_count` lowest elastic modes.
+///
+/// # Examples
+///
+/// ```
+/// use gearsim::{case, modal, Model};
+/// let model = Model::from_case(&case::load(std::path::Path::new("cases/kubo.toml")).unwrap())
+///     .unwrap();
+/// let modes = modal::analyse(&model, 12).unwrap();
+/// // The gear-pair (mesh) mode of Kubo's rig sits near 4.8 kHz.
+/// let f = modes.mesh_mode().unwrap().frequency_hz;
+/// assert!((f - 4781.0).abs() < 50.0, "{f} Hz");
+/// assert_eq!(modes.frequencies_hz().len(), 12);
+/// ```
 pub fn analyse(model: &Model, mode_count: usize) -> Result<ModalResult, ModelError> {
     analyse_with(model, mode_count, Solver::Auto)
 }
@@ -563,7 +594,7 @@ fn make_mode(model: &Model, idx: usize, lambda: f64, phi: Vec<f64>, kc: f64, kh:
 }
 
 /// The lowest elastic modes of a large model by the sparse solver: K phi = w^2 M phi with
-/// the rigid-body modes deflated, shift-invert block Krylov ([`crate::krylov`]).
+/// the rigid-body modes deflated, shift-invert block Krylov (`src/krylov.rs`).
 pub struct LowestModes {
     /// Rigid-body modes (found exactly, as in the dense path).
     pub rigid: Vec<RigidMode>,

@@ -1063,9 +1063,26 @@ fn summarize(case: &Case, sweep: &SweepResult, ldp: &[Option<LdpCurves>]) -> Var
     s
 }
 
-/// Run every variant (in parallel) and fit the regressions. `progress` is called once per
-/// speed point prepared, from several threads.
-pub fn run(study: &Study, progress: &(dyn Fn() + Sync)) -> Result<StudyResult, StudyError> {
+/// Run every variant (in parallel) and fit the regressions.
+///
+/// # Examples
+///
+/// ```no_run
+/// use gearsim::study;
+/// let s = study::load(std::path::Path::new("cases/studies/module.toml")).unwrap();
+/// let result = study::run(&s).unwrap();
+/// let max_dslr = result.column("max_dslr").unwrap();
+/// println!("{} variants, max DSLR {max_dslr:?}", result.variants.len());
+/// ```
+pub fn run(study: &Study) -> Result<StudyResult, StudyError> {
+    run_with_progress(study, &|| {})
+}
+
+/// [`run`], calling `progress` once per speed point prepared, from several threads.
+pub fn run_with_progress(
+    study: &Study,
+    progress: &(dyn Fn() + Sync),
+) -> Result<StudyResult, StudyError> {
     let run_err = |v: &Variant, message: String| StudyError::Run {
         file: study.file.clone(),
         variant: v.label.clone(),
@@ -1077,7 +1094,7 @@ pub fn run(study: &Study, progress: &(dyn Fn() + Sync)) -> Result<StudyResult, S
         .map(|v| {
             let model = Model::from_case(&v.case).map_err(|e| run_err(v, e.to_string()))?;
             let opts = SweepOptions::from_analysis(&v.case.case().analysis);
-            let sweep = crate::sweep::run(&model, &opts, progress)
+            let sweep = crate::sweep::run_with_progress(&model, &opts, progress)
                 .map_err(|e| run_err(v, e.to_string()))?;
             let ldp = (0..v.case.case().meshes.len())
                 .map(|j| {

@@ -216,7 +216,7 @@ fn fast_condensation_recovers_after_a_failed_harmonic() {
     let mut opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
     // A result or an error, never a panic.
-    let outcome = gearsim::sweep::run(&model, &opts, &|| {});
+    let outcome = gearsim::sweep::run(&model, &opts);
     eprintln!(
         "light_pair without y damping: sweep {}",
         match &outcome {

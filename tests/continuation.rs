@@ -31,7 +31,7 @@ fn light_pair(edit: impl FnOnce(&mut gearsim::case::Case)) -> (LoadedCase, Model
 fn run(loaded: &LoadedCase, model: &Model) -> SweepResult {
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
-    sweep::run(model, &opts, &|| {}).expect("sweep runs")
+    sweep::run(model, &opts).expect("sweep runs")
 }
 
 fn branch(r: &SweepResult, d: Direction) -> &gearsim::sweep::Branch {
@@ -335,7 +335,7 @@ fn folds_lie_where_a_fine_stepped_sweep_jumps() {
         opts.speeds_rpm = (0..=((to - from) as usize))
             .map(|i| from + i as f64)
             .collect();
-        let s = sweep::run(&model, &opts, &|| {}).unwrap();
+        let s = sweep::run(&model, &opts).unwrap();
         s.branches[0]
             .points
             .iter()
@@ -414,7 +414,7 @@ fn narrow_resonance_is_resolved_not_clipped_by_the_grid() {
     opts.time_history_speeds_rpm.clear();
     opts.directions = vec![Direction::Up];
     opts.speeds_rpm = (0..=400).map(|i| 1295.0 + 0.05 * i as f64).collect();
-    let fine = sweep::run(&model, &opts, &|| {}).unwrap();
+    let fine = sweep::run(&model, &opts).unwrap();
     let (fine_speed, fine_peak) = fine.branches[0]
         .points
         .iter()
@@ -484,7 +484,7 @@ fn a_point_whose_solve_fails_is_a_reported_status_not_a_stop() {
         fixed_point: None,
         ..Default::default()
     });
-    let r = sweep::run(&model, &opts, &|| {}).expect("the sweep completes");
+    let r = sweep::run(&model, &opts).expect("the sweep completes");
     for b in &r.branches {
         assert_eq!(b.points.len(), 11);
         for p in &b.points {
@@ -555,7 +555,7 @@ fn run_down_follows_the_branch_a_time_integrated_run_down_stays_on() {
     let mut stepped_opts = SweepOptions::from_analysis(&loaded.case().analysis);
     stepped_opts.continuation.enabled = false;
     stepped_opts.time_history_speeds_rpm.clear();
-    let stepped = sweep::run(&model, &stepped_opts, &|| {}).unwrap();
+    let stepped = sweep::run(&model, &stepped_opts).unwrap();
     let lowest = point(&stepped, Direction::Down, 5900.0)
         .values()
         .unwrap()

@@ -100,7 +100,7 @@ fn run(text: &str, speeds_rpm: &[f64]) -> SweepResult {
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.speeds_rpm = speeds_rpm.to_vec();
     opts.time_history_speeds_rpm.clear();
-    sweep::run(&model, &opts, &|| {}).unwrap()
+    sweep::run(&model, &opts).unwrap()
 }
 
 /// (max DSLR, min DSLR, DTE peak to peak) of mesh `j` at every point.

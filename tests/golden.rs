@@ -121,7 +121,7 @@ fn golden_case(name: &str) {
     let model = Model::from_case(&loaded).expect("model builds");
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
-    let result = run(&model, &opts, &|| {}).expect("sweep runs");
+    let result = run(&model, &opts).expect("sweep runs");
     let dir = std::env::temp_dir().join(format!("gearsim_golden_{name}_{}", std::process::id()));
     let written = gearsim::output::sweep::write_sweep(&dir, &result).expect("write");
     let csv: Vec<PathBuf> = written
@@ -208,7 +208,7 @@ fn golden_study(name: &str) {
     analysis.insert("speed_step_rpm".into(), 500.0.into());
     let reduced = toml::to_string(&value).expect("serialise");
     let s = gearsim::study::parse(&reduced, &path).expect("study parses");
-    let result = gearsim::study::run(&s, &|| {}).expect("study runs");
+    let result = gearsim::study::run(&s).expect("study runs");
     let dir = std::env::temp_dir().join(format!(
         "gearsim_golden_study_{name}_{}",
         std::process::id()

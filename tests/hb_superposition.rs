@@ -220,7 +220,7 @@ fn check_case(text: &str, speeds_rpm: &[f64], output_samples: usize) {
     opts.directions = vec![Direction::Independent, Direction::Up];
     opts.output_samples = output_samples;
     opts.time_history_speeds_rpm.clear();
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     let h = result.harmonics;
     // The fundamental as the exact ratio the model's frequencies share.
     let fundamental = {

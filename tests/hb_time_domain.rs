@@ -103,7 +103,7 @@ fn harmonic_balance_matches_time_integration_where_teeth_separate() {
     // Fine output sampling, so that the sampled maximum of F is not what limits the comparison
     // (4096 samples per mesh period resolve the 20th harmonic with 200 points).
     opts.output_samples = 4096;
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     let branch = |d: Direction| {
         result
             .branches
@@ -281,7 +281,7 @@ fn linear_time_response_with_shaft_orders_equals_the_harmonic_balance() {
     opts.time_history_speeds_rpm = vec![speed];
     // 4096 samples per revolution: a multiple of the 256 per period the time domain records.
     opts.output_samples = 4096;
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     assert_eq!(result.fundamental_per_driver_rev, 1.0);
     let point = &result.branches[0].points[0];
     assert!(point.is_periodic());

@@ -45,8 +45,8 @@ fn the_output_mesh_lags_three_quarters_of_a_cycle_from_the_layout() {
     // at the first two).
     let speeds = [4000.0, 9000.0, 15000.0];
     let (_, _, opts) = idler(&speeds);
-    let a = sweep::run(&model, &opts, &|| {}).unwrap();
-    let b = sweep::run(&in_phase, &opts, &|| {}).unwrap();
+    let a = sweep::run(&model, &opts).unwrap();
+    let b = sweep::run(&in_phase, &opts).unwrap();
     let mut change: f64 = 0.0;
     for (pa, pb) in a.branches[0].points.iter().zip(&b.branches[0].points) {
         for j in 0..2 {
@@ -76,7 +76,7 @@ fn harmonic_balance_matches_the_time_integration_with_one_mesh_separating() {
     let speeds = [4000.0, 9000.0, 14500.0];
     let (_, model, mut opts) = idler(&speeds);
     opts.directions = vec![Direction::Up];
-    let r = sweep::run(&model, &opts, &|| {}).expect("sweep runs");
+    let r = sweep::run(&model, &opts).expect("sweep runs");
     let mut separated_one = false;
     for p in &r.branches[0].points {
         assert_eq!(p.status(), PointStatus::Converged, "{} rpm", p.speed_rpm);

@@ -36,9 +36,9 @@ fn contact_only_damping_matches_the_time_integration_with_tooth_separation() {
     let (loaded, model) = light_pair(DampingLaw::ContactOnly, 8000.0, 20000.0, 500.0);
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
-    let r = sweep::run(&model, &opts, &|| {}).expect("sweep runs");
+    let r = sweep::run(&model, &opts).expect("sweep runs");
     let (_, always_model) = light_pair(DampingLaw::Always, 8000.0, 20000.0, 500.0);
-    let always = sweep::run(&always_model, &opts, &|| {}).expect("sweep runs");
+    let always = sweep::run(&always_model, &opts).expect("sweep runs");
     let sim = td_common::hb_check_options();
     let up = r
         .branches

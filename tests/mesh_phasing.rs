@@ -234,7 +234,7 @@ fn sweep_amplitudes(text: &str, speeds: &[f64]) -> Vec<(f64, [(f64, f64); 2])> {
     // The force extremes come from the sampled period: 4096 samples put the sampled peak of
     // a sinusoid within (pi / 4096)^2 / 2 = 3e-7 of the true one.
     opts.output_samples = 4096;
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     result.branches[0]
         .points
         .iter()

@@ -165,7 +165,7 @@ fn shipped(
 
 fn run(loaded: &LoadedCase, model: &Model) -> sweep::SweepResult {
     let opts = SweepOptions::from_analysis(&loaded.case().analysis);
-    sweep::run(model, &opts, &|| {}).expect("sweep runs")
+    sweep::run(model, &opts).expect("sweep runs")
 }
 
 /// Asserts that two sweeps of the same speeds give the same max DSLR within `relative` at

@@ -114,7 +114,7 @@ fn every_mesh_has_its_named_columns_in_the_sweep_files() {
     assert_eq!(model.meshes.len(), 2);
     let opts = SweepOptions::from_analysis(&loaded.case().analysis);
     assert_eq!(opts.speeds_rpm, [2000.0, 2500.0, 3000.0]);
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     assert_eq!(result.mesh_index("input"), Some(0));
     assert_eq!(result.mesh_index("output"), Some(1));
     assert_eq!(result.mesh_index("pinion"), None);
@@ -270,7 +270,7 @@ y = "output_max_dslr"
 "#;
     let path = dir.join("study.toml");
     let s = gearsim::study::parse(study_text, &path).unwrap();
-    let r = gearsim::study::run(&s, &|| {}).unwrap();
+    let r = gearsim::study::run(&s).unwrap();
     for v in &r.variants {
         let names: Vec<&str> = v.summary.meshes.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, ["input", "output"]);
@@ -405,7 +405,7 @@ fn each_mesh_reports_the_dte_at_its_own_mesh_frequency() {
     let loaded = case::parse(&two_stage_text(), Path::new("two_stage_train.toml")).unwrap();
     let model = Model::from_case(&loaded).unwrap();
     let opts = SweepOptions::from_analysis(&loaded.case().analysis);
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     let (s1, s2) = (
         result.mesh_index("stage1").unwrap(),
         result.mesh_index("stage2").unwrap(),

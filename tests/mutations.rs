@@ -791,7 +791,7 @@ fn stage2(seeds: &[Seed], m: Option<&Mutation>, seed_file: &str) -> (&'static st
         if opts.speeds_rpm.len() > STAGE2_SPEEDS {
             opts.speeds_rpm.truncate(STAGE2_SPEEDS);
         }
-        match gearsim::sweep::run(&model, &opts, &|| {}) {
+        match gearsim::sweep::run(&model, &opts) {
             Ok(result) => {
                 step.set("write_sweep");
                 if let Err(e) = gearsim::output::sweep::write_sweep(&dir.join("sweep"), &result) {

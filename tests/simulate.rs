@@ -101,7 +101,7 @@ fn linear_steady_state_equals_the_superposed_harmonics() {
     };
     for speed in [6000.0, 12000.0] {
         let hb_opts = hb_options(vec![speed], vec![Direction::Independent], vec![speed]);
-        let hb = sweep::run(&model, &hb_opts, &|| {}).unwrap();
+        let hb = sweep::run(&model, &hb_opts).unwrap();
         let f_hb = &hb.time_histories[0].mesh_force_n[0];
         let r = steady_response(&model, speed, &opts, None).unwrap();
         let spp = opts.samples_per_period;
@@ -166,7 +166,7 @@ fn stepped_sweep_agrees_with_the_harmonic_balance_where_period_one() {
     let model = light_damped_with_backlash();
     let speeds: Vec<f64> = (0..13).map(|i| 9000.0 + 500.0 * i as f64).collect();
     let hb_opts = hb_options(speeds.clone(), vec![Direction::Up, Direction::Down], vec![]);
-    let hb = sweep::run(&model, &hb_opts, &|| {}).unwrap();
+    let hb = sweep::run(&model, &hb_opts).unwrap();
     let opts = SimOptions {
         relative_tolerance: 1e-8,
         periods_keep: 16,

@@ -36,7 +36,7 @@ fn ldp_source_feeds_the_sweep_with_its_stiffness_and_harmonics() {
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.speeds_rpm = vec![6000.0, 10000.0, 12000.0];
     opts.time_history_speeds_rpm.clear();
-    let r = run(&model, &opts, &|| {}).expect("sweep");
+    let r = run(&model, &opts).expect("sweep");
     for b in &r.branches {
         for p in &b.points {
             let v = p.values().unwrap_or_else(|| {

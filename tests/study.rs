@@ -36,7 +36,7 @@ fn reduced(name: &str, start: f64, stop: f64, step: f64) -> study::Study {
 }
 
 fn run(s: &study::Study) -> StudyResult {
-    let r = study::run(s, &|| {}).unwrap_or_else(|e| panic!("{e}"));
+    let r = study::run(s).unwrap_or_else(|e| panic!("{e}"));
     println!("{}", r.title);
     for v in &r.variants {
         let m = &v.summary.meshes[0];

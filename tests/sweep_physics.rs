@@ -35,7 +35,7 @@ fn run(text: &str, name: &str) -> (Model, SweepResult) {
     let model = Model::from_case(&loaded).unwrap();
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.time_history_speeds_rpm.clear();
-    let result = sweep::run(&model, &opts, &|| {}).unwrap();
+    let result = sweep::run(&model, &opts).unwrap();
     check_mean_force(&model, &result, name);
     (model, result)
 }

@@ -145,7 +145,7 @@ fn truncation_matches_the_harmonic_balance_at_period_one_points() {
     hb.speeds_rpm = vec![3000.0, 6000.0];
     hb.directions = vec![Direction::Up];
     hb.time_history_speeds_rpm.clear();
-    let r = sweep::run(&model, &hb, &|| {}).unwrap();
+    let r = sweep::run(&model, &hb).unwrap();
     let tr = truncation(&model, 6000.0, Some(0.0));
     println!(
         "two-stage: {} of {} elastic modes kept, residual share {:.1e}, {} dof",
@@ -228,7 +228,7 @@ fn linear_truncated_steady_state_equals_the_superposition() {
     hb.speeds_rpm = vec![speed];
     hb.directions = vec![Direction::Independent];
     hb.time_history_speeds_rpm = vec![speed];
-    let r = sweep::run(&model, &hb, &|| {}).unwrap();
+    let r = sweep::run(&model, &hb).unwrap();
     let f_hb = &r.time_histories[0].mesh_force_n[0];
     let w = model.meshes[0].static_load_n;
     for kappa in [Some(0.0), None] {

@@ -31,7 +31,7 @@ fn the_stages_mesh_at_24_and_12_times_the_input_speed() {
     assert_eq!(model.meshes[1].mesh_frequency.value(), 12.0);
     // The stages share no gear: no phasing from the layout.
     assert_eq!(model.meshes[1].mesh_phase, 0.0);
-    let r = sweep::run(&model, &opts, &|| {}).unwrap();
+    let r = sweep::run(&model, &opts).unwrap();
     let p = &r.branches[0].points[0];
     assert_eq!(p.status(), PointStatus::Converged);
     let f = &p.mesh_frequency_hz;
@@ -56,7 +56,7 @@ fn mesh_frequencies_sharing_too_little_are_refused_at_analysis_harmonics() {
         // The intermediate shaft still balances its torques: W_2 = W_1 r_bB / r_bC.
         c.meshes[1].static_load_n = 1000.0 * 40.0 / 19.0;
     });
-    let e = sweep::run(&model, &opts, &|| {}).unwrap_err().to_string();
+    let e = sweep::run(&model, &opts).unwrap_err().to_string();
     assert!(e.contains("analysis.harmonics"), "{e}");
     assert!(e.contains("320 harmonics"), "{e}");
     assert!(e.contains("common fundamental 0.6000"), "{e}");
@@ -77,7 +77,7 @@ fn harmonic_balance_matches_the_time_integration_of_both_stages() {
     let (_, model, mut opts) = two_stage(|c| c.materials[0].loss_factor = 0.0);
     opts.speeds_rpm = vec![3000.0, 6000.0];
     opts.directions = vec![Direction::Up];
-    let r = sweep::run(&model, &opts, &|| {}).unwrap();
+    let r = sweep::run(&model, &opts).unwrap();
     let mut separated = false;
     for p in &r.branches[0].points {
         assert_eq!(p.status(), PointStatus::Converged, "{} rpm", p.speed_rpm);

@@ -312,7 +312,7 @@ pub fn run(args: Args) -> Result<()> {
         hb_opts.directions = vec![Direction::Up, Direction::Down];
         hb_opts.time_history_speeds_rpm.clear();
         let t = std::time::Instant::now();
-        let r = gearsim::sweep::run(&model, &hb_opts, &|| {}).with_context(|| {
+        let r = gearsim::sweep::run(&model, &hb_opts).with_context(|| {
             format!("{}: harmonic-balance sweep for the overlay", path.display())
         })?;
         println!(

@@ -32,7 +32,7 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
     let s = study::load(path)?;
     let folder = crate::begin_output(&dir)?;
     let bar = crate::progress_bar(study::total_speed_points(&s) as u64, "speed points");
-    let result = study::run(&s, &|| bar.inc(1))?;
+    let result = study::run_with_progress(&s, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
     let files = output::study::write_study(folder.path(), &result)

@@ -277,7 +277,7 @@ fn run_sweep(
     let folder = begin_output(&dir)?;
     let bar = progress_bar(opts.speeds_rpm.len() as u64, "speed points");
     let start = std::time::Instant::now();
-    let result = gearsim::sweep::run(&model, &opts, &|| bar.inc(1))
+    let result = gearsim::sweep::run_with_progress(&model, &opts, &|| bar.inc(1))
         .with_context(|| format!("{}: sweep failed", path.display()))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed();

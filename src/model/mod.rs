@@ -199,7 +199,19 @@ fn deg(x: f64) -> f64 {
 }
 
 impl Model {
-    /// Assemble the model of a validated case (see [`LoadedCase`]: only validation makes one).
+    /// Assemble the model of a validated case (see [`LoadedCase`]: only validation makes one,
+    /// so an edited or built case is checked again before it gets here).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use gearsim::{case, Model};
+    /// let loaded = case::load(std::path::Path::new("cases/kubo.toml")).unwrap();
+    /// let model = Model::from_case(&loaded).unwrap();
+    /// // Two shafts of 7 nodes, 6 dof per node.
+    /// assert_eq!(model.dof_count(), 2 * 7 * 6);
+    /// assert_eq!(model.meshes[0].name, "test_pair");
+    /// ```
     pub fn from_case(loaded: &LoadedCase) -> Result<Model, ModelError> {
         build(loaded.case(), |p| {
             let path = loaded.resolve(p);

@@ -709,6 +709,18 @@ fn mesh_frequency_hz(model: &Model, speed_rpm: f64) -> Vec<f64> {
 /// Steady state at `speed_rpm` from `initial` (state [x, v] at t = 0; default the static
 /// contact equilibrium at rest): transient removed automatically, then `periods_keep`
 /// periods with time histories, Poincaré section, spectrum and classification.
+///
+/// # Examples
+///
+/// ```
+/// use gearsim::sim::analysis::{steady_response, SimOptions};
+/// use gearsim::{case, Model};
+/// let model = Model::from_case(&case::load("cases/light_pair.toml".as_ref()).unwrap()).unwrap();
+/// let r = steady_response(&model, 6000.0, &SimOptions::default(), None).unwrap();
+/// let mesh = &r.summary.meshes[0];
+/// println!("{}: max DSLR {:.3}", r.summary.periodicity.name(), mesh.dslr_max);
+/// assert!((mesh.mean_force_n / r.static_load_n[0] - 1.0).abs() < 1e-2);
+/// ```
 pub fn steady_response(
     model: &Model,
     speed_rpm: f64,
@@ -782,7 +794,7 @@ pub fn start_state(
                 ..Default::default()
             },
         };
-        if let Ok(r) = crate::sweep::run(model, &opts, &|| {}) {
+        if let Ok(r) = crate::sweep::run(model, &opts) {
             if let Some(p) = r.branches.first().and_then(|b| b.points.first()) {
                 if p.is_periodic() {
                     if let Ok(y) =

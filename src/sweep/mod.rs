@@ -3,7 +3,7 @@
 //! speed point.
 //!
 //! Two ways (the case's `[analysis.continuation]`):
-//! - traced (default, [`traced`]): arclength continuation of the solution curves through
+//! - traced (default, `traced.rs`): arclength continuation of the solution curves through
 //!   their folds, Floquet stability of every point, bifurcations located, period-doubled
 //!   curves, and physical up and down sweeps that jump where the followed solution ends or
 //!   loses stability to what a time integration from there reaches (docs/continuation.md);
@@ -20,9 +20,12 @@
 //! verdict. A point that did not converge carries no values: its status says why.
 
 pub mod confirm;
+// The curve tracer: tests/continuation.rs builds a `curves::Family`; its result types are
+// re-exported below.
+#[doc(hidden)]
 pub mod curves;
-pub mod traced;
-pub mod walk;
+pub(crate) mod traced;
+pub(crate) mod walk;
 
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -40,7 +43,7 @@ use crate::hb::{
 use crate::model::Model;
 use crate::sim::model::SimError;
 use crate::stability::{FloquetMethod, StabilityError, StabilityModel};
-pub use curves::{Bifurcation, Curve, CurvePoint, PointKind};
+pub use curves::{Bifurcation, Curve, CurveEnd, CurveOrigin, CurvePoint, MeshState, PointKind};
 
 /// Name of the per-mesh quantity `column` of mesh `mesh` among `mesh_count` meshes in files
 /// and summaries: `column` itself for a single mesh (so single-mesh files keep their names),
@@ -434,6 +437,26 @@ impl Branch {
             });
         grid
     }
+
+    /// (speed rpm, `quantity`) at every point of the branch with a stable (or not analysed)
+    /// periodic solution where `quantity` gives a value, in ascending speed order:
+    /// `branch.series(|v| Some(v.meshes[0].dte_rms_m))`.
+    pub fn series(&self, quantity: impl Fn(&PointValues) -> Option<f64>) -> Vec<(f64, f64)> {
+        self.points
+            .iter()
+            .filter_map(|p| Some((p.speed_rpm, quantity(p.stable_values()?)?)))
+            .collect()
+    }
+
+    /// (speed rpm, max DSLR) of mesh number `mesh` at every point with a motion
+    /// ([`SpeedResult::motion_dslr`]: the stable periodic solution's, or the time
+    /// integration's where there is none), in ascending speed order.
+    pub fn dslr_max_series(&self, mesh: usize) -> Vec<(f64, f64)> {
+        self.points
+            .iter()
+            .filter_map(|p| Some((p.speed_rpm, p.motion_dslr(mesh)?.0)))
+            .collect()
+    }
 }
 
 /// Time histories over one period at one speed.
@@ -518,6 +541,107 @@ impl SweepResult {
     pub fn mesh_index(&self, name: &str) -> Option<usize> {
         self.mesh_names.iter().position(|m| m == name)
     }
+
+    /// Index of the bearing called `name` (the case's `bearings[].name`) in
+    /// [`PointValues::bearings`].
+    pub fn bearing_index(&self, name: &str) -> Option<usize> {
+        self.bearing_names.iter().position(|b| b == name)
+    }
+
+    /// The branch swept in `direction` (None: not swept).
+    pub fn branch(&self, direction: Direction) -> Option<&Branch> {
+        self.branches.iter().find(|b| b.direction == direction)
+    }
+
+    /// The largest DSLR of mesh number `mesh` over every branch ([`Branch::max_dslr`]: the
+    /// motion that happens, traced peaks included); None when no point has a value.
+    pub fn max_dslr_of_mesh(&self, mesh: usize) -> Option<PeakDslr> {
+        self.branches
+            .iter()
+            .filter_map(|b| {
+                b.max_dslr(mesh).map(|(speed_rpm, dslr)| PeakDslr {
+                    dslr,
+                    speed_rpm,
+                    direction: b.direction,
+                    mesh,
+                })
+            })
+            .fold(None, |best: Option<PeakDslr>, x| match best {
+                Some(b) if b.dslr >= x.dslr => Some(b),
+                _ => Some(x),
+            })
+    }
+
+    /// [`SweepResult::max_dslr_of_mesh`] of the mesh called `name` (None: no such mesh, or
+    /// no value).
+    pub fn max_dslr_of(&self, name: &str) -> Option<PeakDslr> {
+        self.max_dslr_of_mesh(self.mesh_index(name)?)
+    }
+
+    /// The largest DSLR of the sweep over every mesh and branch.
+    pub fn max_dslr(&self) -> Option<PeakDslr> {
+        (0..self.mesh_names.len())
+            .filter_map(|m| self.max_dslr_of_mesh(m))
+            .fold(None, |best: Option<PeakDslr>, x| match best {
+                Some(b) if b.dslr >= x.dslr => Some(b),
+                _ => Some(x),
+            })
+    }
+
+    /// Per mesh, in the order of [`SweepResult::mesh_names`]: its name and largest DSLR.
+    pub fn max_dslr_per_mesh(&self) -> Vec<(&str, Option<PeakDslr>)> {
+        self.mesh_names
+            .iter()
+            .enumerate()
+            .map(|(m, name)| (name.as_str(), self.max_dslr_of_mesh(m)))
+            .collect()
+    }
+
+    /// (speed rpm, max DSLR) of the mesh called `mesh` along the branch swept in
+    /// `direction` ([`Branch::dslr_max_series`]); None: no such mesh or branch.
+    pub fn dslr_series(&self, direction: Direction, mesh: &str) -> Option<Vec<(f64, f64)>> {
+        Some(
+            self.branch(direction)?
+                .dslr_max_series(self.mesh_index(mesh)?),
+        )
+    }
+
+    /// (speed rpm, peak-to-peak dynamic transmission error in m) of the mesh called `mesh`
+    /// along the branch swept in `direction` (stable points only).
+    pub fn dte_series(&self, direction: Direction, mesh: &str) -> Option<Vec<(f64, f64)>> {
+        let m = self.mesh_index(mesh)?;
+        Some(
+            self.branch(direction)?
+                .series(|v| v.meshes.get(m).map(|p| p.dte_peak_to_peak_m)),
+        )
+    }
+
+    /// (speed rpm, largest dynamic bearing force in N) of the bearing called `bearing` along
+    /// the branch swept in `direction` (stable points only).
+    pub fn bearing_force_series(
+        &self,
+        direction: Direction,
+        bearing: &str,
+    ) -> Option<Vec<(f64, f64)>> {
+        let b = self.bearing_index(bearing)?;
+        Some(
+            self.branch(direction)?
+                .series(|v| v.bearings.get(b).map(|p| p.dynamic_force_n)),
+        )
+    }
+}
+
+/// The largest dynamic-to-static load ratio of a sweep and where it is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PeakDslr {
+    /// max F / W (-).
+    pub dslr: f64,
+    /// Driver speed at which it occurs (rpm).
+    pub speed_rpm: f64,
+    /// The branch it is on.
+    pub direction: Direction,
+    /// Index of the mesh in [`SweepResult::mesh_names`].
+    pub mesh: usize,
 }
 
 /// Sweep settings (from the case's analysis table, or built by hand).
@@ -536,24 +660,26 @@ pub struct SweepOptions {
 }
 
 impl Default for SweepOptions {
-    /// No speeds yet; up and down sweeps by arclength continuation with stability, Newton
-    /// with its defaults, no time histories, automatic sample counts.
+    /// The settings a case file's `[analysis]` table gives when it sets nothing but the
+    /// speeds (`Analysis::default()`: up and down sweeps by arclength continuation with
+    /// stability, Newton to the case file's tolerance and iteration limit, no time
+    /// histories, automatic sample counts), and no speeds yet.
     fn default() -> Self {
-        SweepOptions {
-            speeds_rpm: Vec::new(),
-            directions: vec![Direction::Up, Direction::Down],
-            solver: PointSolver::default(),
-            time_history_speeds_rpm: Vec::new(),
-            time_samples: 0,
-            output_samples: 0,
-            continuation: Continuation::default(),
-        }
+        SweepOptions::settings(&Analysis::default())
     }
 }
 
 impl SweepOptions {
     /// Settings from a case's analysis table.
     pub fn from_analysis(a: &Analysis) -> Self {
+        SweepOptions {
+            speeds_rpm: a.speeds_rpm(),
+            ..SweepOptions::settings(a)
+        }
+    }
+
+    /// Everything of [`SweepOptions::from_analysis`] but the speeds (none).
+    fn settings(a: &Analysis) -> Self {
         let directions = match a.sweep {
             SweepDirection::Forward => vec![Direction::Up],
             SweepDirection::Backward => vec![Direction::Down],
@@ -577,7 +703,7 @@ impl SweepOptions {
             }),
         };
         SweepOptions {
-            speeds_rpm: a.speeds_rpm(),
+            speeds_rpm: Vec::new(),
             directions,
             solver,
             time_history_speeds_rpm: a.time_history_speeds_rpm.clone(),
@@ -647,8 +773,30 @@ fn observed_dofs(model: &Model) -> Vec<usize> {
         .collect()
 }
 
-/// Run a sweep. `progress` is called as work completes (from several threads).
-pub fn run(
+/// Run a sweep of `model` with `opts`: the up and down (or independent) branches over
+/// `opts.speeds_rpm`, each point with its values, status and stability.
+///
+/// # Examples
+///
+/// ```
+/// use gearsim::{case, sweep, Model, SweepOptions};
+/// let loaded = case::load(std::path::Path::new("cases/kubo.toml")).unwrap();
+/// let model = Model::from_case(&loaded).unwrap();
+/// let opts = SweepOptions {
+///     speeds_rpm: vec![6000.0, 11600.0, 14000.0],
+///     ..SweepOptions::from_analysis(&loaded.case().analysis)
+/// };
+/// let result = sweep::run(&model, &opts).unwrap();
+/// let peak = result.max_dslr_of("test_pair").unwrap();
+/// assert!(peak.dslr > 2.0 && peak.dslr < 2.3, "{peak:?}");
+/// ```
+pub fn run(model: &Model, opts: &SweepOptions) -> Result<SweepResult, SweepError> {
+    run_with_progress(model, opts, &|| {})
+}
+
+/// [`run`], calling `progress` as work completes (from several threads; a progress bar
+/// counts speed points with it).
+pub fn run_with_progress(
     model: &Model,
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),

@@ -98,6 +98,7 @@ pub struct Walk {
     pub grid: Vec<GridMotion>,
     pub jumps: Vec<Jump>,
     /// Where the walk ended: (curve, point index, index direction) if on a curve.
+    #[allow(dead_code)] // kept for inspecting a walk in a debugger; no result reads it
     pub end: Option<(usize, usize, isize)>,
     /// Curve points the sweep passed (curve, point index), in order: the followed solution
     /// between grid speeds, up to the point where it jumped.
