@@ -39,7 +39,7 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<StudyOutcome> {
         s.variants.len(),
         study::total_speed_points(&s)
     );
-    let result = study::run(&s, &|| bar.inc(1))?;
+    let result = study::run_with_progress(&s, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
     let files = output::study::write_study(folder.path(), &result)

@@ -407,7 +407,7 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
     let points = opts.speeds_rpm.len() * opts.directions.len();
     let bar = console::progress_bar(points as u64, "speed points");
     let start = std::time::Instant::now();
-    let result = gearsim::sweep::run(&model, &opts, &|| bar.inc(1))
+    let result = gearsim::sweep::run_with_progress(&model, &opts, &|| bar.inc(1))
         .with_context(|| format!("{}: sweep failed", path.display()))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed();
