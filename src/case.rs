@@ -37,9 +37,12 @@ pub struct Case {
     /// Lumped inertias (prime mover, load).
     #[serde(default)]
     pub inertias: Vec<Inertia>,
-    /// Gears (disks with teeth).
+    /// Gears (disks with teeth); none for a plain rotor.
+    #[serde(default)]
     pub gears: Vec<Gear>,
-    /// Gear meshes coupling two gears.
+    /// Gear meshes coupling two gears; none for a plain rotor (every shaft then turns at the
+    /// analysis speed and the fundamental is the shaft speed, 1x).
+    #[serde(default)]
     pub meshes: Vec<Mesh>,
     /// Where the static driving and load torques act (default: at the gears of the first mesh).
     #[serde(default)]
@@ -47,6 +50,10 @@ pub struct Case {
     /// Extra periodic torques (prime-mover or load torque fluctuation).
     #[serde(default)]
     pub torque_fluctuations: Vec<TorqueFluctuation>,
+    /// Response probes: nodes (with or without a bearing) whose displacements the analyses
+    /// report (`probes.csv`, probe time histories, mode shapes at the probes).
+    #[serde(default)]
+    pub probes: Vec<Probe>,
     /// Analysis settings (VGR's "data window").
     pub analysis: Analysis,
 }
@@ -198,7 +205,37 @@ pub struct Disk {
     /// Diametral mass moment of inertia (kg m^2) - property form (default Ip/2).
     #[serde(default)]
     pub diametral_inertia_kg_m2: Option<f64>,
+    /// Mass unbalance (kg m): rotating force u * Omega^2 at the disk node, at the shaft speed.
+    #[serde(default)]
+    pub unbalance_kg_m: f64,
+    /// Phase of the unbalance (deg).
+    #[serde(default)]
+    pub unbalance_phase_deg: f64,
 }
+
+/// A response probe: a node whose displacements the analyses report, with or without a
+/// bearing there.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Probe {
+    /// Name used in column names (`<name>_ux_peak_to_peak_m`).
+    pub name: String,
+    /// Shaft name.
+    pub shaft: String,
+    /// Node index on the shaft, 0-based.
+    pub node: usize,
+    /// Directions reported, named as the dof are (src/model/dofs.rs): `x`, `y`, `z`,
+    /// `theta_x`, `theta_y`, `theta_z`. Default `["x", "y"]` (the lateral displacements).
+    #[serde(default = "default_probe_directions")]
+    pub directions: Vec<String>,
+}
+
+fn default_probe_directions() -> Vec<String> {
+    vec!["x".into(), "y".into()]
+}
+
+/// Probe direction names in dof order (ux, uy, uz, rx, ry, rz).
+pub const PROBE_DIRECTIONS: [&str; 6] = ["x", "y", "z", "theta_x", "theta_y", "theta_z"];
 
 /// Lumped inertia (prime mover, load) on a node: torsional inertia, optionally mass.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -1380,6 +1417,8 @@ impl Case {
                     }
                 }
             }
+            non_negative(f("unbalance_kg_m"), d.unbalance_kg_m)?;
+            finite(f("unbalance_phase_deg"), d.unbalance_phase_deg)?;
         }
         unique("inertias", self.inertias.iter().map(|d| &d.name))?;
         for (i, d) in self.inertias.iter().enumerate() {
@@ -1475,12 +1514,8 @@ impl Case {
             non_negative(f("unbalance_kg_m"), g.unbalance_kg_m)?;
             finite(f("unbalance_phase_deg"), g.unbalance_phase_deg)?;
         }
-        if self.meshes.is_empty() {
-            return Err(FieldError::new(
-                "meshes",
-                "at least one gear mesh is needed",
-            ));
-        }
+        // No meshes is a plain rotor (every shaft at the analysis speed); gears without a
+        // mesh are then only disks.
         unique("meshes", self.meshes.iter().map(|m| &m.name))?;
         for (i, m) in self.meshes.iter().enumerate() {
             let f = |k: &str| format!("meshes[{i}].{k}");
@@ -1626,6 +1661,39 @@ impl Case {
                     format!("torque_fluctuations[{i}].order"),
                     "must be at least 1",
                 ));
+            }
+            if t.reference == FrequencyReference::Mesh && self.meshes.is_empty() {
+                return Err(FieldError::new(
+                    format!("torque_fluctuations[{i}].reference"),
+                    "\"mesh\" needs a gear mesh, and the case has none: use \"shaft\"",
+                ));
+            }
+        }
+        unique("probes", self.probes.iter().map(|p| &p.name))?;
+        for (i, p) in self.probes.iter().enumerate() {
+            self.check_location(&format!("probes[{i}]"), &p.shaft, p.node)?;
+            if p.directions.is_empty() {
+                return Err(FieldError::new(
+                    format!("probes[{i}].directions"),
+                    format!("must name at least one of {}", PROBE_DIRECTIONS.join(", ")),
+                ));
+            }
+            for (k, d) in p.directions.iter().enumerate() {
+                if !PROBE_DIRECTIONS.contains(&d.as_str()) {
+                    return Err(FieldError::new(
+                        format!("probes[{i}].directions[{k}]"),
+                        format!(
+                            "unknown direction \"{d}\": use {}",
+                            PROBE_DIRECTIONS.join(", ")
+                        ),
+                    ));
+                }
+                if p.directions[..k].contains(d) {
+                    return Err(FieldError::new(
+                        format!("probes[{i}].directions[{k}]"),
+                        format!("\"{d}\" is listed twice"),
+                    ));
+                }
             }
         }
         let a = &self.analysis;

@@ -335,6 +335,10 @@ fn cz(re: f64) -> Complex64 {
 /// The inverse of a small complex matrix (row-major m x m, m = the mesh count, the size of
 /// `lu`), or `None` if it is singular or nearly so (see [`DenseLu::factor`]).
 fn invert_small(lu: &mut DenseLu<Complex64>, a: &[Complex64]) -> Option<Vec<Complex64>> {
+    // No meshes (a plain rotor): the 0 x 0 matrix, whose inverse is itself.
+    if a.is_empty() {
+        return Some(Vec::new());
+    }
     lu.matrix_mut().copy_from_slice(a);
     lu.factor().then(|| lu.inverse())
 }
@@ -384,7 +388,14 @@ impl<'m> Condensation<'m> {
             return Err(ModelError::input("period", "must be at least 1"));
         }
         // Fundamental: the largest frequency of which every excitation is a whole multiple.
-        let mut freqs: Vec<Ratio> = model.meshes.iter().map(|m| m.mesh_frequency).collect();
+        // Without meshes (a plain rotor) the shaft speed, 1x, takes the place of the mesh
+        // frequency: the harmonics are its orders.
+        let base: Vec<Ratio> = if model.meshes.is_empty() {
+            vec![Ratio::new(1, 1)]
+        } else {
+            model.meshes.iter().map(|m| m.mesh_frequency).collect()
+        };
+        let mut freqs = base.clone();
         for m in &model.meshes {
             freqs.extend(m.eccentricities.iter().map(|e| e.frequency));
         }
@@ -397,7 +408,11 @@ impl<'m> Condensation<'m> {
             .iter()
             .map(|m| m.mesh_frequency.divide_exact(fundamental).unwrap_or(1))
             .collect();
-        let max_order = *mesh_order.iter().max().unwrap_or(&1) as usize;
+        let max_order = base
+            .iter()
+            .map(|f| f.divide_exact(fundamental).unwrap_or(1))
+            .max()
+            .unwrap_or(1) as usize;
         let harmonics = model.mesh_harmonics * max_order;
         // The documented cap of analysis.harmonics (200) holds for the harmonics balanced over
         // one period of the excitations: a shaft-order excitation makes the fundamental the
@@ -409,11 +424,7 @@ impl<'m> Condensation<'m> {
             let fits = (MAX_BALANCED_HARMONICS / mesh_order_1.max(1)).max(1);
             // Which excitations set so low a fundamental: the meshes' own frequencies (tooth
             // counts that share little) or shaft-order excitations.
-            let mesh_common = model.meshes[1..]
-                .iter()
-                .fold(model.meshes[0].mesh_frequency, |a, m| {
-                    a.gcd(m.mesh_frequency)
-                });
+            let mesh_common = base[1..].iter().fold(base[0], |a, &b| a.gcd(b));
             let message = if model.meshes.len() > 1 && mesh_common == common {
                 let list = model
                     .meshes
@@ -441,9 +452,10 @@ impl<'m> Condensation<'m> {
                 return Err(ModelError::input(
                     "torque_fluctuations",
                     format!(
-                        "an excitation at {} times the driver speed lies above the highest harmonic kept ({} x mesh frequency); raise analysis.harmonics",
+                        "an excitation at {} times the driver speed lies above the highest harmonic kept ({} x {}); raise analysis.harmonics",
                         f.value(),
-                        model.mesh_harmonics
+                        model.mesh_harmonics,
+                        if model.meshes.is_empty() { "the shaft speed" } else { "mesh frequency" }
                     ),
                 ));
             }
@@ -614,6 +626,37 @@ impl<'m> Condensation<'m> {
         self.at_with(speed_rpm, BlockPath::WholeBlock)
     }
 
+    /// The responses of the observed dof at one driver speed (rpm), per harmonic 0..=K,
+    /// without a harmonic-balance problem: the whole answer for a model without meshes (a
+    /// plain rotor, whose response is the linear one), for which [`Condensation::at`] has no
+    /// non-linear coordinate to make a problem of.
+    pub fn recovery_at(&self, speed_rpm: f64) -> Result<Vec<HarmonicRecovery>, ModelError> {
+        let mut recovery = vec![self.recovery0.clone()];
+        for data in self.harmonic_data(speed_rpm, BlockPath::Groups) {
+            recovery.push(data?.recovery);
+        }
+        Ok(recovery)
+    }
+
+    /// The data of harmonics 1..=K at one driver speed, in harmonic order.
+    fn harmonic_data(
+        &self,
+        speed_rpm: f64,
+        path: BlockPath,
+    ) -> Vec<Result<HarmonicData, ModelError>> {
+        // The harmonics are independent: in parallel, one workspace per rayon task (the
+        // arclength continuation asks for one speed at a time, so this is where a second
+        // thread finds work in the traced sweep). Results are kept in harmonic order and the
+        // first failing harmonic is the one reported, as on one thread.
+        (1..=self.harmonics)
+            .into_par_iter()
+            .map_init(
+                || self.pooled_workspace(),
+                |ws, k| self.harmonic(k, speed_rpm, path, &mut ws.ws),
+            )
+            .collect()
+    }
+
     fn at_with(&self, speed_rpm: f64, path: BlockPath) -> Result<SpeedPoint, ModelError> {
         let m = self.model.meshes.len();
         let w0 = self.fundamental_rad_s(speed_rpm);
@@ -621,18 +664,7 @@ impl<'m> Condensation<'m> {
         let mut linear_response = vec![self.plin0.clone()];
         let mut recovery = vec![self.recovery0.clone()];
         let mut excitation = vec![vec![cz(0.0); m]];
-        // The harmonics are independent: in parallel, one workspace per rayon task (the
-        // arclength continuation asks for one speed at a time, so this is where a second
-        // thread finds work in the traced sweep). Results are kept in harmonic order and the
-        // first failing harmonic is the one reported, as on one thread.
-        let per_harmonic: Vec<Result<HarmonicData, ModelError>> = (1..=self.harmonics)
-            .into_par_iter()
-            .map_init(
-                || self.pooled_workspace(),
-                |ws, k| self.harmonic(k, speed_rpm, path, &mut ws.ws),
-            )
-            .collect();
-        for data in per_harmonic {
+        for data in self.harmonic_data(speed_rpm, path) {
             let data = data?;
             receptance.push(data.receptance);
             linear_response.push(data.linear_response);

@@ -92,9 +92,10 @@ pub struct Mode {
 pub struct Interference {
     pub mode: usize,
     pub frequency_hz: f64,
-    /// Mesh name.
+    /// Mesh name; for a plain rotor (no meshes) `shaft <name>`, whose speed's orders take the
+    /// place of the mesh harmonics.
     pub mesh: String,
-    /// Harmonic of the mesh frequency.
+    /// Harmonic of the mesh frequency (order of the shaft speed for a plain rotor).
     pub harmonic: usize,
     /// Driver (reference shaft) speed at which h * mesh frequency = natural frequency (rpm).
     pub speed_rpm: f64,
@@ -522,6 +523,20 @@ pub fn analyse_with(
     };
     let mut interference = Vec::new();
     for mode in &modes {
+        // A plain rotor (no meshes): the orders 1x..Hx of each shaft's speed instead.
+        if model.meshes.is_empty() {
+            for shaft in &model.shafts {
+                for h in 1..=model.mesh_harmonics {
+                    interference.push(Interference {
+                        mode: mode.number,
+                        frequency_hz: mode.frequency_hz,
+                        mesh: format!("shaft {}", shaft.name),
+                        harmonic: h,
+                        speed_rpm: mode.frequency_hz * 60.0 / (h as f64 * shaft.speed_ratio.abs()),
+                    });
+                }
+            }
+        }
         for mesh in &model.meshes {
             for h in 1..=model.mesh_harmonics {
                 // h * (mesh frequency per unit reference speed) * n / 60 = f.

@@ -557,6 +557,12 @@ fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
 
 fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let loaded = case::load(path)?;
+    if loaded.case().meshes.is_empty() {
+        anyhow::bail!(
+            "{}: the case has no gear mesh (a plain rotor), so there is no load distribution to analyse; use gearsim modes or sweep",
+            path.display()
+        );
+    }
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
     let mut staged = Vec::new();

@@ -123,6 +123,24 @@ pub struct GearModel {
     pub polar_inertia_kg_m2: f64,
 }
 
+/// A response probe of the assembled model: the dof of one node whose displacements the
+/// analyses report (case `[[probes]]`).
+#[derive(Debug, Clone, Serialize)]
+pub struct ProbeModel {
+    pub name: String,
+    pub shaft: usize,
+    pub node: usize,
+    /// The directions asked for, each with its global dof index (case order).
+    pub dofs: Vec<(Dof, usize)>,
+}
+
+impl ProbeModel {
+    /// Column-name stem of direction `dof` of this probe, with its unit: `<name>_ux_m`.
+    pub fn column(&self, dof: Dof) -> String {
+        format!("{}_{}", self.name, dof.label())
+    }
+}
+
 /// A periodic external force on one dof.
 #[derive(Debug, Clone, Serialize)]
 pub struct PeriodicForce {
@@ -153,7 +171,10 @@ pub struct Model {
     pub static_force: Vec<f64>,
     /// Periodic external forces (unbalance, torque fluctuation).
     pub forces: Vec<PeriodicForce>,
-    /// Shaft of the driver gear of the first mesh: speeds in the case refer to it.
+    /// Response probes (case order).
+    pub probes: Vec<ProbeModel>,
+    /// Shaft of the driver gear of the first mesh (shaft 0 without meshes): speeds in the
+    /// case refer to it.
     pub reference_shaft: usize,
     /// Number of mesh harmonics asked for.
     pub mesh_harmonics: usize,
@@ -372,6 +393,37 @@ fn build(
     let meshes = mesh_models(case, &dofs, &gears, &shafts, &read_table)?;
     let static_force = static_force(case, &dofs, &gears, &shafts, &meshes)?;
     let forces = periodic_forces(case, &dofs, &gears, &shafts, &meshes)?;
+    let probes = case
+        .probes
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let s = shaft_of(case, &p.shaft, &format!("probes[{i}].shaft"))?;
+            let dofs = p
+                .directions
+                .iter()
+                .map(|d| {
+                    let k = crate::case::PROBE_DIRECTIONS
+                        .iter()
+                        .position(|x| x == d)
+                        .ok_or_else(|| {
+                            ModelError::input(
+                                format!("probes[{i}].directions"),
+                                format!("unknown direction \"{d}\""),
+                            )
+                        })?;
+                    let dof = Dof::ALL[k];
+                    Ok((dof, dofs.index(s, p.node, dof)))
+                })
+                .collect::<Result<Vec<_>, ModelError>>()?;
+            Ok(ProbeModel {
+                name: p.name.clone(),
+                shaft: s,
+                node: p.node,
+                dofs,
+            })
+        })
+        .collect::<Result<Vec<_>, ModelError>>()?;
     Ok(Model {
         title: case.title.clone(),
         dofs,
@@ -381,6 +433,7 @@ fn build(
         meshes,
         static_force,
         forces,
+        probes,
         reference_shaft,
         mesh_harmonics: case.analysis.harmonics,
     })
@@ -550,17 +603,23 @@ fn convert_elements(case: &Case) -> Result<Elements, ModelError> {
 /// from the driver of the first mesh (the reference shaft, ratio +1) through the meshes
 /// (pitch-line speeds match: W_b z_b = W_a z_a; an external mesh reverses the spin). Returns
 /// the reference shaft and the shaft models, each owning its block. A shaft reached at two
-/// speeds, or not reached at all, is an error.
+/// speeds, or not reached at all, is an error. Without meshes (a plain rotor) every shaft
+/// turns at the analysis speed (ratio +1) and shaft 0 is the reference.
 fn shaft_models(
     case: &Case,
     dofs: &DofMap,
     gears: &[GearModel],
     blocks: Vec<ShaftBlock>,
 ) -> Result<(usize, Vec<ShaftModel>), ModelError> {
-    let reference_shaft =
-        gears[gear_of(case, &case.meshes[0].driver, "meshes[0].driver".into())?].shaft;
     let nshaft = case.shafts.len();
     let mut ratio: Vec<Option<(i8, Ratio)>> = vec![None; nshaft];
+    let reference_shaft = match case.meshes.first() {
+        Some(first) => gears[gear_of(case, &first.driver, "meshes[0].driver".into())?].shaft,
+        None => {
+            ratio.fill(Some((1, Ratio::new(1, 1))));
+            0
+        }
+    };
     ratio[reference_shaft] = Some((1, Ratio::new(1, 1)));
     let mut queue = VecDeque::from([reference_shaft]);
     while let Some(s) = queue.pop_front() {
@@ -718,8 +777,10 @@ fn static_force(
             }
         }
     }
-    let first = &case.meshes[0];
-    let last = &case.meshes[case.meshes.len() - 1];
+    // A plain rotor carries no static mesh torque: nothing to drive or load.
+    let (Some(first), Some(last)) = (case.meshes.first(), case.meshes.last()) else {
+        return Ok(vec![0.0; n]);
+    };
     let at_gear = |name: &str| {
         let g = &gears[case.gear_index(name).unwrap_or(0)];
         (g.shaft, g.node)
@@ -758,9 +819,9 @@ fn static_force(
     Ok(static_force)
 }
 
-/// Periodic loads: the gears' mass unbalances (rotating with their shaft, amplitude in kg m,
-/// squared shaft speed applied by the solver) and the torque fluctuations (at an order of
-/// their shaft's speed or of the first mesh's frequency).
+/// Periodic loads: the gears' and disks' mass unbalances (rotating with their shaft,
+/// amplitude in kg m, squared shaft speed applied by the solver) and the torque fluctuations
+/// (at an order of their shaft's speed or of the first mesh's frequency).
 fn periodic_forces(
     case: &Case,
     dofs: &DofMap,
@@ -769,33 +830,49 @@ fn periodic_forces(
     meshes: &[MeshModel],
 ) -> Result<Vec<PeriodicForce>, ModelError> {
     let mut forces = Vec::new();
-    for (g, cg) in gears.iter().zip(&case.gears) {
-        if cg.unbalance_kg_m > 0.0 {
-            let sh = &shafts[g.shaft];
+    // (shaft, node, unbalance kg m, phase deg): the gears', then the disks'.
+    let mut unbalances: Vec<(usize, usize, f64, f64)> = gears
+        .iter()
+        .zip(&case.gears)
+        .map(|(g, cg)| (g.shaft, g.node, cg.unbalance_kg_m, cg.unbalance_phase_deg))
+        .collect();
+    for (i, d) in case.disks.iter().enumerate() {
+        let s = shaft_of(case, &d.shaft, &format!("disks[{i}].shaft"))?;
+        unbalances.push((s, d.node, d.unbalance_kg_m, d.unbalance_phase_deg));
+    }
+    for (shaft, node, unbalance, phase_deg) in unbalances {
+        if unbalance > 0.0 {
+            let sh = &shafts[shaft];
             let spin = sh.speed_ratio.signum();
-            let u = cg.unbalance_kg_m * Complex64::from_polar(1.0, deg(cg.unbalance_phase_deg));
+            let u = unbalance * Complex64::from_polar(1.0, deg(phase_deg));
             // F = u W^2 (cos(Wt+phi), spin sin(Wt+phi)).
             forces.push(PeriodicForce {
-                dof: dofs.index(g.shaft, g.node, Dof::Ux),
+                dof: dofs.index(shaft, node, Dof::Ux),
                 frequency: sh.speed,
                 amplitude: u,
                 unbalance: true,
-                shaft: g.shaft,
+                shaft,
             });
             forces.push(PeriodicForce {
-                dof: dofs.index(g.shaft, g.node, Dof::Uy),
+                dof: dofs.index(shaft, node, Dof::Uy),
                 frequency: sh.speed,
                 amplitude: u * Complex64::new(0.0, -spin),
                 unbalance: true,
-                shaft: g.shaft,
+                shaft,
             });
         }
     }
     for (i, t) in case.torque_fluctuations.iter().enumerate() {
         let s = shaft_of(case, &t.shaft, &format!("torque_fluctuations[{i}].shaft"))?;
-        let base = match t.reference {
-            FrequencyReference::Shaft => shafts[s].speed,
-            FrequencyReference::Mesh => meshes[0].mesh_frequency,
+        let base = match (t.reference, meshes.first()) {
+            (FrequencyReference::Shaft, _) => shafts[s].speed,
+            (FrequencyReference::Mesh, Some(first)) => first.mesh_frequency,
+            (FrequencyReference::Mesh, None) => {
+                return Err(ModelError::input(
+                    format!("torque_fluctuations[{i}].reference"),
+                    "\"mesh\" needs a gear mesh, and the case has none",
+                ))
+            }
         };
         forces.push(PeriodicForce {
             dof: dofs.index(s, t.node, Dof::Rz),

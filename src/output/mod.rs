@@ -23,6 +23,7 @@
 pub mod folder;
 pub mod modes;
 pub mod plot;
+pub mod probes;
 pub mod simulate;
 pub mod ste;
 pub mod study;

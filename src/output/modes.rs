@@ -126,7 +126,21 @@ pub fn write_modes(
         written.push(p);
     }
 
-    let mut t = Table::new(["mode", "frequency_hz", "mesh", "harmonic", "speed_rpm"])?;
+    if !model.probes.is_empty() {
+        written.push(super::probes::write_mode_probes(
+            dir,
+            model,
+            modal,
+            |shape| shape_scale(model, shape),
+        )?);
+    }
+
+    // A plain rotor's excitations are the orders of its shaft speeds (modal::Interference).
+    let mut t = if model.meshes.is_empty() {
+        Table::new(["mode", "frequency_hz", "excitation", "order", "speed_rpm"])?
+    } else {
+        Table::new(["mode", "frequency_hz", "mesh", "harmonic", "speed_rpm"])?
+    };
     for i in &modal.interference {
         t.push_row([
             Cell::from(i.mode),
@@ -189,6 +203,15 @@ pub fn write_modes(
         ));
     }
     if let (Some(&lo), Some(&hi)) = (campbell.speeds_rpm.first(), campbell.speeds_rpm.last()) {
+        if model.meshes.is_empty() {
+            for h in 1..=model.mesh_harmonics.min(3) {
+                let f = |rpm: f64| h as f64 * rpm / 60.0;
+                plot = plot.series(Series::dashed(
+                    format!("{h}x shaft speed"),
+                    vec![(lo, f(lo)), (hi, f(hi))],
+                ));
+            }
+        }
         for mesh in &model.meshes {
             for h in 1..=model.mesh_harmonics.min(3) {
                 let f = |rpm: f64| h as f64 * mesh.mesh_frequency.value() * rpm / 60.0;

@@ -28,7 +28,7 @@ fn empty() -> Cell {
 /// filled by `values` for points with a periodic solution (and left empty otherwise). Rows
 /// are streamed to the file one speed point at a time (a long sweep's table is never held
 /// whole). Returns the path.
-fn write_sweep_table(
+pub(super) fn write_sweep_table(
     path: PathBuf,
     result: &SweepResult,
     extra: &[String],
@@ -171,92 +171,12 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         Ok(())
     };
 
-    // DSLR (.dsl).
-    let mut cols = Vec::new();
-    for m in &result.mesh_names {
-        for c in [
-            "dslr_max",
-            "dslr_min",
-            "regime",
-            "max_force_n",
-            "min_force_n",
-            "mean_force_n",
-            "elastic_dslr_max",
-            "elastic_dslr_min",
-        ] {
-            cols.push(format!("{m}_{c}"));
-        }
-    }
-    let p = write_sweep_table_with(
-        dir.join("dslr.csv"),
-        result,
-        &cols,
-        |v| {
-            v.meshes
-                .iter()
-                .flat_map(|m| {
-                    vec![
-                        Cell::from(m.dslr_max),
-                        m.dslr_min.into(),
-                        regime_name(m.regime).into(),
-                        m.max_force_n.into(),
-                        m.min_force_n.into(),
-                        m.mean_force_n.into(),
-                        m.elastic_dslr_max.into(),
-                        m.elastic_dslr_min.into(),
-                    ]
-                })
-                .collect()
-        },
-        |td| {
-            // Without a stable periodic solution: the extreme force ratios the time
-            // integration found there, nothing else.
-            Some(
-                (0..td.dslr_max.len())
-                    .flat_map(|j| {
-                        vec![
-                            Cell::from(td.dslr_max[j]),
-                            td.dslr_min[j].into(),
-                            empty(),
-                            empty(),
-                            empty(),
-                            empty(),
-                            td.elastic_dslr_max[j].into(),
-                            td.elastic_dslr_min[j].into(),
-                        ]
-                    })
-                    .collect(),
-            )
-        },
-    )?;
-    written.push(p);
+    // A plain rotor (no meshes) has no DSLR or DTE to write.
+    let geared = !result.mesh_names.is_empty();
 
-    // Dynamic transmission error (.msh), with each mesh's DTE harmonics.
-    let mut cols = Vec::new();
-    for (j, m) in result.mesh_names.iter().enumerate() {
-        let harmonics = result
-            .branches
-            .iter()
-            .flat_map(|b| b.points.iter())
-            .find_map(|p| p.values().and_then(|v| v.meshes.get(j)))
-            .map_or(0, |mp| mp.dte_harmonics_m.len());
-        cols.push(format!("{m}_dte_peak_to_peak_m"));
-        cols.push(format!("{m}_dte_rms_m"));
-        for h in 1..=harmonics {
-            cols.push(format!("{m}_dte_h{h}_m"));
-        }
+    if geared {
+        write_mesh_tables(dir, result, &mut written)?;
     }
-    let p = write_sweep_table(dir.join("dte.csv"), result, &cols, |v| {
-        v.meshes
-            .iter()
-            .flat_map(|m| {
-                let mut r = vec![Cell::from(m.dte_peak_to_peak_m), m.dte_rms_m.into()];
-                r.extend(m.dte_harmonics_m.iter().map(|&a| Cell::from(a)));
-                r
-            })
-            .collect()
-    })?;
-    written.push(p);
 
     // Bearing forces (.brf) and displacements (.brd).
     let mut cols = Vec::new();
@@ -298,6 +218,9 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             .collect()
     })?;
     written.push(p);
+    if !result.probes.is_empty() {
+        written.push(super::probes::write_sweep_probes(dir, result)?);
+    }
 
     // Plots.
     for (j, m) in result.mesh_names.iter().enumerate() {
@@ -429,6 +352,101 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         written.push(p);
     }
     Ok(written)
+}
+
+/// The per-mesh tables of a geared sweep: `dslr.csv` (.dsl) and `dte.csv` (.msh).
+fn write_mesh_tables(
+    dir: &Path,
+    result: &SweepResult,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), OutputError> {
+    // DSLR (.dsl).
+    let mut cols = Vec::new();
+    for m in &result.mesh_names {
+        for c in [
+            "dslr_max",
+            "dslr_min",
+            "regime",
+            "max_force_n",
+            "min_force_n",
+            "mean_force_n",
+            "elastic_dslr_max",
+            "elastic_dslr_min",
+        ] {
+            cols.push(format!("{m}_{c}"));
+        }
+    }
+    let p = write_sweep_table_with(
+        dir.join("dslr.csv"),
+        result,
+        &cols,
+        |v| {
+            v.meshes
+                .iter()
+                .flat_map(|m| {
+                    vec![
+                        Cell::from(m.dslr_max),
+                        m.dslr_min.into(),
+                        regime_name(m.regime).into(),
+                        m.max_force_n.into(),
+                        m.min_force_n.into(),
+                        m.mean_force_n.into(),
+                        m.elastic_dslr_max.into(),
+                        m.elastic_dslr_min.into(),
+                    ]
+                })
+                .collect()
+        },
+        |td| {
+            // Without a stable periodic solution: the extreme force ratios the time
+            // integration found there, nothing else.
+            Some(
+                (0..td.dslr_max.len())
+                    .flat_map(|j| {
+                        vec![
+                            Cell::from(td.dslr_max[j]),
+                            td.dslr_min[j].into(),
+                            empty(),
+                            empty(),
+                            empty(),
+                            empty(),
+                            td.elastic_dslr_max[j].into(),
+                            td.elastic_dslr_min[j].into(),
+                        ]
+                    })
+                    .collect(),
+            )
+        },
+    )?;
+    written.push(p);
+
+    // Dynamic transmission error (.msh), with each mesh's DTE harmonics.
+    let mut cols = Vec::new();
+    for (j, m) in result.mesh_names.iter().enumerate() {
+        let harmonics = result
+            .branches
+            .iter()
+            .flat_map(|b| b.points.iter())
+            .find_map(|p| p.values().and_then(|v| v.meshes.get(j)))
+            .map_or(0, |mp| mp.dte_harmonics_m.len());
+        cols.push(format!("{m}_dte_peak_to_peak_m"));
+        cols.push(format!("{m}_dte_rms_m"));
+        for h in 1..=harmonics {
+            cols.push(format!("{m}_dte_h{h}_m"));
+        }
+    }
+    let p = write_sweep_table(dir.join("dte.csv"), result, &cols, |v| {
+        v.meshes
+            .iter()
+            .flat_map(|m| {
+                let mut r = vec![Cell::from(m.dte_peak_to_peak_m), m.dte_rms_m.into()];
+                r.extend(m.dte_harmonics_m.iter().map(|&a| Cell::from(a)));
+                r
+            })
+            .collect()
+    })?;
+    written.push(p);
+    Ok(())
 }
 
 /// Light grey of the unstable parts of the solution curves.

@@ -254,7 +254,10 @@ fn check_speed_and_meshes(model: &Model, speed_rpm: f64) -> Result<(), ModelErro
         ));
     }
     if model.meshes.is_empty() {
-        return Err(ModelError::input("meshes", "the model has no gear mesh"));
+        return Err(ModelError::input(
+            "meshes",
+            "the model has no gear mesh (a plain rotor): its response is linear, and `gearsim sweep` gives its steady state exactly (bearing_forces.csv, probes.csv); the time integration needs a mesh",
+        ));
     }
     Ok(())
 }

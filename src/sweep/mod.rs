@@ -21,6 +21,7 @@
 
 pub mod confirm;
 pub mod curves;
+mod linear;
 pub mod traced;
 pub mod walk;
 
@@ -125,11 +126,26 @@ pub struct BearingPoint {
     pub dynamic_displacement_m: f64,
 }
 
+/// Response of one probe (case `[[probes]]`) at a converged point, per direction of the
+/// probe (its order in the case).
+#[derive(Debug, Clone, Serialize)]
+pub struct ProbePoint {
+    /// Peak-to-peak displacement over the period (m; rad for a rotation).
+    pub peak_to_peak: Vec<f64>,
+    /// Amplitudes |X_k| of the harmonics k = 1..H of the fundamental (m; rad for a rotation).
+    pub harmonic_amplitudes: Vec<Vec<f64>>,
+    /// The harmonics X_0..X_H themselves as (re, im), x(t) = X_0 + sum Re(X_k e^{i k w t})
+    /// (m; rad for a rotation).
+    pub harmonics: Vec<Vec<(f64, f64)>>,
+}
+
 /// Values at a converged point.
 #[derive(Debug, Clone, Serialize)]
 pub struct PointValues {
     pub meshes: Vec<MeshPoint>,
     pub bearings: Vec<BearingPoint>,
+    /// Per probe of the model (case order).
+    pub probes: Vec<ProbePoint>,
 }
 
 /// Floquet verdict of a point's periodic solution.
@@ -495,6 +511,8 @@ pub struct SweepResult {
     pub title: String,
     pub mesh_names: Vec<String>,
     pub bearing_names: Vec<String>,
+    /// The response probes, whose values are [`PointValues::probes`].
+    pub probes: Vec<crate::model::ProbeModel>,
     /// Harmonics of the fundamental balanced (period-1 solutions).
     pub harmonics: usize,
     /// Fundamental as a multiple of the driver speed.
@@ -638,12 +656,19 @@ impl From<ContinuationError<ModelError>> for SweepError {
     }
 }
 
-/// The dof whose responses a sweep recovers: bearing nodes' ux, uy.
+/// The dof whose responses a sweep recovers: bearing nodes' ux, uy (pairs in bearing order),
+/// then every probe's directions (probe order).
 fn observed_dofs(model: &Model) -> Vec<usize> {
     model
         .bearings
         .iter()
         .flat_map(|b| [b.dof_x, b.dof_y])
+        .chain(
+            model
+                .probes
+                .iter()
+                .flat_map(|p| p.dofs.iter().map(|&(_, i)| i)),
+        )
         .collect()
 }
 
@@ -661,6 +686,10 @@ pub fn run(
         return Err(
             ModelError::input("speeds_rpm", "speeds must be > 0 and strictly ascending").into(),
         );
+    }
+    // No gear mesh, no non-linear element: the harmonic balance is linear (a plain rotor).
+    if model.meshes.is_empty() {
+        return linear::run(model, opts, progress);
     }
     // A linear model with a time-varying stiffness has one periodic solution per speed and,
     // inside a parametric instability region, unbounded motion: no folds to trace, no
@@ -908,6 +937,7 @@ fn stepped(
         title: model.title.clone(),
         mesh_names: model.meshes.iter().map(|m| m.name.clone()).collect(),
         bearing_names: model.bearings.iter().map(|b| b.name.clone()).collect(),
+        probes: model.probes.clone(),
         harmonics: cond.harmonics(),
         fundamental_per_driver_rev: cond.fundamental().value(),
         branches,
@@ -1018,11 +1048,40 @@ fn point_values(
                 .collect(),
         });
     }
+    let (bearings, probes) = structure_values(
+        model,
+        &point.recovery,
+        &g,
+        point.problem.fundamental_rad_s,
+        samples,
+    );
+    checked_values(
+        PointValues {
+            meshes,
+            bearings,
+            probes,
+        },
+        point.speed_rpm,
+    )
+}
+
+/// The bearing forces and displacements and the probe responses of a point, from the
+/// recovery data of the observed dof per harmonic 0..=K (`recovery`, see [`observed_dofs`]),
+/// the correction harmonics `g` of the meshes (none for a plain rotor), the fundamental `w0`
+/// (rad/s) and `samples` time samples per period.
+fn structure_values(
+    model: &Model,
+    recovery: &[crate::condense::HarmonicRecovery],
+    g: &[Vec<Complex64>],
+    w0: f64,
+    samples: usize,
+) -> (Vec<BearingPoint>, Vec<ProbePoint>) {
+    let h = recovery.len() - 1;
     let m = model.meshes.len();
-    let w0 = point.problem.fundamental_rad_s;
+    let mut ws = FourierWorkspace::new(h, samples);
     // Observed dof response x_k = x_lin - X~_W G_k, at bearing ux, uy (pairs in bearing order).
     let response = |o: usize, k: usize| -> Complex64 {
-        let rec = &point.recovery[k];
+        let rec = &recovery[k];
         let mut x = rec.x_lin[o];
         for (b, gj) in g.iter().enumerate().take(m) {
             x -= rec.x_w[o * m + b] * gj[k];
@@ -1081,7 +1140,32 @@ fn point_values(
             dynamic_displacement_m: disp,
         });
     }
-    let values = PointValues { meshes, bearings };
+    // The probes' dof follow the bearing pairs among the observed dof.
+    let mut o = 2 * model.bearings.len();
+    let mut probes = Vec::with_capacity(model.probes.len());
+    let mut u_t = vec![0.0; samples];
+    for probe in &model.probes {
+        let mut pp = ProbePoint {
+            peak_to_peak: Vec::with_capacity(probe.dofs.len()),
+            harmonic_amplitudes: Vec::with_capacity(probe.dofs.len()),
+            harmonics: Vec::with_capacity(probe.dofs.len()),
+        };
+        for _ in &probe.dofs {
+            let u: Vec<Complex64> = (0..=h).map(|k| response(o, k)).collect();
+            synthesize(&u, &mut ws, &mut u_t);
+            pp.peak_to_peak.push(hb::peak_to_peak(&u_t));
+            pp.harmonic_amplitudes
+                .push(u[1..].iter().map(|x| x.norm()).collect());
+            pp.harmonics.push(u.iter().map(|x| (x.re, x.im)).collect());
+            o += 1;
+        }
+        probes.push(pp);
+    }
+    (bearings, probes)
+}
+
+/// `values`, or an error naming the speed if any is not finite.
+fn checked_values(values: PointValues, speed_rpm: f64) -> Result<PointValues, SweepError> {
     let finite = values.meshes.iter().all(|m| {
         [m.dslr_max, m.dslr_min, m.dte_peak_to_peak_m, m.dte_rms_m]
             .iter()
@@ -1089,11 +1173,13 @@ fn point_values(
     }) && values
         .bearings
         .iter()
-        .all(|b| b.dynamic_force_n.is_finite() && b.max_force_n.is_finite());
+        .all(|b| b.dynamic_force_n.is_finite() && b.max_force_n.is_finite())
+        && values
+            .probes
+            .iter()
+            .all(|p| p.peak_to_peak.iter().all(|v| v.is_finite()));
     if !finite {
-        return Err(SweepError::NonFinite {
-            speed_rpm: point.speed_rpm,
-        });
+        return Err(SweepError::NonFinite { speed_rpm });
     }
     Ok(values)
 }

@@ -512,6 +512,7 @@ fn assemble(
         title: model.title.clone(),
         mesh_names: model.meshes.iter().map(|m| m.name.clone()).collect(),
         bearing_names: model.bearings.iter().map(|b| b.name.clone()).collect(),
+        probes: model.probes.clone(),
         harmonics: families[0].harmonics(),
         fundamental_per_driver_rev: families[0].cond.fundamental().value(),
         branches,
