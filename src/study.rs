@@ -1088,9 +1088,11 @@ pub fn run(study: &Study, progress: &(dyn Fn() + Sync)) -> Result<StudyResult, S
             let mut summary = summarize(v.case.case(), &sweep, &ldp);
             let modes =
                 crate::modal::analyse(&model, 24).map_err(|e| run_err(v, format!("modes: {e}")))?;
+            // A plain rotor (no meshes) has no mesh mode: its cells stay empty.
             if let Some(m) = modes
                 .modes
                 .iter()
+                .filter(|_| !model.meshes.is_empty())
                 .max_by(|a, b| a.energy.mesh.total_cmp(&b.energy.mesh))
             {
                 summary.mesh_mode_hz = m.frequency_hz;
