@@ -12,8 +12,8 @@ use std::path::PathBuf;
 
 use crate::case::LoadedCase;
 use crate::case::{
-    Analysis, Bearing, Case, Disk, Drive, Gear, Inertia, Location, Material, Mesh, Method, Segment,
-    Shaft, SteSource, SweepDirection, TorqueFluctuation,
+    Analysis, Bearing, Case, Disk, Drive, Gear, Inertia, Location, Material, Mesh, Method, Probe,
+    Segment, Shaft, SteSource, SweepDirection, TorqueFluctuation,
 };
 use crate::error::{CaseError, FieldError};
 
@@ -124,6 +124,18 @@ impl CaseBuilder {
     /// Adds a mesh between two gears.
     pub fn mesh(mut self, mesh: Mesh) -> Self {
         self.case.meshes.push(mesh);
+        self
+    }
+
+    /// Adds a response probe (a node whose displacements the analyses report). Its
+    /// directions default to the lateral ones, `x` and `y`, as in a case file.
+    pub fn probe(mut self, name: impl Into<String>, shaft: impl Into<String>, node: usize) -> Self {
+        self.case.probes.push(Probe {
+            name: name.into(),
+            shaft: shaft.into(),
+            node,
+            directions: crate::case::default_probe_directions(),
+        });
         self
     }
 
@@ -381,7 +393,17 @@ impl Disk {
             mass_kg: Some(mass_kg),
             polar_inertia_kg_m2: Some(polar_inertia_kg_m2),
             diametral_inertia_kg_m2: Some(diametral_inertia_kg_m2),
+            unbalance_kg_m: 0.0,
+            unbalance_phase_deg: 0.0,
         }
+    }
+
+    /// Its mass unbalance (kg m) at a phase (deg): a rotating force u Omega^2 at the shaft
+    /// speed.
+    pub fn unbalance(mut self, unbalance_kg_m: f64, phase_deg: f64) -> Self {
+        self.unbalance_kg_m = unbalance_kg_m;
+        self.unbalance_phase_deg = phase_deg;
+        self
     }
 }
 

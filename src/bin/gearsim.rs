@@ -787,6 +787,12 @@ fn print_max_dslr(direction: &str, mesh: &str, points: impl Iterator<Item = (f64
 fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let start = std::time::Instant::now();
     let loaded = case::load(path)?;
+    if loaded.case().meshes.is_empty() {
+        anyhow::bail!(
+            "{}: the case has no gear mesh (a plain rotor), so there is no load distribution to analyse; use gearsim modes or sweep",
+            path.display()
+        );
+    }
     let mut meshes_json = Vec::new();
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
