@@ -25,6 +25,9 @@ use crate::linalg::{complex_eigen, symmetric_generalized_eigen, RealLu};
 use crate::model::{Dof, GlobalMatrices, Model, Motion, SparseGlobalMatrices, DOF_PER_NODE};
 use crate::sparse::{SparseLu, SparseMatrix};
 
+mod tracking;
+pub use tracking::{mac, track_modes, ModeShape, Step, Tracker};
+
 /// Relative threshold of the rigid-mode test (see the module doc).
 const RIGID_TOLERANCE: f64 = 1e-10;
 
@@ -125,6 +128,41 @@ pub struct Campbell {
     /// ((|l|^2 ||M|| + |l| ||D|| + ||K||) ||x||) (infinity norms of the matrices): a few
     /// eps for a root solved to round-off.
     pub backward_errors: Vec<Vec<f64>>,
+    /// Per speed, per tracked branch: index of the branch's root in that speed's lists above
+    /// (`frequencies_hz[k][i]`), `None` where the branch has no root. A branch follows one
+    /// mode over speed by the MAC of its eigenvectors (see [`Tracker`] and docs/modal.md), so
+    /// branches cross where the sorted lists swap modes. Branch b starts as mode b + 1 of the
+    /// first speed.
+    pub branches: Vec<Vec<Option<usize>>>,
+    /// Per speed, per branch: MAC between the branch's root and its root at the previous
+    /// speed (1 at the first speed, NaN without a root); a low value marks a speed step too
+    /// coarse to follow the mode with confidence.
+    pub branch_mac: Vec<Vec<f64>>,
+}
+
+impl Campbell {
+    /// Number of tracked branches.
+    pub fn branch_count(&self) -> usize {
+        self.branches.first().map_or(0, Vec::len)
+    }
+
+    /// Damped natural frequency of branch `b` at every speed (Hz; NaN where it has no root).
+    pub fn branch_frequencies_hz(&self, b: usize) -> Vec<f64> {
+        self.branches
+            .iter()
+            .zip(&self.frequencies_hz)
+            .map(|(br, f)| br.get(b).copied().flatten().map_or(f64::NAN, |i| f[i]))
+            .collect()
+    }
+
+    /// Whirl of branch `b` at every speed (`None` entries where it has no root).
+    pub fn branch_whirl(&self, b: usize) -> Vec<Option<Whirl>> {
+        self.branches
+            .iter()
+            .zip(&self.whirl)
+            .map(|(br, w)| br.get(b).copied().flatten().map(|i| w[i]))
+            .collect()
+    }
 }
 
 /// Result of the modal analysis.
@@ -732,8 +770,9 @@ pub fn campbell(
     campbell_with(model, speeds_rpm, mode_count, Solver::Auto)
 }
 
-/// One damped root: frequency (Hz), damping ratio, whirl, backward error.
-type Root = (f64, f64, Whirl, f64);
+/// One damped root: frequency (Hz), damping ratio, whirl, backward error, shape (for the
+/// tracking).
+type Root = (f64, f64, Whirl, f64, ModeShape);
 
 /// [`campbell`] with the eigen-solver chosen.
 pub fn campbell_with(
@@ -742,19 +781,18 @@ pub fn campbell_with(
     mode_count: usize,
     solver: Solver,
 ) -> Result<Campbell, ModelError> {
-    let per_speed: Vec<Vec<Root>> = if solver.sparse_for(model) {
-        campbell_sparse(model, speeds_rpm, mode_count)?
-    } else {
-        campbell_dense(model, speeds_rpm)?
-    };
     let mut result = Campbell {
         speeds_rpm: speeds_rpm.to_vec(),
         frequencies_hz: Vec::new(),
         damping_ratios: Vec::new(),
         whirl: Vec::new(),
         backward_errors: Vec::new(),
+        branches: Vec::new(),
+        branch_mac: Vec::new(),
     };
-    for mut found in per_speed {
+    let mut tracker = Tracker::new();
+    // Speeds arrive in order: the tracker keeps only each branch's last shape.
+    let mut add = |mut found: Vec<Root>| {
         found.sort_by(|a, b| a.0.total_cmp(&b.0));
         found.truncate(mode_count);
         result
@@ -767,6 +805,21 @@ pub fn campbell_with(
         result
             .backward_errors
             .push(found.iter().map(|f| f.3).collect());
+        let shapes: Vec<ModeShape> = found.into_iter().map(|f| f.4).collect();
+        let step = tracker.push(&shapes);
+        result.branches.push(step.roots);
+        result.branch_mac.push(step.mac);
+    };
+    if solver.sparse_for(model) {
+        campbell_sparse(model, speeds_rpm, mode_count, &mut add)?;
+    } else {
+        campbell_dense(model, speeds_rpm, &mut add)?;
+    }
+    // Branches that start after the first speed: pad the earlier rows.
+    let n = tracker.branch_count();
+    for (b, m) in result.branches.iter_mut().zip(&mut result.branch_mac) {
+        b.resize(n, None);
+        m.resize(n, f64::NAN);
     }
     Ok(result)
 }
@@ -830,7 +883,11 @@ fn dense_cmul(a: &Mat<f64>, x: &[c64]) -> Vec<c64> {
 /// bearings), and the eigen-solver's error eps |A| is then 1e-3 rad/s on roots of 3e3 rad/s
 /// (relative 1e-6 .. 1e-5); scaled, |A_s| ~ sqrt(|M^-1 K|) and the error drops to eps
 /// sqrt(|M^-1 K|) (relative ~1e-12 on Kubo).
-fn campbell_dense(model: &Model, speeds_rpm: &[f64]) -> Result<Vec<Vec<Root>>, ModelError> {
+fn campbell_dense(
+    model: &Model,
+    speeds_rpm: &[f64],
+    sink: &mut dyn FnMut(Vec<Root>),
+) -> Result<(), ModelError> {
     let n = model.dof_count();
     let g0 = model.global_matrices(0.0);
     let k_total = &g0.stiffness + &g0.mesh_stiffness;
@@ -845,7 +902,6 @@ fn campbell_dense(model: &Model, speeds_rpm: &[f64]) -> Result<Vec<Vec<Root>>, M
         .sqrt()
         .max(1.0);
     let (norm_m, norm_k) = (dense_norm_inf(&g0.mass), dense_norm_inf(&k_total));
-    let mut out = Vec::new();
     for &rpm in speeds_rpm {
         let g = model.global_matrices(Model::reference_speed_rad_s(rpm));
         let d = &g.damping + &g.gyroscopic;
@@ -891,12 +947,16 @@ fn campbell_dense(model: &Model, speeds_rpm: &[f64]) -> Result<Vec<Vec<Root>>, M
                 let dx = dense_cmul(&d, &shape);
                 let kx = dense_cmul(&k_total, &shape);
                 let be = backward_error(lam, &mx, &dx, &kx, &shape, [norm_m, norm_d, norm_k]);
-                found.push((f, z, w, be));
+                let tracked = ModeShape {
+                    shape,
+                    mass_shape: mx,
+                };
+                found.push((f, z, w, be, tracked));
             }
         }
-        out.push(found);
+        sink(found);
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Sparse Campbell: per speed, the roots nearest a real shift sigma < 0 by block Arnoldi on
@@ -913,7 +973,8 @@ fn campbell_sparse(
     model: &Model,
     speeds_rpm: &[f64],
     mode_count: usize,
-) -> Result<Vec<Vec<Root>>, ModelError> {
+    sink: &mut dyn FnMut(Vec<Root>),
+) -> Result<(), ModelError> {
     use rayon::prelude::*;
     let n = model.dof_count();
     let sm = model.sparse_matrices()?;
@@ -921,7 +982,10 @@ fn campbell_sparse(
     let undamped = LowestModes::new(model, &sm, mode_count.max(1))?;
     let (w1, wr) = match (undamped.values.first(), undamped.values.last()) {
         (Some(&a), Some(&b)) if a > 0.0 => (a.sqrt(), b.sqrt().max(a.sqrt())),
-        _ => return Ok(vec![Vec::new(); speeds_rpm.len()]),
+        _ => {
+            speeds_rpm.iter().for_each(|_| sink(Vec::new()));
+            return Ok(());
+        }
     };
     let rigid_m: Vec<Vec<f64>> = undamped
         .rigid
@@ -993,20 +1057,35 @@ fn campbell_sparse(
             let x = &p.vector[..n];
             let (mq, on) = rigid_test(x);
             if let Some((f, z, w)) = elastic_root(model, lam, x, mq, on) {
+                let mx = cmul(m, x);
                 let be = backward_error(
                     lam,
-                    &cmul(m, x),
+                    &mx,
                     &cmul(&d, x),
                     &cmul(&k, x),
                     x,
                     [norm_m, norm_d, norm_k],
                 );
-                found.push((f, z, w, be));
+                let tracked = ModeShape {
+                    shape: x.to_vec(),
+                    mass_shape: mx,
+                };
+                found.push((f, z, w, be, tracked));
             }
         }
         Ok(found)
     };
-    speeds_rpm.par_iter().map(|&rpm| one_speed(rpm)).collect()
+    // A few speeds per thread at a time, handed on in speed order: the tracking needs only
+    // the previous speed's shapes, so the shapes of all speeds are never held at once.
+    let chunk = 4 * rayon::current_num_threads().max(1);
+    for speeds in speeds_rpm.chunks(chunk) {
+        let roots: Vec<Vec<Root>> = speeds
+            .par_iter()
+            .map(|&rpm| one_speed(rpm))
+            .collect::<Result<_, _>>()?;
+        roots.into_iter().for_each(&mut *sink);
+    }
+    Ok(())
 }
 
 /// A x for a real sparse A and complex x.

@@ -2,12 +2,16 @@
 
 use std::path::{Path, PathBuf};
 
+use super::plot::{palette, units::MM_PER_M};
 use super::{Cell, LinePlot, OutputError, Panels, Series, Table};
 use crate::modal::{Campbell, ModalResult, Whirl};
 use crate::model::{Dof, Model};
 
-/// How many modes the shape plots show (more become unreadable).
-const SHAPES_PLOTTED: usize = 6;
+/// Modes per mode-shape panel (more lines in one panel become unreadable).
+const SHAPES_PER_PANEL: usize = 6;
+/// Most modes drawn in the mode-shape figures (a refined model can have hundreds below the
+/// top mesh frequency; the CSV holds them all).
+const SHAPES_MAX: usize = 36;
 
 fn whirl_name(w: Whirl) -> &'static str {
     match w {
@@ -91,38 +95,65 @@ pub fn write_modes(
     t.write_csv(&p)?;
     written.push(p);
 
+    let shown = shape_modes_plotted(model, modal, campbell);
     for (s, sh) in model.shafts.iter().enumerate() {
-        let mut lateral = LinePlot::new(
-            format!(
-                "Lateral mode shapes, shaft {} (line-of-action direction y)",
-                sh.name
-            ),
-            "axial position z (m)",
-            "uy (normalised)",
-        );
-        let mut torsion = LinePlot::new(
-            format!("Torsional mode shapes, shaft {}", sh.name),
-            "axial position z (m)",
-            "rz (normalised)",
-        );
-        for m in modal.modes.iter().take(SHAPES_PLOTTED) {
-            let scale = shape_scale(model, &m.shape);
-            let name = format!("mode {} ({:.0} Hz)", m.number, m.frequency_hz);
-            let pts = |d: Dof| -> Vec<(f64, f64)> {
-                sh.node_z_m
-                    .iter()
-                    .enumerate()
-                    .map(|(node, &z)| (z, m.shape[model.dofs.index(s, node, d)] / scale))
-                    .collect()
-            };
-            lateral = lateral.series(Series::line(name.clone(), pts(Dof::Uy)).with_markers());
-            torsion = torsion.series(Series::line(name, pts(Dof::Rz)).with_markers());
+        let mut panels = Panels::new(format!("Mode shapes: {}", model.title));
+        let groups: Vec<&[crate::modal::Mode]> =
+            modal.modes[..shown].chunks(SHAPES_PER_PANEL).collect();
+        for group in &groups {
+            let (first, last) = (group[0].number, group[group.len() - 1].number);
+            let mut lateral = LinePlot::new(
+                format!(
+                    "Lateral (y, line of action), shaft {}, modes {first}-{last}",
+                    sh.name
+                ),
+                "axial position z (mm)",
+                "uy (normalised)",
+            );
+            let mut torsion = LinePlot::new(
+                format!("Torsional, shaft {}, modes {first}-{last}", sh.name),
+                "axial position z (mm)",
+                "rz x r_b (normalised)",
+            );
+            for m in group.iter() {
+                let scale = shape_scale(model, &m.shape);
+                let name = format!(
+                    "mode {} ({:.0} Hz, {})",
+                    m.number,
+                    m.frequency_hz,
+                    m.energy.character()
+                );
+                // Rotations times the base radius, as in the normalisation: on one scale
+                // with the translations (|value| <= 1).
+                let pts = |d: Dof, weight: f64| -> Vec<(f64, f64)> {
+                    sh.node_z_m
+                        .iter()
+                        .enumerate()
+                        .map(|(node, &z)| {
+                            (
+                                z * MM_PER_M,
+                                m.shape[model.dofs.index(s, node, d)] * weight / scale,
+                            )
+                        })
+                        .collect()
+                };
+                // One colour per mode number across the panels of every shaft.
+                let color = palette(m.number.saturating_sub(1));
+                lateral = lateral.series(
+                    Series::line(name.clone(), pts(Dof::Uy, 1.0))
+                        .with_markers()
+                        .with_color(color),
+                );
+                torsion = torsion.series(
+                    Series::line(name, pts(Dof::Rz, rotation_weight(model)))
+                        .with_markers()
+                        .with_color(color),
+                );
+            }
+            panels = panels.panel(lateral).panel(torsion);
         }
         let p = dir.join(format!("mode_shapes_{}.svg", sh.name));
-        Panels::new(format!("Mode shapes: {}", model.title))
-            .panel(lateral)
-            .panel(torsion)
-            .write_svg(&p, 900, 900)?;
+        panels.write_svg(&p, 1100, 420 * 2 * groups.len().max(1) as u32)?;
         written.push(p);
     }
 
@@ -146,15 +177,26 @@ pub fn write_modes(
         "frequency_hz",
         "damping_ratio",
         "whirl",
+        "branch",
+        "branch_mac",
     ])?;
     for (k, &rpm) in campbell.speeds_rpm.iter().enumerate() {
         for (m, &f) in campbell.frequencies_hz[k].iter().enumerate() {
+            // The tracked branch this root belongs to (1-based), and its MAC with the
+            // branch's previous root.
+            let branch = campbell.branches[k].iter().position(|&r| r == Some(m));
+            let (b_cell, mac_cell) = match branch {
+                Some(b) => (Cell::from(b + 1), Cell::from(campbell.branch_mac[k][b])),
+                None => (Cell::Text(String::new()), Cell::Text(String::new())),
+            };
             t.push_row([
                 Cell::from(rpm),
                 (m + 1).into(),
                 f.into(),
                 campbell.damping_ratios[k][m].into(),
                 whirl_name(campbell.whirl[k][m]).into(),
+                b_cell,
+                mac_cell,
             ])?;
         }
     }
@@ -167,35 +209,43 @@ pub fn write_modes(
         "driver speed (rpm)",
         "damped natural frequency (Hz)",
     );
-    let count = campbell
-        .frequencies_hz
-        .iter()
-        .map(|f| f.len())
-        .min()
-        .unwrap_or(0);
     let mut fmax: f64 = 0.0;
-    for m in 0..count {
-        let pts: Vec<(f64, f64)> = campbell
-            .speeds_rpm
+    let branches = campbell.branch_count();
+    for b in 0..branches {
+        let f = campbell.branch_frequencies_hz(b);
+        fmax = f
             .iter()
-            .zip(&campbell.frequencies_hz)
-            .map(|(&s, f)| (s, f[m]))
-            .collect();
-        fmax = fmax.max(pts.iter().map(|p| p.1).fold(0.0, f64::max));
-        let w = campbell.whirl.first().map(|w| w[m]).unwrap_or(Whirl::None);
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(fmax, f64::max);
+        let pts: Vec<(f64, f64)> = campbell.speeds_rpm.iter().copied().zip(f).collect();
+        // The whirl at the top speed: at low speed a forward / backward pair is still nearly
+        // planar (mixed).
+        let w = campbell
+            .branch_whirl(b)
+            .into_iter()
+            .rev()
+            .flatten()
+            .next()
+            .unwrap_or(Whirl::None);
         plot = plot.series(Series::line(
-            format!("mode {} ({})", m + 1, whirl_name(w)),
+            format!("mode {} ({})", b + 1, whirl_name(w)),
             pts,
         ));
     }
     if let (Some(&lo), Some(&hi)) = (campbell.speeds_rpm.first(), campbell.speeds_rpm.last()) {
+        let mut k = branches;
         for mesh in &model.meshes {
             for h in 1..=model.mesh_harmonics.min(3) {
                 let f = |rpm: f64| h as f64 * mesh.mesh_frequency.value() * rpm / 60.0;
-                plot = plot.series(Series::dashed(
-                    format!("{}x mesh frequency ({})", h, mesh.name),
-                    vec![(lo, f(lo)), (hi, f(hi))],
-                ));
+                plot = plot.series(
+                    Series::dashed(
+                        format!("{h}x mesh frequency ({})", mesh.name),
+                        vec![(lo, f(lo)), (hi, f(hi))],
+                    )
+                    .with_color(palette(k)),
+                );
+                k += 1;
             }
         }
         if fmax > 0.0 {
@@ -208,19 +258,59 @@ pub fn write_modes(
     Ok(written)
 }
 
+/// How many of the modes (from the first) the shape figures draw: every mode up to the
+/// highest mesh frequency of the Campbell speed range (5 % margin), at least through the mode
+/// with the largest mesh energy share (the gear-pair mode that sets the main resonance) and at
+/// least [`SHAPES_PER_PANEL`], at most [`SHAPES_MAX`].
+fn shape_modes_plotted(model: &Model, modal: &ModalResult, campbell: &Campbell) -> usize {
+    let top_rpm = campbell
+        .speeds_rpm
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let top_mesh_hz = model
+        .meshes
+        .iter()
+        .map(|m| m.mesh_frequency.value() * top_rpm / 60.0)
+        .fold(0.0f64, f64::max);
+    let below = modal
+        .modes
+        .iter()
+        .take_while(|m| m.frequency_hz <= 1.05 * top_mesh_hz)
+        .count();
+    let gear_pair = modal
+        .modes
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.energy.mesh.total_cmp(&b.1.energy.mesh))
+        .map_or(0, |(i, _)| i + 1);
+    below
+        .max(gear_pair)
+        .max(SHAPES_PER_PANEL)
+        .min(SHAPES_MAX)
+        .min(modal.modes.len())
+}
+
+/// Weight of rotations in the shape normalisation: the largest base radius (m), so that
+/// torsional and lateral shapes compare.
+fn rotation_weight(model: &Model) -> f64 {
+    model
+        .gears
+        .iter()
+        .map(|g| g.base_radius_m)
+        .fold(0.0, f64::max)
+        .max(1e-3)
+}
+
 fn shape_scale(model: &Model, shape: &[f64]) -> f64 {
     let mut s: f64 = 0.0;
+    let rot = rotation_weight(model);
     for (i, v) in shape.iter().enumerate() {
         let d = model.dofs.locate(i).2;
         let w = match d {
             Dof::Ux | Dof::Uy | Dof::Uz => 1.0,
-            // Rotations weighted by a base radius so torsional and lateral shapes compare.
-            _ => model
-                .gears
-                .iter()
-                .map(|g| g.base_radius_m)
-                .fold(0.0, f64::max)
-                .max(1e-3),
+            _ => rot,
         };
         s = s.max(v.abs() * w);
     }

@@ -22,14 +22,22 @@
 //!   points far outside a fixed axis range. Markers falling on an already drawn pixel of the same
 //!   series are skipped, which keeps bifurcation diagrams with 1e5 points to a few thousand SVG
 //!   elements without changing the picture.
+//! * Dashed lines are one SVG polyline with a `stroke-dasharray`, so the viewer lays the dashes
+//!   out along the exact line: plotters' own dashed element cuts the dashes in integer pixels,
+//!   which made straight dashed lines wobble. plotters has no dash style, so a dashed stroke is
+//!   drawn with a marker opacity (see [`DASH_PATTERNS`]) that [`render`] rewrites in the SVG text.
+//! * Titles, legends and labels are laid out with a conservative width estimate of
+//!   [`CHAR_WIDTH_EM`] em per character (DejaVu Sans averages ~0.55 em, its digits 0.64 em):
+//!   a title wider than the canvas is wrapped onto more lines, and the legend sits in its own
+//!   column right of the plot area, where it cannot hide data.
 
 use std::collections::HashSet;
 use std::path::Path;
 
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::coord::Shift;
-use plotters::element::DashedPathElement;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{format_significant, write_text_file, OutputError};
 
@@ -46,20 +54,72 @@ const AXIS_MARGIN: f64 = 0.05;
 const CONSTANT_SPAN: f64 = 1e-12;
 
 /// Width of the legend glyph (line sample, bar swatch), px.
-const LEGEND_GLYPH_PX: i32 = 20;
+const LEGEND_GLYPH_PX: i32 = 24;
+
+/// Width of one character, in em of its font size, used to lay out titles, legends and label
+/// areas (conservative for sans-serif text: see the module comment).
+pub const CHAR_WIDTH_EM: f64 = 0.6;
+
+/// Space kept free on each side of a title, px.
+const TITLE_SIDE_PX: f64 = 15.0;
+
+/// Dash patterns, keyed by the marker opacity their strokes are drawn with: [`render`]
+/// replaces `opacity="<key>"` with `opacity="1" stroke-dasharray="<pattern>"`. The keys are
+/// opacities no other element uses.
+const DASH_PATTERNS: [(f64, &str); 2] = [(0.9991, "9,5"), (0.9992, "5,4")];
+/// Marker opacity of a dashed series line (pattern 9 px dash, 5 px gap).
+const DASH_SERIES: f64 = DASH_PATTERNS[0].0;
+/// Marker opacity of a reference line (5 px dash, 4 px gap).
+const DASH_REF: f64 = DASH_PATTERNS[1].0;
 
 const FONT: &str = "sans-serif";
 const TITLE_PT: u32 = 20;
 const AXIS_DESC_PT: u32 = 16;
 const TICK_PT: u32 = 14;
 
+/// The units the plots are drawn in, as factors from the SI units of the results and of the
+/// CSV files (which stay SI, units in the column names): displacements, transmission errors
+/// and STE in micrometres, times of one record in milliseconds, axial positions in
+/// millimetres, mesh stiffness in N/(mm um) (the unit of ISO 6336's c' and c_gamma), and
+/// forces in newtons, or kilonewtons where they reach 10 kN.
+pub mod units {
+    /// Micrometres per metre.
+    pub const UM_PER_M: f64 = 1e6;
+    /// Millimetres per metre.
+    pub const MM_PER_M: f64 = 1e3;
+    /// Milliseconds per second.
+    pub const MS_PER_S: f64 = 1e3;
+    /// N/(mm um) per N/m: 1 N/(mm um) = 1e9 N/m.
+    pub const N_PER_MM_UM_PER_N_PER_M: f64 = 1e-9;
+
+    /// Force unit for values up to `max_abs_n` (N): `(factor from N, unit name)`, kN from
+    /// 10 kN on (so that tick labels stay short), N below.
+    pub fn force(max_abs_n: f64) -> (f64, &'static str) {
+        if max_abs_n.is_finite() && max_abs_n >= 1e4 {
+            (1e-3, "kN")
+        } else {
+            (1.0, "N")
+        }
+    }
+
+    /// Largest finite |value| of a set (0 if none), to choose a unit with [`force`].
+    pub fn max_abs<'a>(values: impl IntoIterator<Item = &'a f64>) -> f64 {
+        values
+            .into_iter()
+            .filter(|v| v.is_finite())
+            .fold(0.0, |a, v| a.max(v.abs()))
+    }
+}
+
 /// An sRGB colour, 8 bits per channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Rgb(pub u8, pub u8, pub u8);
 
-/// Colours used for series and bar groups that set none, by index (the "tableau 10" palette,
-/// chosen because its colours stay distinguishable for the common kinds of colour blindness).
-const PALETTE: [Rgb; 10] = [
+/// Colours used for series and bar groups that set none, by index: the "tableau 10" palette
+/// (its colours stay distinguishable for the common kinds of colour blindness), then ten
+/// darker or more saturated colours of other hues, so that a Campbell diagram of 16 modes or a
+/// study of 20 variants has one distinct colour per line (and the legend tells them apart).
+const PALETTE: [Rgb; 20] = [
     Rgb(31, 119, 180),
     Rgb(255, 127, 14),
     Rgb(44, 160, 44),
@@ -70,6 +130,16 @@ const PALETTE: [Rgb; 10] = [
     Rgb(127, 127, 127),
     Rgb(188, 189, 34),
     Rgb(23, 190, 207),
+    Rgb(0, 0, 128),
+    Rgb(128, 128, 0),
+    Rgb(0, 110, 110),
+    Rgb(128, 0, 0),
+    Rgb(255, 0, 255),
+    Rgb(0, 0, 0),
+    Rgb(0, 200, 120),
+    Rgb(200, 150, 0),
+    Rgb(90, 40, 160),
+    Rgb(250, 120, 110),
 ];
 
 /// The i-th colour of the automatic palette (wraps around), for callers that need the
@@ -112,7 +182,7 @@ pub enum Marker {
     None,
     /// Filled circle, radius 3 px.
     Circle,
-    /// Filled dot, radius 1 px: for scatter plots with very many points (bifurcation diagrams).
+    /// Filled dot, radius 2 px: for scatter plots with very many points (bifurcation diagrams).
     Dot,
 }
 
@@ -174,6 +244,15 @@ impl Series {
     /// Use a fixed colour instead of the palette.
     pub fn with_color(mut self, color: Rgb) -> Self {
         self.style.color = Some(color);
+        self
+    }
+
+    /// The same curve in other units: x multiplied by `x_factor`, y by `y_factor` (e.g.
+    /// [`units::UM_PER_M`] to draw metres as micrometres). Gaps stay gaps.
+    pub fn scaled(mut self, x_factor: f64, y_factor: f64) -> Self {
+        for p in &mut self.points {
+            *p = (p.0 * x_factor, p.1 * y_factor);
+        }
         self
     }
 
@@ -326,7 +405,7 @@ impl LinePlot {
         check_canvas(path, width_px, height_px, 1)?;
         let prepared = self.prepare(path)?;
         let svg = render(path, (width_px, height_px), |root| {
-            prepared.draw(root, path)
+            prepared.draw(root, TITLE_PT, None, path)
         })?;
         write_text_file(path, &svg)
     }
@@ -507,10 +586,22 @@ impl BarChart {
         let every = n.div_ceil(20);
         let x_ticks: Vec<f64> = (0..n).step_by(every).map(|i| i as f64 + 0.5).collect();
 
+        let entries: Vec<LegendEntry> = self
+            .groups
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| !g.name.is_empty())
+            .map(|(j, g)| LegendEntry {
+                name: g.name.clone(),
+                color: rgb(g.color.unwrap_or(palette(j))),
+                glyph: Glyph::Bar,
+            })
+            .collect();
         let svg = render(path, (width_px, height_px), |root| {
             let de = |e: DrawingAreaErrorKind<std::io::Error>| drawing_error(path, e);
-            let mut chart = ChartBuilder::on(root)
-                .caption(&self.title, (FONT, TITLE_PT))
+            let below_title = draw_title(root, &self.title, TITLE_PT, path)?;
+            let (plot_area, legend_area) = split_for_legend(&below_title, &entries, None);
+            let mut chart = ChartBuilder::on(&plot_area)
                 .margin(10)
                 .margin_right(20)
                 .x_label_area_size(50)
@@ -549,23 +640,15 @@ impl BarChart {
             for (j, g) in self.groups.iter().enumerate() {
                 let color = rgb(g.color.unwrap_or(palette(j)));
                 let bars = g.values.iter().enumerate().filter(|(_, v)| v.is_finite());
-                let anno = chart
+                chart
                     .draw_series(bars.map(|(i, &v)| {
                         let x0 = i as f64 + 0.1 + slot * j as f64;
                         Rectangle::new([(x0, 0.0), (x0 + slot, v)], color.filled())
                     }))
                     .map_err(de)?;
-                if !g.name.is_empty() {
-                    anno.label(legend_text(&g.name)).legend(move |(px, py)| {
-                        Rectangle::new(
-                            [(px, py - 5), (px + LEGEND_GLYPH_PX, py + 5)],
-                            color.filled(),
-                        )
-                    });
-                }
             }
-            if self.groups.iter().any(|g| !g.name.is_empty()) {
-                draw_legend(&mut chart).map_err(de)?;
+            if let Some(a) = legend_area {
+                draw_legend(&a, &entries, path)?;
             }
             Ok(())
         })?;
@@ -617,15 +700,21 @@ impl Panels {
             .iter()
             .map(|p| p.prepare(path))
             .collect::<Result<Vec<_>, _>>()?;
+        // One y label width and one legend column for all panels: their plot areas align.
+        let y_px = prepared
+            .iter()
+            .map(|p| p.y.label_area_px())
+            .max()
+            .unwrap_or(0);
+        let legend_px = prepared
+            .iter()
+            .map(|p| legend_width_px(&p.legend_entries(), width_px))
+            .max()
+            .unwrap_or(0);
         let svg = render(path, (width_px, height_px), |root| {
-            let area = if self.title.is_empty() {
-                root.clone()
-            } else {
-                root.titled(&self.title, (FONT, TITLE_PT + 2))
-                    .map_err(|e| drawing_error(path, e))?
-            };
+            let area = draw_title(root, &self.title, TITLE_PT + 2, path)?;
             for (p, a) in prepared.iter().zip(area.split_evenly((prepared.len(), 1))) {
-                p.draw(&a, path)?;
+                p.draw(&a, AXIS_DESC_PT, Some((y_px, legend_px)), path)?;
             }
             Ok(())
         })?;
@@ -711,29 +800,209 @@ fn render(
         draw(&root)?;
         root.present().map_err(|e| drawing_error(path, e))?;
     }
+    for (key, pattern) in DASH_PATTERNS {
+        svg = svg.replace(
+            &format!("opacity=\"{key}\""),
+            &format!("opacity=\"1\" stroke-dasharray=\"{pattern}\""),
+        );
+    }
     Ok(svg)
 }
 
-fn draw_legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<AxisSpec, AxisSpec>>,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .margin(10)
-        .label_font((FONT, TICK_PT))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .draw()
+/// Estimated width of `text` at font size `pt` (plotters' size; the SVG text is pt / 1.24 px).
+fn text_width_px(text: &str, pt: u32) -> f64 {
+    text.chars().count() as f64 * CHAR_WIDTH_EM * f64::from(pt) / 1.24
 }
 
-/// Legend label padded with trailing blanks: plotters sizes the legend box with the naive
-/// font estimate (0.7 em per character), which is narrower than real sans-serif text with wide
-/// glyphs, so text ran over the box edge. SVG collapses trailing blanks, so the visible text is
-/// unchanged and only the box grows (by ~20 %).
-fn legend_text(name: &str) -> String {
-    let pad = name.chars().count() / 5 + 1;
-    format!("{name}{}", " ".repeat(pad))
+/// Line height for font size `pt`, px.
+fn line_height_px(pt: u32) -> i32 {
+    (f64::from(pt) / 1.24 * 1.3).ceil() as i32
+}
+
+/// `text` broken at blanks into lines of at most `max_chars` characters (a longer word is cut).
+fn wrap_text(text: &str, max_chars: usize) -> Vec<String> {
+    let max_chars = max_chars.max(4);
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for word in text.split(' ').filter(|w| !w.is_empty()) {
+        let mut word: Vec<char> = word.chars().collect();
+        while word.len() > max_chars {
+            if !cur.is_empty() {
+                lines.push(std::mem::take(&mut cur));
+            }
+            lines.push(word.drain(..max_chars).collect());
+        }
+        let word: String = word.into_iter().collect();
+        let len = cur.chars().count();
+        if len > 0 && len + 1 + word.chars().count() > max_chars {
+            lines.push(std::mem::take(&mut cur));
+        }
+        if !cur.is_empty() {
+            cur.push(' ');
+        }
+        cur.push_str(&word);
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
+/// Draw `title` centred at the top of `area`, wrapped onto as many lines as its width needs,
+/// and return the area below it (the whole area for an empty title).
+fn draw_title<'a>(
+    area: &Area<'a>,
+    title: &str,
+    pt: u32,
+    path: &Path,
+) -> Result<Area<'a>, OutputError> {
+    if title.trim().is_empty() {
+        return Ok(area.clone());
+    }
+    let (w, _) = area.dim_in_pixel();
+    let room = (f64::from(w) - 2.0 * TITLE_SIDE_PX).max(1.0);
+    let max_chars = (room / text_width_px("x", pt)).floor() as usize;
+    let lines = wrap_text(title, max_chars);
+    let line_h = line_height_px(pt);
+    let style = TextStyle::from((FONT, pt).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+    let top = 6;
+    for (i, l) in lines.iter().enumerate() {
+        area.draw(&Text::new(
+            l.clone(),
+            (w as i32 / 2, top + i as i32 * line_h),
+            style.clone(),
+        ))
+        .map_err(|e| drawing_error(path, e))?;
+    }
+    let used = top + lines.len() as i32 * line_h + 4;
+    Ok(area.split_vertically(used).1)
+}
+
+/// Legend symbol of a series or bar group.
+#[derive(Debug, Clone, Copy)]
+enum Glyph {
+    /// A line sample (dashed or not), with a marker of this radius in its middle (0: none).
+    Line { dashed: bool, marker_px: u32 },
+    /// A marker only.
+    Marker(u32),
+    /// A filled swatch.
+    Bar,
+}
+
+/// One legend row.
+#[derive(Debug, Clone)]
+struct LegendEntry {
+    name: String,
+    color: RGBColor,
+    glyph: Glyph,
+}
+
+/// Legend text size.
+const LEGEND_PT: u32 = TICK_PT;
+/// Space between the legend glyph and its text, and around the legend, px.
+const LEGEND_PAD_PX: i32 = 8;
+
+/// Widest legend column, as a fraction of the canvas width; longer names are wrapped.
+const LEGEND_MAX_FRACTION: f64 = 0.3;
+
+/// Width of the legend column for `entries` in an area `width` px wide (0 without entries).
+fn legend_width_px(entries: &[LegendEntry], width: u32) -> u32 {
+    if entries.is_empty() {
+        return 0;
+    }
+    let widest = entries
+        .iter()
+        .map(|e| text_width_px(&e.name, LEGEND_PT))
+        .fold(0.0, f64::max);
+    let chrome = f64::from(LEGEND_GLYPH_PX + 3 * LEGEND_PAD_PX);
+    let cap = (LEGEND_MAX_FRACTION * f64::from(width)).max(120.0);
+    (widest + chrome).min(cap).ceil() as u32
+}
+
+/// The plot area and, when there are entries (or a column width `fixed_px` > 0 is given, to
+/// align stacked panels), the legend column right of it.
+fn split_for_legend<'a>(
+    area: &Area<'a>,
+    entries: &[LegendEntry],
+    fixed_px: Option<u32>,
+) -> (Area<'a>, Option<Area<'a>>) {
+    let (w, _) = area.dim_in_pixel();
+    let lw = fixed_px.unwrap_or_else(|| legend_width_px(entries, w));
+    if lw == 0 {
+        return (area.clone(), None);
+    }
+    let (plot, legend) = area.split_horizontally(w.saturating_sub(lw));
+    (plot, Some(legend))
+}
+
+/// Draw the legend rows top-down in `area` (its own column, so it never covers data).
+fn draw_legend(area: &Area<'_>, entries: &[LegendEntry], path: &Path) -> Result<(), OutputError> {
+    let de = |e: DrawingAreaErrorKind<std::io::Error>| drawing_error(path, e);
+    let (w, h) = area.dim_in_pixel();
+    let text_x = LEGEND_GLYPH_PX + 2 * LEGEND_PAD_PX;
+    let room = f64::from(w as i32 - text_x - LEGEND_PAD_PX).max(1.0);
+    let max_chars = (room / text_width_px("x", LEGEND_PT)).floor() as usize;
+    let wrapped: Vec<Vec<String>> = entries
+        .iter()
+        .map(|e| wrap_text(&e.name, max_chars))
+        .collect();
+    let lines: usize = wrapped.iter().map(Vec::len).sum();
+    // Shrink the line spacing (down to 60 %) before running out of height.
+    let top = 14;
+    let line_h = line_height_px(LEGEND_PT).min(
+        ((h as i32 - top - 10) / (lines.max(1) as i32)).max(line_height_px(LEGEND_PT) * 3 / 5),
+    );
+    let style =
+        TextStyle::from((FONT, LEGEND_PT).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    let mut y = top + line_h / 2;
+    let x0 = LEGEND_PAD_PX;
+    for (e, text) in entries.iter().zip(&wrapped) {
+        let c = e.color;
+        match e.glyph {
+            Glyph::Line { dashed, marker_px } => {
+                let stroke = if dashed {
+                    c.mix(DASH_SERIES).stroke_width(2)
+                } else {
+                    c.stroke_width(2)
+                };
+                area.draw(&PathElement::new(
+                    vec![(x0, y), (x0 + LEGEND_GLYPH_PX, y)],
+                    stroke,
+                ))
+                .map_err(de)?;
+                if marker_px > 0 {
+                    area.draw(&Circle::new(
+                        (x0 + LEGEND_GLYPH_PX / 2, y),
+                        marker_px,
+                        c.filled(),
+                    ))
+                    .map_err(de)?;
+                }
+            }
+            Glyph::Marker(r) => {
+                area.draw(&Circle::new(
+                    (x0 + LEGEND_GLYPH_PX / 2, y),
+                    r.max(3),
+                    c.filled(),
+                ))
+                .map_err(de)?;
+            }
+            Glyph::Bar => {
+                area.draw(&Rectangle::new(
+                    [(x0 + 2, y - 5), (x0 + LEGEND_GLYPH_PX - 2, y + 5)],
+                    c.filled(),
+                ))
+                .map_err(de)?;
+            }
+        }
+        for l in text {
+            area.draw(&Text::new(l.clone(), (text_x, y), style.clone()))
+                .map_err(de)?;
+            y += line_h;
+        }
+        y += line_h / 4;
+    }
+    Ok(())
 }
 
 /// A coordinate in plot space (see module comment), or `None` if it is a gap.
@@ -1154,18 +1423,46 @@ struct PreparedLinePlot<'a> {
 }
 
 impl PreparedLinePlot<'_> {
-    fn draw(&self, area: &Area<'_>, path: &Path) -> Result<(), OutputError> {
+    /// Legend rows of the named series, in series order.
+    fn legend_entries(&self) -> Vec<LegendEntry> {
+        self.plot
+            .series
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.name.is_empty())
+            .map(|(i, s)| LegendEntry {
+                name: s.name.clone(),
+                color: rgb(s.style.color.unwrap_or(palette(i))),
+                glyph: match (s.style.line, s.style.marker) {
+                    (LineKind::None, m) => Glyph::Marker(marker_radius(m)),
+                    (l, m) => Glyph::Line {
+                        dashed: l == LineKind::Dashed,
+                        marker_px: if m == Marker::None { 0 } else { 3 },
+                    },
+                },
+            })
+            .collect()
+    }
+
+    /// Draw into `area`; `align` = (y label area, legend column) widths in px shared by
+    /// stacked panels, so that their plot areas line up (`None`: this plot's own).
+    fn draw(
+        &self,
+        area: &Area<'_>,
+        title_pt: u32,
+        align: Option<(u32, u32)>,
+        path: &Path,
+    ) -> Result<(), OutputError> {
         let de = |e: DrawingAreaErrorKind<std::io::Error>| drawing_error(path, e);
         let (plot, xa, ya) = (self.plot, &self.x, &self.y);
-        let mut builder = ChartBuilder::on(area);
-        if !plot.title.is_empty() {
-            builder.caption(&plot.title, (FONT, TITLE_PT));
-        }
-        let mut chart = builder
+        let below_title = draw_title(area, &plot.title, title_pt, path)?;
+        let entries = self.legend_entries();
+        let (plot_area, legend_area) = split_for_legend(&below_title, &entries, align.map(|a| a.1));
+        let mut chart = ChartBuilder::on(&plot_area)
             .margin(10)
-            .margin_right(20)
+            .margin_right(if legend_area.is_some() { 10 } else { 20 })
             .x_label_area_size(45)
-            .y_label_area_size(ya.label_area_px())
+            .y_label_area_size(align.map_or_else(|| ya.label_area_px(), |a| a.0))
             .build_cartesian_2d(xa.spec(), ya.spec())
             .map_err(de)?;
         let x_fmt = |v: &f64| xa.label(*v);
@@ -1223,11 +1520,9 @@ impl PreparedLinePlot<'_> {
                 continue;
             }
             chart
-                .draw_series(std::iter::once(DashedPathElement::new(
+                .draw_series(std::iter::once(PathElement::new(
                     vec![(px, rect.y0), (px, rect.y1)],
-                    6,
-                    4,
-                    ref_color.stroke_width(1),
+                    ref_color.mix(DASH_REF).stroke_width(1),
                 )))
                 .map_err(de)?;
             if !r.label.is_empty() {
@@ -1242,56 +1537,23 @@ impl PreparedLinePlot<'_> {
 
         for (i, s) in plot.series.iter().enumerate() {
             let color = rgb(s.style.color.unwrap_or(palette(i)));
-            let line_style = color.stroke_width(2);
-            let named = !s.name.is_empty();
+            let line_style = if s.style.line == LineKind::Dashed {
+                color.mix(DASH_SERIES).stroke_width(2)
+            } else {
+                color.stroke_width(2)
+            };
             let pts: Vec<Option<(f64, f64)>> = s
                 .points
                 .iter()
                 .map(|&(x, y)| Some((to_plot(xa.scale, x)?, to_plot(ya.scale, y)?)))
                 .collect();
-            let marker_radius = match s.style.marker {
-                Marker::Circle => 3,
-                Marker::Dot | Marker::None => 1,
-            };
-            let mut legend_done = false;
             let mut marker_pts: Vec<(f64, f64)> = Vec::new();
             if s.style.line != LineKind::None {
                 let (pieces, isolated) = clip_polyline(&pts, &rect);
                 marker_pts = isolated;
-                let with_marker = s.style.marker != Marker::None;
-                let anno = match s.style.line {
-                    LineKind::Dashed => chart.draw_series(
-                        pieces
-                            .into_iter()
-                            .map(|p| DashedPathElement::new(p, 8, 5, line_style)),
-                    ),
-                    _ => chart
-                        .draw_series(pieces.into_iter().map(|p| PathElement::new(p, line_style))),
-                }
-                .map_err(de)?;
-                if named {
-                    let dashed = s.style.line == LineKind::Dashed;
-                    anno.label(legend_text(&s.name)).legend(move |(x, y)| {
-                        let r = if with_marker { 3 } else { 0 };
-                        // Composed elements use coordinates relative to the anchor.
-                        let line: DynElement<'static, SVGBackend<'_>, (i32, i32)> = if dashed {
-                            DashedPathElement::new(
-                                vec![(0, 0), (LEGEND_GLYPH_PX, 0)],
-                                5,
-                                3,
-                                line_style,
-                            )
-                            .into_dyn()
-                        } else {
-                            PathElement::new(vec![(0, 0), (LEGEND_GLYPH_PX, 0)], line_style)
-                                .into_dyn()
-                        };
-                        EmptyElement::at((x, y))
-                            + line
-                            + Circle::new((LEGEND_GLYPH_PX / 2, 0), r, color.filled())
-                    });
-                    legend_done = true;
-                }
+                chart
+                    .draw_series(pieces.into_iter().map(|p| PathElement::new(p, line_style)))
+                    .map_err(de)?;
             }
             if s.style.marker != Marker::None {
                 marker_pts = pts
@@ -1304,24 +1566,27 @@ impl PreparedLinePlot<'_> {
             // One marker per pixel and series (see module comment).
             let mut seen = HashSet::new();
             marker_pts.retain(|p| seen.insert(chart.backend_coord(p)));
-            let anno = chart
+            let r = marker_radius(s.style.marker);
+            chart
                 .draw_series(
                     marker_pts
                         .into_iter()
-                        .map(|p| Circle::new(p, marker_radius, color.filled())),
+                        .map(|p| Circle::new(p, r, color.filled())),
                 )
                 .map_err(de)?;
-            if named && !legend_done {
-                let r = marker_radius.max(3);
-                anno.label(legend_text(&s.name)).legend(move |(x, y)| {
-                    Circle::new((x + LEGEND_GLYPH_PX / 2, y), r, color.filled())
-                });
-            }
         }
-        if plot.series.iter().any(|s| !s.name.is_empty()) {
-            draw_legend(&mut chart).map_err(de)?;
+        if let Some(a) = legend_area {
+            draw_legend(&a, &entries, path)?;
         }
         Ok(())
+    }
+}
+
+/// Marker radius, px (an isolated point of a line without markers gets the dot).
+fn marker_radius(m: Marker) -> u32 {
+    match m {
+        Marker::Circle => 3,
+        Marker::Dot | Marker::None => 2,
     }
 }
 

@@ -14,6 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::plot::units::{self, MS_PER_S, UM_PER_M};
 use super::{Cell, LinePlot, OutputError, Panels, Rgb, Scale, Series, Table};
 use crate::sim::analysis::{Periodicity, RampResponse, SimSweep, SteadyResponse};
 use crate::sweep::mesh_columns;
@@ -23,6 +24,13 @@ const RED: Rgb = Rgb(214, 39, 40);
 const BLUE: Rgb = Rgb(31, 119, 180);
 const ORANGE: Rgb = Rgb(255, 127, 14);
 const GREY: Rgb = Rgb(90, 90, 90);
+
+/// Relative floor of the force spectrum plot: components below this fraction of the largest
+/// are not drawn. The integrator's relative tolerance (1e-7 by default) and the leakage of the
+/// finite record put numerical noise at 1e-8 .. 1e-7 of the largest component (Kubo's case at
+/// 11 600 rpm: 2e-4 N between harmonics of 2 kN); a tenfold margin above it keeps the plot to
+/// what the model computes. The CSV holds every component.
+pub const SPECTRUM_FLOOR: f64 = 1e-6;
 
 fn save(t: Table, path: PathBuf, written: &mut Vec<PathBuf>) -> Result<(), OutputError> {
     t.write_csv(&path)?;
@@ -170,31 +178,33 @@ pub fn write_steady(
     save(t, dir.join(format!("{stem}_summary.csv")), &mut written)?;
 
     // Plots, per mesh.
-    let class = s.periodicity.name();
+    // "period_1" reads "period-1" in a title.
+    let class = s.periodicity.name().replace('_', "-");
     for (j, n) in mesh_names.iter().enumerate() {
         let h = &r.meshes[j];
         let pts = |v: &[f64]| -> Vec<(f64, f64)> {
             r.time_s.iter().copied().zip(v.iter().copied()).collect()
         };
+        let (f_unit, f_name) = units::force(units::max_abs(&h.mesh_force_n));
         let panels = Panels::new(format!(
             "{title}: {:.0} rpm, mesh {n}, {class}, last {k_count} periods",
             r.speed_rpm
         ))
         .panel(
-            LinePlot::new("mesh force", "time (s)", "F (N)")
-                .series(Series::line("", pts(&h.mesh_force_n))),
+            LinePlot::new("mesh force", "time (ms)", format!("F ({f_name})"))
+                .series(Series::line("", pts(&h.mesh_force_n)).scaled(MS_PER_S, f_unit)),
         )
         .panel(
             LinePlot::new(
                 "relative displacement along the line of action",
-                "time (s)",
-                "p (m)",
+                "time (ms)",
+                "p (um)",
             )
-            .series(Series::line("", pts(&h.relative_displacement_m))),
+            .series(Series::line("", pts(&h.relative_displacement_m)).scaled(MS_PER_S, UM_PER_M)),
         )
         .panel(
-            LinePlot::new("dynamic transmission error", "time (s)", "DTE (m)")
-                .series(Series::line("", pts(&h.dte_m))),
+            LinePlot::new("dynamic transmission error", "time (ms)", "DTE (um)")
+                .series(Series::line("", pts(&h.dte_m)).scaled(MS_PER_S, UM_PER_M)),
         );
         let p = dir.join(format!("{stem}_time_history_{n}.svg"));
         panels.write_svg(&p, 1000, 900)?;
@@ -214,14 +224,19 @@ pub fn write_steady(
             .collect();
         let plot = LinePlot::new(
             format!("Phase plane, mesh {n}, {:.0} rpm ({class})", r.speed_rpm),
-            "relative displacement p (m)",
+            "relative displacement p (um)",
             "dp/dt (m/s)",
         )
-        .series(Series::line("orbit", orbit).with_color(BLUE))
+        .series(
+            Series::line("orbit", orbit)
+                .with_color(BLUE)
+                .scaled(UM_PER_M, 1.0),
+        )
         .series(
             Series::scatter("Poincare points (t = k T)", poincare)
                 .with_markers()
-                .with_color(RED),
+                .with_color(RED)
+                .scaled(UM_PER_M, 1.0),
         );
         let p = dir.join(format!("{stem}_phase_plane_{n}.svg"));
         plot.write_svg(&p, 800, 700)?;
@@ -238,42 +253,60 @@ pub fn write_steady(
             let pad = ((hi - lo) * 0.1).max(1e-6 * hi.abs().max(1.0));
             vec![(lo - pad, lo - pad), (hi + pad, hi + pad)]
         };
+        let (f_unit, f_name) = units::force(units::max_abs(pf));
         let plot = LinePlot::new(
             format!(
                 "Poincare map of the mesh force, mesh {n}, {:.0} rpm ({class})",
                 r.speed_rpm
             ),
-            "F(t_k) (N)",
-            "F(t_k+1) (N)",
+            format!("F(t_k) ({f_name})"),
+            format!("F(t_k+1) ({f_name})"),
         )
-        .series(Series::dashed("F(t_k+1) = F(t_k)", diag).with_color(GREY))
+        .series(
+            Series::dashed("F(t_k+1) = F(t_k)", diag)
+                .with_color(GREY)
+                .scaled(f_unit, f_unit),
+        )
         .series(
             Series::scatter("samples", map)
                 .with_markers()
-                .with_color(RED),
+                .with_color(RED)
+                .scaled(f_unit, f_unit),
         );
         let p = dir.join(format!("{stem}_poincare_{n}.svg"));
         plot.write_svg(&p, 800, 700)?;
         written.push(p);
 
-        let floor = h.spectrum_amplitude_n.iter().fold(0.0f64, |a, &v| a.max(v)) * 1e-8;
-        let spec: Vec<(f64, f64)> = h
+        // A line spectrum: one stem per component from the axis floor, SPECTRUM_FLOOR of the
+        // largest component; those below it are numerical noise (see its doc) and not drawn.
+        let largest = units::max_abs(&h.spectrum_amplitude_n);
+        let floor = largest * SPECTRUM_FLOOR;
+        let mut stems: Vec<(f64, f64)> = Vec::new();
+        for (&f, &a) in h
             .spectrum_frequency_hz
             .iter()
             .zip(&h.spectrum_amplitude_n)
             .skip(1)
-            .map(|(&f, &a)| (f / r.mesh_frequency_hz[j], a.max(floor)))
-            .collect();
-        let plot = LinePlot::new(
+        {
+            if a >= floor && a.is_finite() {
+                let order = f / r.mesh_frequency_hz[j];
+                stems.extend([(order, floor), (order, a), (f64::NAN, f64::NAN)]);
+            }
+        }
+        let mut plot = LinePlot::new(
             format!(
-                "Spectrum of the mesh force, mesh {n}, {:.0} rpm (mean removed)",
+                "Spectrum of the mesh force, mesh {n}, {:.0} rpm (mean removed; components \
+                 below {SPECTRUM_FLOOR:.0e} of the largest not drawn)",
                 r.speed_rpm
             ),
             "mesh order f / f_mesh (-)",
             "amplitude (N)",
         )
         .y_scale(Scale::Log10)
-        .series(Series::line("", spec).with_color(BLUE));
+        .series(Series::line("", stems).with_color(BLUE));
+        if largest > 0.0 && largest.is_finite() {
+            plot = plot.y_range(floor, 2.0 * largest);
+        }
         let p = dir.join(format!("{stem}_spectrum_{n}.svg"));
         plot.write_svg(&p, 1000, 600)?;
         written.push(p);
@@ -500,6 +533,22 @@ pub fn write_stepped_sweep(
     Ok(written)
 }
 
+/// Title of the ramp plot of mesh `mesh`: "Run-up, mesh m: mesh force against speed (case
+/// title)"; a run whose speed falls is a run-down, an empty case title is left out.
+pub fn ramp_title(mesh: &str, case_title: &str, r: &RampResponse) -> String {
+    let run = if r.period_speed_rpm.last() >= r.period_speed_rpm.first() {
+        "Run-up"
+    } else {
+        "Run-down"
+    };
+    let case_title = case_title.trim();
+    if case_title.is_empty() {
+        format!("{run}, mesh {mesh}: mesh force against speed")
+    } else {
+        format!("{run}, mesh {mesh}: mesh force against speed ({case_title})")
+    }
+}
+
 /// Write a run-up / run-down into `dir` (`sim_ramp_*`); returns the files written.
 pub fn write_ramp(dir: &Path, title: &str, r: &RampResponse) -> Result<Vec<PathBuf>, OutputError> {
     let mut written = Vec::new();
@@ -551,21 +600,10 @@ pub fn write_ramp(dir: &Path, title: &str, r: &RampResponse) -> Result<Vec<PathB
             .copied()
             .zip(r.period_dslr_min[j].iter().copied())
             .collect();
-        let plot = LinePlot::new(
-            format!(
-                "Run {} , mesh {n}: mesh force against speed ({title})",
-                if r.period_speed_rpm.last() >= r.period_speed_rpm.first() {
-                    "up"
-                } else {
-                    "down"
-                }
-            ),
-            "driver speed (rpm)",
-            "F / W (-)",
-        )
-        .series(Series::line("F(t) / W", pts).with_color(BLUE))
-        .series(Series::line("max per period", env_max).with_color(RED))
-        .series(Series::line("min per period", env_min).with_color(ORANGE));
+        let plot = LinePlot::new(ramp_title(n, title, r), "driver speed (rpm)", "F / W (-)")
+            .series(Series::line("F(t) / W", pts).with_color(BLUE))
+            .series(Series::line("max per period", env_max).with_color(RED))
+            .series(Series::line("min per period", env_min).with_color(ORANGE));
         let p = dir.join(format!("sim_ramp_{n}.svg"));
         plot.write_svg(&p, 1100, 650)?;
         written.push(p);

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::plot::units::{N_PER_MM_UM_PER_N_PER_M, UM_PER_M};
 use super::{BarChart, Cell, LinePlot, OutputError, Series, Table};
 use crate::ldp::LdpResult;
 
@@ -145,12 +146,12 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
     let mut ste = LinePlot::new(
         format!("Loaded static transmission error, mesh {mesh}"),
         "mesh cycles",
-        "STE along the line of action (m)",
+        "STE along the line of action (um)",
     );
     let mut stiff = LinePlot::new(
         format!("Mesh stiffness (secant), mesh {mesh}"),
         "mesh cycles",
-        "mesh stiffness (N/m)",
+        "mesh stiffness (N/(mm um))",
     );
     let mut sharing = LinePlot::new(
         format!("Load sharing, mesh {mesh}"),
@@ -159,20 +160,26 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
     );
     for lc in &result.load_cases {
         let name = format!("{:.0} N", lc.load_n);
-        ste = ste.series(Series::line(
-            name.clone(),
-            lc.positions
-                .iter()
-                .map(|p| (x_of(p), p.loaded_ste_m))
-                .collect(),
-        ));
-        stiff = stiff.series(Series::line(
-            name.clone(),
-            lc.positions
-                .iter()
-                .map(|p| (x_of(p), p.mesh_stiffness_secant_n_per_m))
-                .collect(),
-        ));
+        ste = ste.series(
+            Series::line(
+                name.clone(),
+                lc.positions
+                    .iter()
+                    .map(|p| (x_of(p), p.loaded_ste_m))
+                    .collect(),
+            )
+            .scaled(1.0, UM_PER_M),
+        );
+        stiff = stiff.series(
+            Series::line(
+                name.clone(),
+                lc.positions
+                    .iter()
+                    .map(|p| (x_of(p), p.mesh_stiffness_secant_n_per_m))
+                    .collect(),
+            )
+            .scaled(1.0, N_PER_MM_UM_PER_N_PER_M),
+        );
         // Share of the load carried by the most loaded pair at each position.
         sharing = sharing.series(Series::line(
             name,
@@ -226,13 +233,16 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
         let mut bars = BarChart::new(
             format!("STE harmonic amplitudes, mesh {mesh}"),
             "harmonic of the mesh frequency",
-            "amplitude |X_h| (m)",
+            "amplitude |X_h| (um)",
             (1..=count).map(|h| h.to_string()),
         );
         for lc in &result.load_cases {
             bars = bars.group(
                 format!("{:.0} N", lc.load_n),
-                lc.harmonics.amplitudes_m[1..=count].to_vec(),
+                lc.harmonics.amplitudes_m[1..=count]
+                    .iter()
+                    .map(|a| a * UM_PER_M)
+                    .collect(),
             );
         }
         let p = stem("harmonics.svg");

@@ -19,6 +19,7 @@ use crate::study::{mesh_column, StudyResult, VariantResult};
 use crate::sweep::{Direction, SpeedResult};
 
 use super::plot::palette as color;
+use super::plot::units::{self, N_PER_MM_UM_PER_N_PER_M, UM_PER_M};
 
 /// File name `<stem>.<ext>` for a single mesh, `<stem>_<mesh>.<ext>` for several.
 fn mesh_file(stem: &str, mesh: &str, mesh_count: usize, ext: &str) -> String {
@@ -187,10 +188,12 @@ pub fn regression_table(result: &StudyResult) -> Result<Table, OutputError> {
     Ok(t)
 }
 
+/// The overlay of one quantity of every variant; `y_factor` converts it to the plot's unit.
 fn overlay(
     result: &StudyResult,
     title: String,
     y_label: &str,
+    y_factor: f64,
     value: impl Fn(&SpeedResult) -> Option<f64>,
 ) -> LinePlot {
     let mut plot = LinePlot::new(title, "driver speed (rpm)", y_label);
@@ -205,10 +208,22 @@ fn overlay(
                 Direction::Down => Series::dashed("", pts),
                 _ => Series::line(v.label.clone(), pts),
             };
-            plot = plot.series(s.with_color(color(i)));
+            plot = plot.series(s.with_color(color(i)).scaled(1.0, y_factor));
         }
     }
     plot
+}
+
+/// Plot label and factor from SI of a summary column: `<name>_m` in micrometres, `<name>_n`
+/// in newtons, anything else as it is.
+fn column_axis(column: &str) -> (String, f64) {
+    if let Some(stem) = column.strip_suffix("_m") {
+        (format!("{stem} (um)"), UM_PER_M)
+    } else if let Some(stem) = column.strip_suffix("_n") {
+        (format!("{stem} (N)"), 1.0)
+    } else {
+        (column.to_string(), 1.0)
+    }
 }
 
 fn has_finite(plot_values: &[&VariantResult], value: impl Fn(&SpeedResult) -> Option<f64>) -> bool {
@@ -316,7 +331,7 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
         } else {
             format!(", mesh {mesh}")
         };
-        let plots: Vec<(&str, String, &str, Value)> = vec![
+        let plots: Vec<(&str, String, &str, f64, Value)> = vec![
             (
                 "dslr_max",
                 format!(
@@ -324,6 +339,7 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     result.title
                 ),
                 "max DSLR = max F / W (-)",
+                1.0,
                 Box::new(move |p: &SpeedResult| p.motion_dslr(j).map(|d| d.0)),
             ),
             (
@@ -333,22 +349,24 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     result.title
                 ),
                 "min DSLR = min F / W (-)",
+                1.0,
                 Box::new(move |p: &SpeedResult| p.motion_dslr(j).map(|d| d.1)),
             ),
             (
                 "dte",
                 format!("Dynamic transmission error{of_mesh}: {}", result.title),
-                "DTE peak-to-peak (m)",
+                "DTE peak-to-peak (um)",
+                UM_PER_M,
                 Box::new(move |p: &SpeedResult| {
                     p.stable_values()
                         .and_then(|v| v.meshes.get(j).map(|m| m.dte_peak_to_peak_m))
                 }),
             ),
         ];
-        for (stem, title, y, value) in plots {
+        for (stem, title, y, factor, value) in plots {
             if has_finite(&all, &value) {
                 let p = dir.join(mesh_file(stem, mesh, n, "svg"));
-                overlay(result, title, y, &value).write_svg(&p, 1000, 650)?;
+                overlay(result, title, y, factor, &value).write_svg(&p, 1000, 650)?;
                 written.push(p);
             }
         }
@@ -359,11 +377,20 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                 .and_then(|v| v.bearings.get(bi).map(|b| b.dynamic_force_n))
         };
         if has_finite(&all, value) {
+            let largest = result
+                .variants
+                .iter()
+                .flat_map(|v| v.sweep.branches.iter().flat_map(|b| b.points.iter()))
+                .filter_map(value)
+                .filter(|f| f.is_finite())
+                .fold(0.0f64, |a, f| a.max(f.abs()));
+            let (f_unit, f_name) = units::force(largest);
             let p = dir.join(format!("bearing_{b}.svg"));
             overlay(
                 result,
                 format!("Dynamic force, bearing {b}: {}", result.title),
-                "dynamic bearing force (N)",
+                &format!("dynamic bearing force ({f_name})"),
+                f_unit,
                 value,
             )
             .write_svg(&p, 1000, 650)?;
@@ -399,12 +426,12 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                 result.title
             ),
             "mesh cycle (-)",
-            "STE (m)",
+            "STE (um)",
         );
         let mut k = LinePlot::new(
             format!("Mesh stiffness{of_mesh}: {}", result.title),
             "mesh cycle (-)",
-            "secant mesh stiffness (N/m)",
+            "secant mesh stiffness (N/(mm um))",
         );
         let harmonics = with_ldp
             .iter()
@@ -414,7 +441,7 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
         let mut bars = BarChart::new(
             format!("STE harmonics{of_mesh}: {}", result.title),
             "harmonic of the mesh frequency",
-            "amplitude (m)",
+            "amplitude (um)",
             (1..=harmonics).map(|h| h.to_string()),
         );
         let mut h = Table::new(
@@ -437,12 +464,22 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     .zip(y.iter().copied())
                     .collect()
             };
-            ste = ste.series(Series::line(v.label.clone(), pts(&l.ste_m)).with_color(color(i)));
+            ste = ste.series(
+                Series::line(v.label.clone(), pts(&l.ste_m))
+                    .with_color(color(i))
+                    .scaled(1.0, UM_PER_M),
+            );
             k = k.series(
-                Series::line(v.label.clone(), pts(&l.mesh_stiffness_n_per_m)).with_color(color(i)),
+                Series::line(v.label.clone(), pts(&l.mesh_stiffness_n_per_m))
+                    .with_color(color(i))
+                    .scaled(1.0, N_PER_MM_UM_PER_N_PER_M),
             );
             let amps: Vec<f64> = l.harmonic_amplitudes_m[..harmonics].to_vec();
-            bars = bars.colored_group(v.label.clone(), amps.clone(), color(i));
+            bars = bars.colored_group(
+                v.label.clone(),
+                amps.iter().map(|a| a * UM_PER_M).collect(),
+                color(i),
+            );
             let mut row = vec![Cell::from(v.label.clone())];
             row.extend(amps.into_iter().map(Cell::from));
             h.push_row(row)?;
@@ -490,14 +527,14 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
                 (l.min(p.0), h.max(p.0))
             });
+        let ((x_label, fx), (y_label, fy)) = (column_axis(&xn), column_axis(&yn));
         let mut plot = LinePlot::new(
             format!("{yn} against {xn}: {}", result.title),
-            xn.clone(),
-            yn.clone(),
+            x_label,
+            y_label,
         )
         .x_scale(Scale::Log10)
-        .y_scale(Scale::Log10)
-        .series(Series::scatter("study variants", data).with_markers());
+        .y_scale(Scale::Log10);
         for f in result.fits.iter().filter(|f| f.x == xn && f.y == yn) {
             let pts: Vec<(f64, f64)> = (0..=50)
                 .map(|k| {
@@ -506,11 +543,17 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                 })
                 .filter(|p| p.1.is_finite() && p.1 > 0.0)
                 .collect();
-            plot = plot.series(Series::line(
-                format!("{} (R^2 {:.4})", f.kind, f.r_squared),
-                pts,
-            ));
+            plot = plot.series(
+                Series::line(format!("{} (R^2 {:.4})", f.kind, f.r_squared), pts).scaled(fx, fy),
+            );
         }
+        // The data last, so that the fits do not hide their markers.
+        plot = plot.series(
+            Series::scatter("study variants", data)
+                .with_markers()
+                .with_color(super::Rgb(0, 0, 0))
+                .scaled(fx, fy),
+        );
         let p = dir.join(format!("regression_{yn}_vs_{xn}.svg"));
         plot.write_svg(&p, 900, 600)?;
         written.push(p);

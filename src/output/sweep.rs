@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::plot::palette;
+use super::plot::units::{self, MS_PER_S, UM_PER_M};
 use super::{Cell, CsvWriter, LinePlot, OutputError, Panels, Rgb, Series, Table};
 use crate::hb::ContactRegime;
 use crate::sweep::{
@@ -336,33 +337,65 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         }
 
         let mut plot = LinePlot::new(
-            format!("Dynamic transmission error, mesh {m}"),
+            format!("Dynamic transmission error, mesh {m}: {}", result.title),
             "driver speed (rpm)",
-            "DTE peak-to-peak (m)",
+            "DTE peak-to-peak (um)",
         );
         for s in series_for(result, "DTE p-p", |p| {
             p.values().map(|v| v.meshes[j].dte_peak_to_peak_m)
         }) {
-            plot = plot.series(s);
+            plot = plot.series(s.scaled(1.0, UM_PER_M));
         }
         let p = dir.join(format!("dte_{m}.svg"));
         write_plot(&plot, p, &mut written)?;
     }
-    let mut plot = LinePlot::new(
-        format!("Dynamic bearing forces: {}", result.title),
-        "driver speed (rpm)",
-        "dynamic bearing force (N)",
-    );
+    // One panel per bearing, each with its own scale: on one axis the lightly loaded
+    // bearings were flat lines under the legend of twelve curves.
+    let force_of =
+        |bi: usize| move |p: &SpeedResult| p.values().map(|v| v.bearings[bi].dynamic_force_n);
+    let all_forces: Vec<f64> = (0..result.bearing_names.len())
+        .flat_map(|bi| {
+            result
+                .branches
+                .iter()
+                .flat_map(|b| b.points.iter())
+                .filter_map(force_of(bi))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let (f_unit, f_name) = units::force(units::max_abs(&all_forces));
+    let mut panels = Panels::new(format!("Dynamic bearing forces: {}", result.title));
+    let mut drawable = 0;
     for (bi, b) in result.bearing_names.iter().enumerate() {
-        for s in series_for(result, b, |p| {
-            p.values().map(|v| v.bearings[bi].dynamic_force_n)
-        }) {
-            plot = plot.series(s);
+        let mut plot = LinePlot::new(
+            format!("bearing {b}"),
+            "driver speed (rpm)",
+            format!("dynamic force ({f_name})"),
+        );
+        let series: Vec<Series> = series_for(result, "", force_of(bi))
+            .into_iter()
+            .zip(&result.branches)
+            .map(|(s, br)| {
+                let mut s = s.scaled(1.0, f_unit);
+                s.name = format!("{} sweep", br.direction.name());
+                s
+            })
+            .collect();
+        if series
+            .iter()
+            .any(|s| s.points.iter().any(|p| p.0.is_finite() && p.1.is_finite()))
+        {
+            drawable += 1;
+            for s in series {
+                plot = plot.series(s);
+            }
+            panels = panels.panel(plot);
         }
     }
-    if !result.bearing_names.is_empty() {
+    if drawable > 0 {
         let p = dir.join("bearing_forces.svg");
-        write_plot(&plot, p, &mut written)?;
+        panels.write_svg(&p, 1000, 60 + 260 * drawable)?;
+        written.push(p);
     }
 
     if !result.curves.is_empty() {
@@ -402,26 +435,34 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             let pts = |v: &Vec<f64>| -> Vec<(f64, f64)> {
                 th.time_s.iter().copied().zip(v.iter().copied()).collect()
             };
+            let (f_unit, f_name) = units::force(units::max_abs(&th.mesh_force_n[j]));
             panels = panels
                 .panel(
                     LinePlot::new(
                         format!("relative displacement p, mesh {m}"),
-                        "time (s)",
-                        "p (m)",
+                        "time (ms)",
+                        "p (um)",
                     )
-                    .series(Series::line("", pts(&th.relative_displacement_m[j]))),
+                    .series(
+                        Series::line("", pts(&th.relative_displacement_m[j]))
+                            .scaled(MS_PER_S, UM_PER_M),
+                    ),
                 )
                 .panel(
-                    LinePlot::new(format!("mesh force, mesh {m}"), "time (s)", "F (N)")
-                        .series(Series::line("", pts(&th.mesh_force_n[j]))),
+                    LinePlot::new(
+                        format!("mesh force, mesh {m}"),
+                        "time (ms)",
+                        format!("F ({f_name})"),
+                    )
+                    .series(Series::line("", pts(&th.mesh_force_n[j])).scaled(MS_PER_S, f_unit)),
                 )
                 .panel(
                     LinePlot::new(
                         format!("dynamic transmission error, mesh {m}"),
-                        "time (s)",
-                        "DTE (m)",
+                        "time (ms)",
+                        "DTE (um)",
                     )
-                    .series(Series::line("", pts(&th.dte_m[j]))),
+                    .series(Series::line("", pts(&th.dte_m[j])).scaled(MS_PER_S, UM_PER_M)),
                 );
         }
         let p = dir.join(format!("{stem}.svg"));
