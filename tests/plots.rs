@@ -383,14 +383,9 @@ fn campbell_branches_follow_a_forward_whirl_through_the_axial_mode() {
         "forward branch {ff:?}"
     );
     // Every step of both branches is a confident match.
-    for k in 1..speeds.len() {
+    for (rpm, mac) in speeds.iter().zip(&c.branch_mac).skip(1) {
         for b in [axial, forward] {
-            assert!(
-                c.branch_mac[k][b] > 0.9,
-                "{} rpm: MAC {}",
-                speeds[k],
-                c.branch_mac[k][b]
-            );
+            assert!(mac[b] > 0.9, "{rpm} rpm: MAC {}", mac[b]);
         }
     }
 }

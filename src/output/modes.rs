@@ -219,14 +219,16 @@ pub fn write_modes(
             .filter(|v| v.is_finite())
             .fold(fmax, f64::max);
         let pts: Vec<(f64, f64)> = campbell.speeds_rpm.iter().copied().zip(f).collect();
-        // The whirl at the top speed: at low speed a forward / backward pair is still nearly
-        // planar (mixed).
-        let w = campbell
-            .branch_whirl(b)
-            .into_iter()
+        // The whirl at the highest speed where it is forward or backward: at low speed a
+        // forward / backward pair is still nearly planar (mixed), and a tilting whirl can read
+        // as "none" at high speed, where its rotations outweigh its translations.
+        let whirls: Vec<Whirl> = campbell.branch_whirl(b).into_iter().flatten().collect();
+        let w = whirls
+            .iter()
             .rev()
-            .flatten()
-            .next()
+            .find(|w| matches!(w, Whirl::Forward | Whirl::Backward))
+            .or(whirls.last())
+            .copied()
             .unwrap_or(Whirl::None);
         plot = plot.series(Series::line(
             format!("mode {} ({})", b + 1, whirl_name(w)),
@@ -285,11 +287,9 @@ fn shape_modes_plotted(model: &Model, modal: &ModalResult, campbell: &Campbell) 
         .enumerate()
         .max_by(|a, b| a.1.energy.mesh.total_cmp(&b.1.energy.mesh))
         .map_or(0, |(i, _)| i + 1);
-    below
-        .max(gear_pair)
-        .max(SHAPES_PER_PANEL)
-        .min(SHAPES_MAX)
-        .min(modal.modes.len())
+    // max then min, not clamp: SHAPES_MAX is the stronger limit.
+    let wanted = below.max(gear_pair).max(SHAPES_PER_PANEL);
+    wanted.min(SHAPES_MAX).min(modal.modes.len())
 }
 
 /// Weight of rotations in the shape normalisation: the largest base radius (m), so that

@@ -954,6 +954,13 @@ fn draw_legend(area: &Area<'_>, entries: &[LegendEntry], path: &Path) -> Result<
     );
     let style =
         TextStyle::from((FONT, LEGEND_PT).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    // A light frame around the rows (the one element drawn in this grey).
+    let rows_h = lines as i32 * line_h + entries.len() as i32 * (line_h / 4);
+    area.draw(&Rectangle::new(
+        [(2, top - 6), (w as i32 - 3, top + rows_h + 2)],
+        RGBColor(160, 160, 160).stroke_width(1),
+    ))
+    .map_err(de)?;
     let mut y = top + line_h / 2;
     let x0 = LEGEND_PAD_PX;
     for (e, text) in entries.iter().zip(&wrapped) {

@@ -445,10 +445,13 @@ pub fn write_stepped_sweep(
                             (p.speed_rpm, v.unwrap_or(f64::NAN))
                         })
                         .collect();
-                    plot = plot.series(
-                        kind(pts, format!("HB {what} ({} sweep)", b.direction.name()))
-                            .with_color(GREY),
-                    );
+                    // One legend row for the max and min curves of the same style.
+                    let label = if what == "max" {
+                        format!("HB max and min ({} sweep)", b.direction.name())
+                    } else {
+                        String::new()
+                    };
+                    plot = plot.series(kind(pts, label).with_color(GREY));
                 }
             }
         }
@@ -473,24 +476,28 @@ pub fn write_stepped_sweep(
                 };
                 let p1: Vec<(f64, f64)> = p1.iter().map(|(x, s)| (*x, val(s))).collect();
                 let other: Vec<(f64, f64)> = other.iter().map(|(x, s)| (*x, val(s))).collect();
+                let label = |periodic: &str| {
+                    if what == "max" {
+                        format!(
+                            "simulation max and min ({}, {periodic})",
+                            b.direction.name()
+                        )
+                    } else {
+                        String::new()
+                    }
+                };
                 if !p1.is_empty() {
                     plot = plot.series(
-                        Series::scatter(
-                            format!("simulation {what} ({}, period-1)", b.direction.name()),
-                            p1,
-                        )
-                        .with_markers()
-                        .with_color(color),
+                        Series::scatter(label("period-1"), p1)
+                            .with_markers()
+                            .with_color(color),
                     );
                 }
                 if !other.is_empty() {
                     plot = plot.series(
-                        Series::scatter(
-                            format!("simulation {what} ({}, NOT period-1)", b.direction.name()),
-                            other,
-                        )
-                        .with_markers()
-                        .with_color(RED),
+                        Series::scatter(label("NOT period-1"), other)
+                            .with_markers()
+                            .with_color(RED),
                     );
                 }
             }
