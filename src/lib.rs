@@ -51,6 +51,7 @@ pub mod model;
 pub mod output;
 pub mod ratio;
 pub mod reduced;
+pub mod report;
 pub mod sim;
 pub mod sparse;
 pub mod stability;

@@ -17,6 +17,10 @@ pub struct Args {
     /// writes into <out>/<study-name>.
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    /// Also write report.html: the first variant's model drawn, its case data and the study's
+    /// variants (docs/report.md).
+    #[arg(long)]
+    pub report: bool,
 }
 
 fn fmt(v: f64, digits: usize) -> String {
@@ -27,7 +31,7 @@ fn fmt(v: f64, digits: usize) -> String {
     }
 }
 
-fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
+fn run_one(path: &Path, dir: PathBuf, report: bool) -> Result<()> {
     let start = std::time::Instant::now();
     let s = study::load(path)?;
     let folder = crate::begin_output(&dir)?;
@@ -35,8 +39,19 @@ fn run_one(path: &Path, dir: PathBuf) -> Result<()> {
     let result = study::run(&s, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
-    let files = output::study::write_study(folder.path(), &result)
+    let mut files = output::study::write_study(folder.path(), &result)
         .with_context(|| format!("{}: writing the outputs", path.display()))?;
+    if report {
+        if let Some(first) = s.variants.first() {
+            let model = gearsim::model::Model::from_case(&first.case)
+                .with_context(|| format!("{}: cannot build the model", path.display()))?;
+            let input = gearsim::report::ReportInput {
+                study: Some(&result),
+                ..gearsim::report::ReportInput::new(&first.case, &model)
+            };
+            files.push(crate::write_report(folder.path(), &input)?);
+        }
+    }
     let failed: usize = result
         .variants
         .iter()
@@ -116,7 +131,7 @@ pub fn run(args: Args) -> Result<()> {
             (Some(o), true) => o.join(&name),
             (None, _) => Path::new("out").join("studies").join(&name),
         };
-        run_one(file, dir)?;
+        run_one(file, dir, args.report)?;
     }
     Ok(())
 }

@@ -51,6 +51,9 @@ enum Command {
         /// (period-n, unstable or not periodic): writes confirmation.csv.
         #[arg(long)]
         confirm: bool,
+        /// Also write report.html: the model drawn, the case data and this sweep (docs/report.md).
+        #[arg(long)]
+        report: bool,
     },
     /// Load distribution of every mesh that has an [meshes.ldp] table: loaded static
     /// transmission error, unloaded TE, secant and tangent mesh stiffness, pairs in contact and
@@ -77,6 +80,19 @@ enum Command {
         /// Eigen-solver: auto (dense up to 300 dof, sparse beyond), dense or sparse.
         #[arg(long, default_value = "auto", value_parser = ["auto", "dense", "sparse"])]
         solver: String,
+        /// Also write report.html: the model drawn, the case data and these modes (docs/report.md).
+        #[arg(long)]
+        report: bool,
+    },
+    /// One self-contained HTML page, report.html: the model drawn to scale, the case data as
+    /// tables, natural frequencies and interference, the sweep (DSLR, DTE, bearing forces,
+    /// stability, convergence) and the STE of every mesh with an [meshes.ldp] table.
+    Report {
+        /// Case file (TOML).
+        case: PathBuf,
+        /// Output folder (default: the case's analysis.output_dir, else out/<case-name>).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
     },
     /// Time-domain simulation of the same model: steady state at a speed (time histories,
     /// phase plane, Poincare section, spectrum), stepped sweeps, run-up/run-down, bifurcation
@@ -169,13 +185,23 @@ fn run() -> Result<()> {
             sweep,
             stepped,
             confirm,
-        } => run_sweep(&case, out, harmonics, method, sweep, stepped, confirm),
+            report,
+        } => run_sweep(
+            &case,
+            out,
+            harmonics,
+            method,
+            sweep,
+            (stepped, confirm, report),
+        ),
         Command::Modes {
             case,
             out,
             campbell_points,
             solver,
-        } => modes(&case, out, campbell_points, &solver),
+            report,
+        } => modes(&case, out, campbell_points, &solver, report),
+        Command::Report { case, out } => run_report(&case, out),
     }
 }
 
@@ -193,7 +219,80 @@ fn load_with(
     Ok((loaded, model))
 }
 
-fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) -> Result<()> {
+/// Write report.html into `dir` (docs/report.md); its path.
+pub(crate) fn write_report(
+    dir: &Path,
+    input: &gearsim::report::ReportInput<'_>,
+) -> Result<PathBuf> {
+    let page = gearsim::report::html(input)?;
+    let p = dir.join("report.html");
+    std::fs::write(&p, page).with_context(|| format!("{}: cannot write", p.display()))?;
+    Ok(p)
+}
+
+/// `gearsim report`: modes, sweep and load distribution of a case, in one page.
+fn run_report(path: &Path, out: Option<PathBuf>) -> Result<()> {
+    let (loaded, model) = load(path)?;
+    let a = &loaded.case().analysis;
+    let dir = output_dir(&loaded, out);
+    let folder = begin_output(&dir)?;
+    let modes = modal::analyse(&model, a.modes)
+        .with_context(|| format!("{}: modal analysis failed", path.display()))?;
+    let opts = gearsim::sweep::SweepOptions::from_analysis(a);
+    let bar = progress_bar(opts.speeds_rpm.len() as u64, "speed points");
+    let start = std::time::Instant::now();
+    let sweep = gearsim::sweep::run(&model, &opts, &|| bar.inc(1))
+        .with_context(|| format!("{}: sweep failed", path.display()))?;
+    bar.finish_and_clear();
+    let elapsed = start.elapsed().as_secs_f64();
+    let mut ldp = Vec::new();
+    for (i, mesh) in loaded.case().meshes.iter().enumerate() {
+        if let Some(input) = &mesh.ldp {
+            let r = gearsim::ldp::analyze(input)
+                .with_context(|| format!("{}: meshes[{i}].ldp", path.display()))?;
+            ldp.push((mesh.name.clone(), r));
+        }
+    }
+    let input = gearsim::report::ReportInput {
+        modes: Some(&modes),
+        sweep: Some(&sweep),
+        sweep_time_s: Some(elapsed),
+        ldp: &ldp,
+        ..gearsim::report::ReportInput::new(&loaded, &model)
+    };
+    let file = write_report(folder.path(), &input)?;
+    let failed = sweep_failures(&sweep);
+    let files = commit_output(
+        folder,
+        "report",
+        (path, loaded.text()),
+        failed.is_none(),
+        &[file],
+    )?;
+    println!("{}", model.title);
+    println!(
+        "{} mode(s), {} speed points x {} branch(es) in {elapsed:.3} s, {} load-distribution analysis(es)",
+        modes.modes.len(),
+        opts.speeds_rpm.len(),
+        sweep.branches.len(),
+        ldp.len()
+    );
+    for f in &files {
+        println!("wrote {}", f.display());
+    }
+    match failed {
+        Some(why) => Err(Incomplete(format!("{}: {why}", path.display())).into()),
+        None => Ok(()),
+    }
+}
+
+fn modes(
+    path: &Path,
+    out: Option<PathBuf>,
+    campbell_points: u16,
+    solver: &str,
+    report: bool,
+) -> Result<()> {
     let (loaded, model) = load(path)?;
     let a = &loaded.case().analysis;
     let solver = match solver {
@@ -211,7 +310,14 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) 
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
     let campbell = modal::campbell_with(&model, &speeds, a.modes, solver)?;
-    let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
+    let mut files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
+    if report {
+        let input = gearsim::report::ReportInput {
+            modes: Some(&result),
+            ..gearsim::report::ReportInput::new(&loaded, &model)
+        };
+        files.push(write_report(folder.path(), &input)?);
+    }
     let files = commit_output(folder, "modes", (path, loaded.text()), true, &files)?;
     println!("{}", model.title);
     println!(
@@ -248,8 +354,7 @@ fn run_sweep(
     harmonics: Option<usize>,
     method: Option<String>,
     sweep: Option<String>,
-    stepped: bool,
-    confirm: bool,
+    (stepped, confirm, report): (bool, bool, bool),
 ) -> Result<()> {
     use gearsim::case::{Method, SweepDirection};
     let (loaded, model) = load_with(path, |c| {
@@ -339,6 +444,14 @@ fn run_sweep(
             &result.mesh_names,
             &found,
         )?);
+    }
+    if report {
+        let input = gearsim::report::ReportInput {
+            sweep: Some(&result),
+            sweep_time_s: Some(elapsed.as_secs_f64()),
+            ..gearsim::report::ReportInput::new(&loaded, &model)
+        };
+        files.push(write_report(folder.path(), &input)?);
     }
     let failed = sweep_failures(&result);
     let files = commit_output(

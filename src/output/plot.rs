@@ -331,6 +331,18 @@ impl LinePlot {
         write_text_file(path, &svg)
     }
 
+    /// Draw the plot into an SVG string of `width_px` x `height_px` pixels, for embedding (e.g.
+    /// in the HTML report); errors as [`LinePlot::write_svg`], naming the plot's title.
+    pub fn to_svg_string(&self, width_px: u32, height_px: u32) -> Result<String, OutputError> {
+        let label = format!("plot \"{}\"", self.title);
+        let path = Path::new(&label);
+        check_canvas(path, width_px, height_px, 1)?;
+        let prepared = self.prepare(path)?;
+        render(path, (width_px, height_px), |root| {
+            prepared.draw(root, path)
+        })
+    }
+
     /// Validate and compute the axes; no drawing.
     fn prepare(&self, path: &Path) -> Result<PreparedLinePlot<'_>, OutputError> {
         if self.series.is_empty() {
