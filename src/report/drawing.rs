@@ -29,6 +29,29 @@ pub struct Drawing {
     pub notes: Vec<String>,
 }
 
+impl Drawing {
+    /// Wrap a view's body in its `<svg>` root (white background, the scale as an attribute).
+    fn new(
+        class: &str,
+        (width, height): (f64, f64),
+        scale: f64,
+        body: &str,
+        notes: Vec<String>,
+    ) -> Self {
+        let svg = format!(
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"{class}\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" data-scale-px-per-m=\"{scale}\" font-family=\"sans-serif\">\n\
+             <rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" fill=\"#fff\"/>\n{body}</svg>",
+            w = c(width),
+            h = c(height),
+        );
+        Drawing {
+            svg,
+            scale_px_per_m: scale,
+            notes,
+        }
+    }
+}
+
 /// Width of the drawn area of a view, px.
 const DRAW_WIDTH_PX: f64 = 900.0;
 /// Largest height of the drawn shafts of the side view, px.
@@ -83,11 +106,11 @@ fn scale_bar_m(scale: f64) -> f64 {
 fn scale_bar(out: &mut String, x: f64, y: f64, scale: f64) {
     let len = scale_bar_m(scale);
     let px = len * scale;
-    let _ = write!(
+    let _ = writeln!(
         out,
         "<g class=\"scale-bar\"><path d=\"M {x0} {y0} L {x1} {y0} M {x0} {ya} L {x0} {yb} M {x1} {ya} L {x1} {yb}\" \
          stroke=\"#000\" stroke-width=\"1.5\" fill=\"none\"/>\
-         <text x=\"{xt}\" y=\"{yt}\" font-size=\"12\" text-anchor=\"middle\">{label} mm</text></g>\n",
+         <text x=\"{xt}\" y=\"{yt}\" font-size=\"12\" text-anchor=\"middle\">{label} mm</text></g>",
         x0 = c(x),
         x1 = c(x + px),
         y0 = c(y),
@@ -502,18 +525,7 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
         );
     }
     scale_bar(&mut body, MARGIN_PX, height - 20.0, scale);
-    let svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"model-side-view\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" data-scale-px-per-m=\"{}\" font-family=\"sans-serif\">\n\
-         <rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" fill=\"#fff\"/>\n{body}</svg>",
-        scale,
-        w = c(width),
-        h = c(height),
-    );
-    Drawing {
-        svg,
-        scale_px_per_m: scale,
-        notes,
-    }
+    Drawing::new("model-side-view", (width, height), scale, &body, notes)
 }
 
 /// The centre distance of a mesh from the shaft positions (m), and whether the positions gave
@@ -722,7 +734,9 @@ pub fn end_view(case: &Case, model: &Model) -> Drawing {
         let a_m = ((c2[0] - c1[0]).powi(2) + (c2[1] - c1[1]).powi(2)).sqrt();
         let (rb1, rb2) = (base_radius(case, model, a), base_radius(case, model, b));
         let cos_alpha = (rb1 + rb2) / a_m;
-        if m.internal || !(a_m > 0.0) || !(cos_alpha < 1.0) {
+        // NaN-safe: a line of action exists only for a > 0 and r_b1 + r_b2 < a.
+        let drawable = a_m > 0.0 && cos_alpha < 1.0;
+        if m.internal || !drawable {
             notes.push(format!(
                 "mesh {}: line of action not drawn ({})",
                 m.name,
@@ -800,16 +814,5 @@ pub fn end_view(case: &Case, model: &Model) -> Drawing {
         );
     }
     scale_bar(&mut body, MARGIN_PX, height - 20.0, scale);
-    let svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"model-end-view\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" data-scale-px-per-m=\"{}\" font-family=\"sans-serif\">\n\
-         <rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" fill=\"#fff\"/>\n{body}</svg>",
-        scale,
-        w = c(width),
-        h = c(height),
-    );
-    Drawing {
-        svg,
-        scale_px_per_m: scale,
-        notes,
-    }
+    Drawing::new("model-end-view", (width, height), scale, &body, notes)
 }

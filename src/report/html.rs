@@ -22,8 +22,8 @@ pub fn escape(text: &str) -> String {
     out
 }
 
-/// A number with `digits` significant digits, plain or in e-notation by magnitude; "-" for a
-/// value that is not finite (a report never prints NaN or inf).
+/// A number to `digits` significant digits (trailing zeros dropped), plain or in e-notation by
+/// magnitude; "-" for a value that is not finite (a report never prints NaN or inf).
 pub fn num(v: f64, digits: usize) -> String {
     if !v.is_finite() {
         return "-".to_string();
@@ -35,9 +35,22 @@ pub fn num(v: f64, digits: usize) -> String {
     let mag = v.abs().log10().floor() as i32;
     if (-3..6).contains(&mag) {
         let decimals = (digits as i32 - 1 - mag).max(0) as usize;
-        format!("{v:.decimals$}")
+        trim_zeros(&format!("{v:.decimals$}"))
     } else {
-        format!("{v:.prec$e}", prec = digits - 1)
+        let text = format!("{v:.prec$e}", prec = digits - 1);
+        match text.split_once('e') {
+            Some((mantissa, exponent)) => format!("{}e{exponent}", trim_zeros(mantissa)),
+            None => text,
+        }
+    }
+}
+
+/// Drop trailing zeros of a decimal fraction ("50.00" -> "50", "0.0100" -> "0.01").
+fn trim_zeros(text: &str) -> String {
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text.to_string()
     }
 }
 

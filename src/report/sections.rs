@@ -716,7 +716,7 @@ fn ldp_section(doc: &mut Document, input: &ReportInput<'_>) -> Result<(), Output
             "mesh stiffness (N/m)",
         );
         for lc in &r.load_cases {
-            let name = format!("{} N", num(lc.load_n, 5));
+            let name = format!("{} N", num(lc.load_n, 4));
             ste = ste.series(Series::line(
                 name.clone(),
                 lc.positions
