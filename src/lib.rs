@@ -50,6 +50,7 @@ pub mod mesh;
 pub mod modal;
 pub mod model;
 pub mod output;
+pub mod report;
 pub mod sim;
 pub mod stability;
 pub mod study;

@@ -68,6 +68,9 @@ enum Command {
         /// Speeds as start:stop:step (rpm), instead of the case's analysis.speed_* range.
         #[arg(long)]
         speeds: Option<String>,
+        /// Also write report.html: the model drawn, the case data and this sweep (docs/report.md).
+        #[arg(long)]
+        report: bool,
     },
     /// Load distribution of every mesh that has an [meshes.ldp] table: loaded static
     /// transmission error, unloaded TE, secant and tangent mesh stiffness, pairs in contact and
@@ -94,6 +97,19 @@ enum Command {
         /// Eigen-solver: auto (dense up to 300 dof, sparse beyond), dense or sparse.
         #[arg(long, default_value = "auto", value_parser = ["auto", "dense", "sparse"])]
         solver: String,
+        /// Also write report.html: the model drawn, the case data and these modes (docs/report.md).
+        #[arg(long)]
+        report: bool,
+    },
+    /// One self-contained HTML page, report.html: the model drawn to scale, the case data as
+    /// tables, natural frequencies and interference, the sweep (DSLR, DTE, bearing forces,
+    /// stability, convergence) and the STE of every mesh with an [meshes.ldp] table.
+    Report {
+        /// Case file (TOML).
+        case: PathBuf,
+        /// Output folder (default: the case's analysis.output_dir, else out/<case-name>).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
     },
     /// Time-domain simulation of the same model: steady state at a speed (time histories,
     /// phase plane, Poincare section, spectrum), stepped sweeps, run-up/run-down, bifurcation
@@ -181,6 +197,7 @@ fn run() -> Result<()> {
         Command::Simulate(_) => "simulate",
         Command::Study(_) => "study",
         Command::Ste { .. } => "ste",
+        Command::Report { .. } => "report",
         Command::Sweep { .. } => "sweep",
         Command::Modes { .. } => "modes",
     };
@@ -205,6 +222,7 @@ fn run() -> Result<()> {
             stepped,
             confirm,
             speeds,
+            report,
         } => run_sweep(
             &case,
             out,
@@ -215,6 +233,7 @@ fn run() -> Result<()> {
                 speeds,
                 stepped,
                 confirm,
+                report,
             },
         ),
         Command::Modes {
@@ -222,7 +241,9 @@ fn run() -> Result<()> {
             out,
             campbell_points,
             solver,
-        } => modes(&case, out, campbell_points, &solver),
+            report,
+        } => modes(&case, out, campbell_points, &solver, report),
+        Command::Report { case, out } => run_report(&case, out),
     }
 }
 
@@ -240,7 +261,97 @@ fn load_with(
     Ok((loaded, model))
 }
 
-fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) -> Result<()> {
+/// Write report.html into `dir` (docs/report.md); its path.
+pub(crate) fn write_report(
+    dir: &Path,
+    input: &gearsim::report::ReportInput<'_>,
+) -> Result<PathBuf> {
+    let page = gearsim::report::html(input)?;
+    let p = dir.join("report.html");
+    std::fs::write(&p, page).with_context(|| format!("{}: cannot write", p.display()))?;
+    Ok(p)
+}
+
+/// `gearsim report`: modes, sweep and load distribution of a case, in one page.
+fn run_report(path: &Path, out: Option<PathBuf>) -> Result<()> {
+    let (loaded, model) = load(path)?;
+    let a = &loaded.case().analysis;
+    let dir = output_dir(&loaded, out);
+    let folder = begin_output(&dir)?;
+    let modes = modal::analyse(&model, a.modes)
+        .with_context(|| format!("{}: modal analysis failed", path.display()))?;
+    let opts = gearsim::sweep::SweepOptions::from_analysis(a);
+    let bar = console::progress_bar(
+        (opts.speeds_rpm.len() * opts.directions.len()) as u64,
+        "speed points",
+    );
+    let start = std::time::Instant::now();
+    let sweep = gearsim::sweep::run_with_progress(&model, &opts, &|| bar.inc(1))
+        .with_context(|| format!("{}: sweep failed", path.display()))?;
+    bar.finish_and_clear();
+    let elapsed = start.elapsed().as_secs_f64();
+    let mut ldp = Vec::new();
+    for (i, mesh) in loaded.case().meshes.iter().enumerate() {
+        if let Some(input) = &mesh.ldp {
+            let r = gearsim::ldp::analyze(input)
+                .with_context(|| format!("{}: meshes[{i}].ldp", path.display()))?;
+            ldp.push((mesh.name.clone(), r));
+        }
+    }
+    let input = gearsim::report::ReportInput {
+        modes: Some(&modes),
+        sweep: Some(&sweep),
+        sweep_time_s: Some(elapsed),
+        ldp: &ldp,
+        ..gearsim::report::ReportInput::new(&loaded, &model)
+    };
+    let file = write_report(folder.path(), &input)?;
+    let failed = sweep_failures(&sweep);
+    let files = commit_output(
+        folder,
+        "report",
+        (path, loaded.text()),
+        failed.is_none(),
+        &[file],
+    )?;
+    say!("{}", model.title);
+    say!(
+        "{} mode(s), {} speed points x {} branch(es) in {elapsed:.3} s, {} load-distribution analysis(es)",
+        modes.modes.len(),
+        opts.speeds_rpm.len(),
+        sweep.branches.len(),
+        ldp.len()
+    );
+    for f in &files {
+        say!("wrote {}", f.display());
+    }
+    let incomplete = failed
+        .as_ref()
+        .map(|why| format!("{}: {why}", path.display()));
+    let mut json = console::json_head(
+        "report",
+        &loaded.name(),
+        path,
+        &dir,
+        &files,
+        elapsed,
+        incomplete.as_deref(),
+    );
+    json.insert("branches".into(), sweep_branches_json(&sweep));
+    console::emit_json(json.into());
+    match failed {
+        Some(why) => Err(Incomplete(format!("{}: {why}", path.display())).into()),
+        None => Ok(()),
+    }
+}
+
+fn modes(
+    path: &Path,
+    out: Option<PathBuf>,
+    campbell_points: u16,
+    solver: &str,
+    report: bool,
+) -> Result<()> {
     let (loaded, model) = load(path)?;
     let a = &loaded.case().analysis;
     let solver = match solver {
@@ -272,7 +383,14 @@ fn modes(path: &Path, out: Option<PathBuf>, campbell_points: u16, solver: &str) 
     let campbell = modal::campbell_with(&model, &speeds, a.modes, solver)?;
     spinner.finish_and_clear();
     let solve_s = start.elapsed().as_secs_f64();
-    let files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
+    let mut files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
+    if report {
+        let input = gearsim::report::ReportInput {
+            modes: Some(&result),
+            ..gearsim::report::ReportInput::new(&loaded, &model)
+        };
+        files.push(write_report(folder.path(), &input)?);
+    }
     let files = commit_output(folder, "modes", (path, loaded.text()), true, &files)?;
     say!("{}", model.title);
     say!(
@@ -348,6 +466,7 @@ struct SweepOverrides {
     speeds: Option<String>,
     stepped: bool,
     confirm: bool,
+    report: bool,
 }
 
 fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()> {
@@ -472,6 +591,14 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
             &result.mesh_names,
             &found,
         )?);
+    }
+    if o.report {
+        let input = gearsim::report::ReportInput {
+            sweep: Some(&result),
+            sweep_time_s: Some(elapsed.as_secs_f64()),
+            ..gearsim::report::ReportInput::new(&loaded, &model)
+        };
+        files.push(write_report(folder.path(), &input)?);
     }
     let failed = sweep_failures(&result);
     let files = commit_output(

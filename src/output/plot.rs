@@ -402,12 +402,24 @@ impl LinePlot {
         height_px: u32,
     ) -> Result<(), OutputError> {
         let path = path.as_ref();
+        let svg = self.svg_named(path, width_px, height_px)?;
+        write_text_file(path, &svg)
+    }
+
+    /// Draw the plot into an SVG string of `width_px` x `height_px` pixels, for embedding (e.g.
+    /// in the HTML report); errors as [`LinePlot::write_svg`], naming the plot's title.
+    pub fn to_svg_string(&self, width_px: u32, height_px: u32) -> Result<String, OutputError> {
+        let label = format!("plot \"{}\"", self.title);
+        self.svg_named(Path::new(&label), width_px, height_px)
+    }
+
+    /// The SVG text; `path` names the plot in errors.
+    fn svg_named(&self, path: &Path, width_px: u32, height_px: u32) -> Result<String, OutputError> {
         check_canvas(path, width_px, height_px, 1)?;
         let prepared = self.prepare(path)?;
-        let svg = render(path, (width_px, height_px), |root| {
+        render(path, (width_px, height_px), |root| {
             prepared.draw(root, TITLE_PT, None, path)
-        })?;
-        write_text_file(path, &svg)
+        })
     }
 
     /// Validate and compute the axes; no drawing.
