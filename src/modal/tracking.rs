@@ -1,7 +1,9 @@
 //! Mode tracking over speed for the Campbell diagram: each mode is followed from one speed to
 //! the next by the modal assurance criterion (MAC) of its eigenvectors,
 //!
-//!     MAC(x, y) = |x^H M y|^2 / ((x^H M x) (y^H M y))      (mass-weighted; 1 = same shape),
+//! ```text
+//! MAC(x, y) = |x^H M y|^2 / ((x^H M x) (y^H M y))      (mass-weighted; 1 = same shape),
+//! ```
 //!
 //! and the roots of a speed are given to the branches by the assignment of largest total MAC
 //! (Hungarian algorithm, Kuhn-Munkres), not greedily and not by frequency order. Two modes
