@@ -62,15 +62,8 @@ fn benches(c: &mut Criterion) {
     };
     g.bench_function("stepped_sweep_up_5_speeds_45_periods", |b| {
         b.iter(|| {
-            stepped_sweep(
-                &model,
-                "kubo",
-                &speeds,
-                &[Direction::Up],
-                &sweep_opts,
-                &|| {},
-            )
-            .expect("integrates")
+            stepped_sweep(&model, "kubo", &speeds, &[Direction::Up], &sweep_opts)
+                .expect("integrates")
         })
     });
     let sweep_fast = SimOptions {
@@ -79,15 +72,8 @@ fn benches(c: &mut Criterion) {
     };
     g.bench_function("stepped_sweep_up_5_speeds_45_periods_truncated_fast", |b| {
         b.iter(|| {
-            stepped_sweep(
-                &model,
-                "kubo",
-                &speeds,
-                &[Direction::Up],
-                &sweep_fast,
-                &|| {},
-            )
-            .expect("integrates")
+            stepped_sweep(&model, "kubo", &speeds, &[Direction::Up], &sweep_fast)
+                .expect("integrates")
         })
     });
     let mut hb = SweepOptions::from_analysis(&loaded.case().analysis);

@@ -524,15 +524,8 @@ fn run_down_follows_the_branch_a_time_integrated_run_down_stays_on() {
     let speeds: Vec<f64> = (0..=8).map(|i| 5800.0 + 50.0 * i as f64).collect();
     let mut sim = sim_options();
     sim.start = Start::HarmonicBalance;
-    let td = gearsim::sim::analysis::stepped_sweep(
-        &model,
-        "",
-        &speeds,
-        &[Direction::Down],
-        &sim,
-        &|| {},
-    )
-    .unwrap();
+    let td = gearsim::sim::analysis::stepped_sweep(&model, "", &speeds, &[Direction::Down], &sim)
+        .unwrap();
     println!("speed_rpm traced_down time_domain_down");
     for p in &td.branches[0].points {
         let s = p.summary.as_ref().unwrap();

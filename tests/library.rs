@@ -119,6 +119,7 @@ fn result_helpers_match_a_walk_over_the_points() {
     assert_eq!(r.max_dslr_of("test_pair"), Some(peak));
     assert_eq!(r.max_dslr_per_mesh(), vec![("test_pair", Some(peak))]);
     assert_eq!(r.max_dslr_of("no_such_mesh"), None);
+    assert_eq!(r.max_dslr_of_mesh(1), None);
     // The traced peak lies between grid speeds or on one; the grid maximum is not above it.
     let up = r.branch(Direction::Up).unwrap();
     let series = r.dslr_series(Direction::Up, "test_pair").unwrap();

@@ -184,7 +184,6 @@ fn stepped_sweep_agrees_with_the_harmonic_balance_where_period_one() {
         &speeds,
         &[Direction::Up, Direction::Down],
         &opts,
-        &|| {},
     )
     .unwrap();
     println!(
@@ -422,7 +421,6 @@ fn munro_at_a_quarter_load_gives_a_bifurcation_result() {
         &speeds,
         &[Direction::Up, Direction::Independent],
         &opts,
-        &|| {},
     )
     .unwrap();
     println!(
@@ -583,7 +581,6 @@ fn run_up_and_run_down_follow_the_sweep_branches() {
     let hb = sweep::run(
         &model,
         &hb_options(speeds, vec![Direction::Up, Direction::Down], vec![]),
-        &|| {},
     )
     .unwrap();
     let opts = SimOptions {

@@ -300,9 +300,14 @@ pub fn run(args: Args) -> Result<()> {
         vec![Direction::Up, Direction::Down]
     };
     let bar = crate::progress_bar((speeds.len() * directions.len()) as u64, "speed points");
-    let td = analysis::stepped_sweep(&model, &model.title, &speeds, &directions, &opts, &|| {
-        bar.inc(1)
-    })
+    let td = analysis::stepped_sweep_with_progress(
+        &model,
+        &model.title,
+        &speeds,
+        &directions,
+        &opts,
+        &|| bar.inc(1),
+    )
     .with_context(|| format!("{}: stepped sweep", path.display()))?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();

@@ -865,8 +865,20 @@ fn sweep_branch(
 /// ascending order, Down: descending; Independent: every speed from rest). Each speed starts
 /// from the final state of the previous one (phase 0 of every excitation), so the sweep follows
 /// a branch through a jump as the harmonic balance's forward and backward sweeps do. The
-/// branches run in parallel (rayon); `progress` is called once per speed point finished.
+/// branches run in parallel (rayon).
 pub fn stepped_sweep(
+    model: &Model,
+    title: &str,
+    speeds_rpm: &[f64],
+    directions: &[Direction],
+    opts: &SimOptions,
+) -> Result<SimSweep, SimError> {
+    stepped_sweep_with_progress(model, title, speeds_rpm, directions, opts, &|| {})
+}
+
+/// [`stepped_sweep`], calling `progress` once per speed point finished (from several
+/// threads).
+pub fn stepped_sweep_with_progress(
     model: &Model,
     title: &str,
     speeds_rpm: &[f64],

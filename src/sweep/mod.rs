@@ -554,8 +554,12 @@ impl SweepResult {
     }
 
     /// The largest DSLR of mesh number `mesh` over every branch ([`Branch::max_dslr`]: the
-    /// motion that happens, traced peaks included); None when no point has a value.
+    /// motion that happens, traced peaks included); None when no point has a value, or
+    /// there is no mesh `mesh`.
     pub fn max_dslr_of_mesh(&self, mesh: usize) -> Option<PeakDslr> {
+        if mesh >= self.mesh_names.len() {
+            return None;
+        }
         self.branches
             .iter()
             .filter_map(|b| {
