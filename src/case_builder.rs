@@ -33,8 +33,10 @@ use crate::error::{CaseError, FieldError};
 ///     .bearing(Bearing::isotropic("pinion_bearing", "pinion_shaft", 0, 1e9, 1e3))
 ///     .bearing(Bearing::isotropic("gear_bearing", "gear_shaft", 0, 1e9, 1e3))
 ///     .inertia(Inertia::new("motor", "pinion_shaft", 0, 5.762e-3))
-///     .gear(Gear::new("pinion", "pinion_shaft", 0, 25, 0.100, 0.015).density_kg_per_m3(7850.0))
-///     .gear(Gear::new("gear", "gear_shaft", 0, 25, 0.100, 0.015).density_kg_per_m3(7850.0))
+///     .gear(Gear::new("pinion", "pinion_shaft", 0, 25, 0.100, 0.015)
+///         .base_diameter_m(0.094).density_kg_per_m3(7850.0))
+///     .gear(Gear::new("gear", "gear_shaft", 0, 25, 0.100, 0.015)
+///         .base_diameter_m(0.094).density_kg_per_m3(7850.0))
 ///     .mesh(
 ///         Mesh::new("pair", "pinion", "gear", 2295.0, 0.1)
 ///             .mesh_stiffness_n_per_m(0.2587e9)
@@ -53,7 +55,7 @@ use crate::error::{CaseError, FieldError};
 /// let err = CaseBuilder::new("bad")
 ///     .material(Material::steel("steel"))
 ///     .shaft(Shaft::new("s"))
-///     .gear(Gear::new("g1", "s", 3, 25, 0.1, 0.015).density_kg_per_m3(7850.0))
+///     .gear(Gear::new("g1", "s", 3, 25, 0.1, 0.015).base_diameter_m(0.094).density_kg_per_m3(7850.0))
 ///     .build()
 ///     .unwrap_err();
 /// assert!(err.to_string().contains("gears[0].node"), "{err}");
@@ -387,9 +389,9 @@ impl Disk {
 
 impl Gear {
     /// A gear of `teeth` teeth, pitch diameter `pitch_diameter_m` (m) and face width
-    /// `face_width_m` (m) at node `node` of `shaft`; base diameter from the default
-    /// pressure angle, no eccentricity or unbalance (as a case file without those keys). Its
-    /// mass and inertia are still to give: [`Gear::density_kg_per_m3`] (a disk of the pitch
+    /// `face_width_m` (m) at node `node` of `shaft`, no eccentricity or unbalance (as a case
+    /// file without those keys). Still to give: the base diameter
+    /// ([`Gear::base_diameter_m`] or [`Gear::pressure_angle_deg`]), and the mass and inertia: [`Gear::density_kg_per_m3`] (a disk of the pitch
     /// diameter and face width) or [`Gear::mass_kg`] and [`Gear::polar_inertia_kg_m2`].
     pub fn new(
         name: impl Into<String>,
