@@ -391,3 +391,45 @@ fn probes_on_the_geared_kubo_case_change_nothing_else_and_give_the_mesh_dofs() {
     assert!(compared > 50);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn simulate_records_the_probes_and_they_give_back_the_dte() {
+    // Lin's gear set (a quick time integration) with one probe per dof the mesh couples.
+    let text = std::fs::read_to_string("cases/lin.toml").unwrap();
+    let plain = case::parse(&text, Path::new("cases/lin.toml")).unwrap();
+    let model0 = Model::from_case(&plain).unwrap();
+    let names = ["x", "y", "z", "theta_x", "theta_y", "theta_z"];
+    let coupling = model0.meshes[0].coupling.clone();
+    let mut probes = String::new();
+    for (k, &(i, _)) in coupling.iter().enumerate() {
+        let (s, node, dof) = model0.dofs.locate(i);
+        probes.push_str(&format!(
+            "\n[[probes]]\nname = \"p{k}\"\nshaft = \"{}\"\nnode = {node}\ndirections = [\"{}\"]\n",
+            model0.shafts[s].name,
+            names[dof.index()]
+        ));
+    }
+    let probed = case::parse(&format!("{text}{probes}"), Path::new("cases/lin.toml")).unwrap();
+    let model = Model::from_case(&probed).unwrap();
+    let opts = gearsim::sim::analysis::SimOptions::default();
+    let r = gearsim::sim::analysis::steady_response(&model, 9000.0, &opts, None).unwrap();
+    assert_eq!(r.probes.len(), coupling.len());
+    assert!(r.probes[0].column.starts_with("p0_") && r.probes[0].column.contains("_displacement_"));
+    let dte = &r.meshes[0].dte_m;
+    let scale = dte.iter().fold(0.0f64, |a, &v| a.max(v.abs()));
+    for (k, &d) in dte.iter().enumerate() {
+        let sum: f64 = coupling
+            .iter()
+            .zip(&r.probes)
+            .map(|(&(_, c), p)| c * p.displacement[k])
+            .sum();
+        assert!(
+            (sum - d).abs() <= 1e-9 * scale,
+            "sample {k}: {sum} vs DTE {d}"
+        );
+    }
+    // The probes add columns only: the mesh histories are those of the case without them.
+    let r0 = gearsim::sim::analysis::steady_response(&model0, 9000.0, &opts, None).unwrap();
+    assert!(r0.probes.is_empty());
+    assert_eq!(r0.meshes[0].mesh_force_n, r.meshes[0].mesh_force_n);
+}

@@ -53,6 +53,7 @@ pub fn write_steady(
             cols.push(format!("{n}_{c}"));
         }
     }
+    cols.extend(r.probes.iter().map(|p| p.column.clone()));
     let mut t = Table::new(cols)?;
     for (k, &time) in r.time_s.iter().enumerate() {
         let mut row = vec![Cell::from(time)];
@@ -62,6 +63,7 @@ pub fn write_steady(
             row.push(h.mesh_force_n[k].into());
             row.push(h.dte_m[k].into());
         }
+        row.extend(r.probes.iter().map(|p| Cell::from(p.displacement[k])));
         t.push_row(row)?;
     }
     save(

@@ -270,11 +270,24 @@ pub struct SteadyResponse {
     /// `transient_periods` T).
     pub time_s: Vec<f64>,
     pub meshes: Vec<MeshHistory>,
+    /// Per probe direction (model probes in order, each probe's directions in order): its
+    /// column name and displacement at the uniform samples. Full model only: empty for a
+    /// reduced model or a modal truncation.
+    pub probes: Vec<ProbeHistory>,
     /// State [x, v] at the end (phase 0 of every excitation).
     #[serde(skip)]
     pub final_state: Vec<f64>,
     #[serde(skip)]
     pub stats: Stats,
+}
+
+/// The time history of one probe direction.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProbeHistory {
+    /// Column name with its unit: `<probe>_<ux|..|rz>_displacement_<m|rad>`.
+    pub column: String,
+    /// Displacement at the uniform samples (m; rad for a rotation).
+    pub displacement: Vec<f64>,
 }
 
 /// One speed of a stepped sweep.
@@ -328,6 +341,9 @@ struct Recording {
     dp: Vec<Vec<f64>>,
     f: Vec<Vec<f64>>,
     dte: Vec<Vec<f64>>,
+    /// Global dof of the probe directions recorded, and their samples.
+    probe_dofs: Vec<usize>,
+    probe: Vec<Vec<f64>>,
 }
 
 fn add_stats(a: &mut Stats, b: &Stats) {
@@ -404,6 +420,11 @@ impl<'a> Runner<'a> {
                             rec.dp[j].push(dp[j]);
                             rec.f[j].push(f_buf[j]);
                             rec.dte[j].push(dte[j]);
+                        }
+                        for (d, &i) in rec.probe_dofs.iter().enumerate() {
+                            if let Some(x) = sys.displacement(s.y, i) {
+                                rec.probe[d].push(x);
+                            }
                         }
                     }
                 }
@@ -586,11 +607,23 @@ fn run_point(
     }
     let transient = k;
     // Kept window.
+    // The probes are recorded where the state holds the physical displacements.
+    let probe_dofs: Vec<usize> = if record && sys.displacement(&run.y, 0).is_some() {
+        model
+            .probes
+            .iter()
+            .flat_map(|p| p.dofs.iter().map(|&(_, i)| i))
+            .collect()
+    } else {
+        Vec::new()
+    };
     let mut rec = Recording {
         p: vec![Vec::new(); m],
         dp: vec![Vec::new(); m],
         f: vec![Vec::new(); m],
         dte: vec![Vec::new(); m],
+        probe: vec![Vec::new(); probe_dofs.len()],
+        probe_dofs,
         ..Default::default()
     };
     let mut max_f = vec![f64::NEG_INFINITY; m];
@@ -745,7 +778,21 @@ pub fn steady_response(
             }
         })
         .collect();
+    let columns = model.probes.iter().flat_map(|p| {
+        p.dofs.iter().map(move |&(dof, _)| {
+            let (direction, unit) = dof.label().split_once('_').unwrap_or((dof.label(), ""));
+            format!("{}_{direction}_displacement_{unit}", p.name)
+        })
+    });
+    let probes = columns
+        .zip(rec.probe)
+        .map(|(column, displacement)| ProbeHistory {
+            column,
+            displacement,
+        })
+        .collect();
     Ok(SteadyResponse {
+        probes,
         speed_rpm,
         period_s: period,
         mesh_frequency_hz: mesh_frequency_hz(model, speed_rpm),

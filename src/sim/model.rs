@@ -635,6 +635,15 @@ impl GearedSystem {
         self.n
     }
 
+    /// Displacement (m or rad) of global dof `dof` in state `y`: known directly for the full
+    /// model; None for a reduced model or a modal truncation (whose coordinates are modal).
+    pub fn displacement(&self, y: &[f64], dof: usize) -> Option<f64> {
+        match (&self.reduction, &self.residual) {
+            (None, None) => y.get(dof).copied(),
+            _ => None,
+        }
+    }
+
     /// Number of meshes.
     pub fn mesh_count(&self) -> usize {
         self.meshes.len()
