@@ -667,18 +667,14 @@ fn empty_speed_range() {
 }
 
 #[test]
-fn no_meshes_is_an_error() {
-    // An empty top-level array (top-level keys go before the first table).
+fn no_meshes_is_a_plain_rotor() {
+    // An empty top-level array (top-level keys go before the first table): since issue 13 a
+    // case without meshes is a plain rotor (docs/case-format.md, "Plain rotors").
     let start = BASE.find("[[meshes]]").unwrap();
     let end = BASE.find("[analysis]").unwrap();
     let text = format!("meshes = []\n{}{}", &BASE[..start], &BASE[end..]);
-    let err = parse(&text).unwrap_err();
-    let shown = err.to_string();
-    assert!(
-        matches!(&err, CaseError::Invalid { field, .. } if field == "meshes"),
-        "{shown}"
-    );
-    assert!(shown.contains("at least one gear mesh"), "{shown}");
+    let loaded = parse(&text).unwrap();
+    assert!(loaded.case().meshes.is_empty());
 }
 
 // --- never a panic ---------------------------------------------------------------------------

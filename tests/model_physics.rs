@@ -1156,6 +1156,11 @@ fn shipped_cases_load_and_their_gear_pair_mode_is_near_the_two_dof_value() {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         let (loaded, model) = shipped(&name);
         let result = modal::analyse(&model, loaded.case().analysis.modes).unwrap();
+        // cases/plain_rotor.toml has no gears: no gear-pair mode (tests/plain_rotor.rs).
+        if model.meshes.is_empty() {
+            seen.push(name);
+            continue;
+        }
         let mode = mesh_mode(&result);
         let f2 = two_dof_hz(&model);
         // cases/three_branches.toml puts its gears on bearing springs of 3.9 k_h along the
