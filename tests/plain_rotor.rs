@@ -102,7 +102,7 @@ impl Jeffcott {
 
 fn run_sweep(model: &Model, loaded: &LoadedCase) -> SweepResult {
     let opts = SweepOptions::from_analysis(&loaded.case().analysis);
-    sweep::run(model, &opts, &|| {}).unwrap()
+    sweep::run(model, &opts).unwrap()
 }
 
 fn rel(a: f64, b: f64) -> f64 {

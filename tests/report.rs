@@ -289,7 +289,7 @@ fn every_shipped_case_is_reported() {
         let mut opts = sweep::SweepOptions::from_analysis(a);
         // A coarser grid keeps the test short; the report does not depend on its density.
         opts.speeds_rpm = opts.speeds_rpm.iter().copied().step_by(4).collect();
-        let sweep = sweep::run(&model, &opts, &|| {}).unwrap();
+        let sweep = sweep::run(&model, &opts).unwrap();
         let ldp: Vec<(String, ldp::LdpResult)> = loaded
             .case()
             .meshes
