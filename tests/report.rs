@@ -334,7 +334,11 @@ fn every_shipped_case_is_reported() {
             );
         }
         if !ldp.is_empty() {
-            assert!(html.contains("Loaded STE, mesh"), "{}", path.display());
+            assert!(
+                html.contains("Loaded static transmission error, mesh"),
+                "{}",
+                path.display()
+            );
         }
     }
 }

@@ -871,7 +871,12 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
             );
         }
         if unstable.is_empty() && chaotic.is_empty() && flagged.is_empty() {
-            say!("  {name} sweep: every point converged and stable");
+            if result.mesh_names.is_empty() {
+                // A plain rotor: the linear response, solved directly, has no Floquet verdict.
+                say!("  {name} sweep: every point solved (linear response; its stability is that of the damped modes, see gearsim modes)");
+            } else {
+                say!("  {name} sweep: every point converged and stable");
+            }
         } else if !unstable.is_empty() {
             say!(
                 "  {name} sweep: {} point(s) did NOT converge (marked not_converged in the CSV files): {}",

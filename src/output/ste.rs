@@ -141,45 +141,15 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
         }
     }
 
-    // Plots over the record (fraction of the mesh cycle, or mesh cycles for a hunting record).
+    let (ste, stiff) = ste_and_stiffness_plots(mesh, result);
     let x_of = |p: &crate::ldp::PositionResult| p.mesh_cycle as f64 + p.mesh_cycle_fraction;
-    let mut ste = LinePlot::new(
-        format!("Loaded static transmission error, mesh {mesh}"),
-        "mesh cycles",
-        "STE along the line of action (um)",
-    );
-    let mut stiff = LinePlot::new(
-        format!("Mesh stiffness (secant), mesh {mesh}"),
-        "mesh cycles",
-        "mesh stiffness (N/(mm um))",
-    );
     let mut sharing = LinePlot::new(
         format!("Load sharing, mesh {mesh}"),
         "mesh cycles",
         "load of the pair in the middle of the cycle (N)",
     );
     for lc in &result.load_cases {
-        let name = format!("{:.0} N", lc.load_n);
-        ste = ste.series(
-            Series::line(
-                name.clone(),
-                lc.positions
-                    .iter()
-                    .map(|p| (x_of(p), p.loaded_ste_m))
-                    .collect(),
-            )
-            .scaled(1.0, UM_PER_M),
-        );
-        stiff = stiff.series(
-            Series::line(
-                name.clone(),
-                lc.positions
-                    .iter()
-                    .map(|p| (x_of(p), p.mesh_stiffness_secant_n_per_m))
-                    .collect(),
-            )
-            .scaled(1.0, N_PER_MM_UM_PER_N_PER_M),
-        );
+        let name = load_label(lc.load_n);
         // Share of the load carried by the most loaded pair at each position.
         sharing = sharing.series(Series::line(
             name,
@@ -193,26 +163,6 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
                 })
                 .collect(),
         ));
-    }
-    // Shade single-tooth contact of the first load case.
-    if let Some(lc) = result.load_cases.first() {
-        let n = lc.positions.len();
-        let mut i = 0;
-        while i < n {
-            if lc.positions[i].pairs_in_contact == 1 {
-                let start = x_of(&lc.positions[i]);
-                let mut j = i;
-                while j + 1 < n && lc.positions[j + 1].pairs_in_contact == 1 {
-                    j += 1;
-                }
-                let end = x_of(&lc.positions[j]);
-                ste = ste.shade_x(start, end.max(start + 1e-9));
-                stiff = stiff.shade_x(start, end.max(start + 1e-9));
-                i = j + 1;
-            } else {
-                i += 1;
-            }
-        }
     }
     for (plot, name) in [
         (ste, "ste.svg"),
@@ -250,4 +200,70 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
         written.push(p);
     }
     Ok(written)
+}
+
+/// The name of a load case's series: its load in N.
+fn load_label(load_n: f64) -> String {
+    format!("{load_n:.0} N")
+}
+
+/// The loaded-STE (um) and secant mesh stiffness (N/(mm um)) plots of one mesh over the record
+/// (fraction of the mesh cycle, or mesh cycles for a hunting record), one series per load,
+/// single-tooth contact of the first load shaded; shared by the `ste` files and the report.
+pub fn ste_and_stiffness_plots(mesh: &str, result: &LdpResult) -> (LinePlot, LinePlot) {
+    let x_of = |p: &crate::ldp::PositionResult| p.mesh_cycle as f64 + p.mesh_cycle_fraction;
+    let mut ste = LinePlot::new(
+        format!("Loaded static transmission error, mesh {mesh}"),
+        "mesh cycles",
+        "STE along the line of action (um)",
+    );
+    let mut stiff = LinePlot::new(
+        format!("Mesh stiffness (secant), mesh {mesh}"),
+        "mesh cycles",
+        "mesh stiffness (N/(mm um))",
+    );
+    for lc in &result.load_cases {
+        let name = load_label(lc.load_n);
+        ste = ste.series(
+            Series::line(
+                name.clone(),
+                lc.positions
+                    .iter()
+                    .map(|p| (x_of(p), p.loaded_ste_m))
+                    .collect(),
+            )
+            .scaled(1.0, UM_PER_M),
+        );
+        stiff = stiff.series(
+            Series::line(
+                name,
+                lc.positions
+                    .iter()
+                    .map(|p| (x_of(p), p.mesh_stiffness_secant_n_per_m))
+                    .collect(),
+            )
+            .scaled(1.0, N_PER_MM_UM_PER_N_PER_M),
+        );
+    }
+    // Shade single-tooth contact of the first load case.
+    if let Some(lc) = result.load_cases.first() {
+        let n = lc.positions.len();
+        let mut i = 0;
+        while i < n {
+            if lc.positions[i].pairs_in_contact == 1 {
+                let start = x_of(&lc.positions[i]);
+                let mut j = i;
+                while j + 1 < n && lc.positions[j + 1].pairs_in_contact == 1 {
+                    j += 1;
+                }
+                let end = x_of(&lc.positions[j]);
+                ste = ste.shade_x(start, end.max(start + 1e-9));
+                stiff = stiff.shade_x(start, end.max(start + 1e-9));
+                i = j + 1;
+            } else {
+                i += 1;
+            }
+        }
+    }
+    (ste, stiff)
 }

@@ -638,10 +638,11 @@ fn sweep_section(
         let mut p = LinePlot::new(
             format!("Dynamic transmission error, mesh {m}"),
             "driver speed (rpm)",
-            "DTE peak-to-peak (m)",
+            "DTE peak-to-peak (um)",
         );
         for x in branch_series(s, "DTE p-p", |pt| {
-            pt.stable_values().map(|v| v.meshes[j].dte_peak_to_peak_m)
+            pt.stable_values()
+                .map(|v| v.meshes[j].dte_peak_to_peak_m * crate::output::plot::units::UM_PER_M)
         }) {
             p = p.series(x);
         }
@@ -704,34 +705,7 @@ fn ldp_section(doc: &mut Document, input: &ReportInput<'_>) -> Result<(), Output
             ]);
         }
         doc.table(&t);
-        let x_of = |p: &crate::ldp::PositionResult| p.mesh_cycle as f64 + p.mesh_cycle_fraction;
-        let mut ste = LinePlot::new(
-            format!("Loaded STE, mesh {mesh}"),
-            "mesh cycles",
-            "STE along the line of action (m)",
-        );
-        let mut k = LinePlot::new(
-            format!("Mesh stiffness (secant), mesh {mesh}"),
-            "mesh cycles",
-            "mesh stiffness (N/m)",
-        );
-        for lc in &r.load_cases {
-            let name = format!("{} N", num(lc.load_n, 4));
-            ste = ste.series(Series::line(
-                name.clone(),
-                lc.positions
-                    .iter()
-                    .map(|p| (x_of(p), p.loaded_ste_m))
-                    .collect(),
-            ));
-            k = k.series(Series::line(
-                name,
-                lc.positions
-                    .iter()
-                    .map(|p| (x_of(p), p.mesh_stiffness_secant_n_per_m))
-                    .collect(),
-            ));
-        }
+        let (ste, k) = crate::output::ste::ste_and_stiffness_plots(mesh, r);
         plot(
             doc,
             &ste,
