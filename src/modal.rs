@@ -827,6 +827,18 @@ pub fn campbell_with(
     mode_count: usize,
     solver: Solver,
 ) -> Result<Campbell, ModelError> {
+    campbell_with_progress(model, speeds_rpm, mode_count, solver, &|| {})
+}
+
+/// [`campbell_with`], calling `progress` once per speed solved (in speed order), e.g. to move
+/// a progress bar.
+pub fn campbell_with_progress(
+    model: &Model,
+    speeds_rpm: &[f64],
+    mode_count: usize,
+    solver: Solver,
+    progress: &dyn Fn(),
+) -> Result<Campbell, ModelError> {
     let mut result = Campbell {
         speeds_rpm: speeds_rpm.to_vec(),
         frequencies_hz: Vec::new(),
@@ -855,6 +867,7 @@ pub fn campbell_with(
         let step = tracker.push(&shapes);
         result.branches.push(step.roots);
         result.branch_mac.push(step.mac);
+        progress();
     };
     if solver.sparse_for(model) {
         campbell_sparse(model, speeds_rpm, mode_count, &mut add)?;

@@ -433,3 +433,82 @@ fn simulate_records_the_probes_and_they_give_back_the_dte() {
     assert!(r0.probes.is_empty());
     assert_eq!(r0.meshes[0].mesh_force_n, r.meshes[0].mesh_force_n);
 }
+
+#[test]
+fn time_integration_of_the_plain_rotor_gives_the_sweeps_linear_response() {
+    // The same plain rotor by two independent routes: the time integrator (Dormand-Prince on
+    // the full model, settled from rest) and the sweep's direct linear solve per harmonic.
+    // The 1x harmonic of every probe direction, phase included (t = 0 is phase 0 of the
+    // unbalance), must agree.
+    let loaded = case::load(Path::new(CASE)).unwrap();
+    let model = Model::from_case(&loaded).unwrap();
+    let speed = 3000.0;
+    let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
+    opts.speeds_rpm = vec![speed];
+    let sweep = sweep::run(&model, &opts).unwrap();
+    let point = &sweep.branches[0].points[0];
+    let values = point.values().expect("the linear solve has a result");
+    let sim_opts = gearsim::sim::analysis::SimOptions::default();
+    let r = gearsim::sim::analysis::steady_response(&model, speed, &sim_opts, None).unwrap();
+    assert_eq!(
+        r.summary.periodicity,
+        gearsim::sim::analysis::Periodicity::Period1
+    );
+    assert!(r.summary.settled);
+    assert_eq!(r.summary.periods_kept, sim_opts.periods_keep);
+    let w = 2.0 * PI / r.period_s;
+    let n = r.time_s.len() as f64;
+    let expected: Vec<Complex64> = values
+        .probes
+        .iter()
+        .flat_map(|p| p.harmonics.iter().map(|h| Complex64::new(h[1].0, h[1].1)))
+        .collect();
+    assert_eq!(expected.len(), r.probes.len());
+    for (p, x1) in r.probes.iter().zip(&expected) {
+        let dft: Complex64 = p
+            .displacement
+            .iter()
+            .zip(&r.time_s)
+            .map(|(&x, &t)| x * Complex64::from_polar(1.0, -w * t))
+            .sum::<Complex64>()
+            * (2.0 / n);
+        assert!(
+            (dft - x1).norm() <= 1e-5 * x1.norm(),
+            "{}: time domain {dft} vs linear solve {x1}",
+            p.column
+        );
+    }
+}
+
+#[test]
+fn simulate_over_speed_refuses_a_plain_rotor_and_steady_state_runs() {
+    let dir = std::env::temp_dir().join(format!("gearsim_plain_sim_{}", std::process::id()));
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let out = dir.to_str().unwrap();
+    let ramp = run(&["simulate", CASE, "--ramp", "1000:3000", "--out", out]);
+    assert_eq!(ramp.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&ramp.stderr);
+    assert!(
+        err.contains("plain rotor") && err.contains("--speed"),
+        "{err}"
+    );
+    let steady = run(&["simulate", CASE, "--speed", "2000", "--out", out]);
+    assert_eq!(
+        steady.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&steady.stderr)
+    );
+    let history = std::fs::read_to_string(dir.join("sim_2000rpm_time_history.csv")).unwrap();
+    assert!(history
+        .lines()
+        .next()
+        .unwrap()
+        .contains("disk_probe_ux_displacement_m"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -200,6 +200,14 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     let mesh_names: Vec<String> = model.meshes.iter().map(|m| m.name.clone()).collect();
+    // The stepped sweep, bifurcation diagram and ramp record mesh quantities (DSLR, Poincaré
+    // force); a plain rotor has none, and its response is linear.
+    if mesh_names.is_empty() && args.speed.is_none() {
+        anyhow::bail!(
+            "{}: the case has no gear mesh (a plain rotor): `simulate --speed RPM` integrates it (probe time histories); over speed its response is linear and `gearsim sweep` gives it exactly (probes.csv)",
+            path.display()
+        );
+    }
     let start = std::time::Instant::now();
     detail!(
         "  settings: relative tolerance {:.1e}, {} periods kept, transient {}-{} periods, {} samples per period, model {}",
@@ -231,6 +239,8 @@ pub fn run(args: Args) -> Result<()> {
         let s = &r.summary;
         // The mesh frequency, of each mesh by name when there are several.
         let mesh_hz = match &mesh_names[..] {
+            // A plain rotor: the fundamental is the shaft speed.
+            [] => format!("{:.1} Hz shaft", speed / 60.0),
             [_] => format!("{:.1} Hz mesh", r.mesh_frequency_hz[0]),
             names => names
                 .iter()
@@ -244,8 +254,7 @@ pub fn run(args: Args) -> Result<()> {
             s.periodicity.name(),
             s.transient_periods,
             if s.settled { "settled" } else { "NOT settled: limit reached" },
-            // Every mesh has one Poincaré sample per kept period.
-            s.meshes.first().map_or(0, |m| m.poincare_force_n.len()),
+            s.periods_kept,
             r.stats.accepted_steps,
             r.stats.accepted_steps as f64 / (s.transient_periods + opts.periods_keep) as f64
         );

@@ -140,23 +140,6 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
-/// A spinner with the elapsed time for work that reports no progress of its own; nothing
-/// when stderr is piped or with --quiet.
-pub fn spinner(what: &str) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if get().quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new_spinner();
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template(&format!("{{spinner}} {what}, {{elapsed}}"))
-    {
-        bar.set_style(style);
-    }
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    bar
-}
-
 /// Parse `start:stop:step` (rpm) for the option `option` (named in every error), at most
 /// `max_points` speeds (counted before anything is allocated: a tiny step would ask for
 /// billions).

@@ -377,11 +377,9 @@ fn modes(
         .collect();
     let dir = output_dir(&loaded, out);
     let folder = begin_output(&dir)?;
-    // The Campbell solution reports no progress of its own: a spinner with the elapsed time
-    // shows that a big model is still being solved.
-    let spinner = console::spinner(&format!("Campbell diagram at {n} speeds"));
-    let campbell = modal::campbell_with(&model, &speeds, a.modes, solver)?;
-    spinner.finish_and_clear();
+    let bar = console::progress_bar(n as u64, "Campbell speeds");
+    let campbell = modal::campbell_with_progress(&model, &speeds, a.modes, solver, &|| bar.inc(1))?;
+    bar.finish_and_clear();
     let solve_s = start.elapsed().as_secs_f64();
     let mut files = output::modes::write_modes(folder.path(), &model, &result, &campbell)?;
     if report {

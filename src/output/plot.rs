@@ -25,7 +25,7 @@
 //! * Dashed lines are one SVG polyline with a `stroke-dasharray`, so the viewer lays the dashes
 //!   out along the exact line: plotters' own dashed element cuts the dashes in integer pixels,
 //!   which made straight dashed lines wobble. plotters has no dash style, so a dashed stroke is
-//!   drawn with a marker opacity (see [`DASH_PATTERNS`]) that [`render`] rewrites in the SVG text.
+//!   drawn with a marker opacity (see `DASH_PATTERNS`) that `render` rewrites in the SVG text.
 //! * Titles, legends and labels are laid out with a conservative width estimate of
 //!   [`CHAR_WIDTH_EM`] em per character (DejaVu Sans averages ~0.55 em, its digits 0.64 em):
 //!   a title wider than the canvas is wrapped onto more lines, and the legend sits in its own

@@ -92,12 +92,7 @@ pub fn write_steady(
         }
     }
     let mut t = Table::new(cols)?;
-    // Every mesh has one Poincaré sample per kept period.
-    let k_count = r
-        .summary
-        .meshes
-        .first()
-        .map_or(0, |x| x.poincare_force_n.len());
+    let k_count = r.summary.periods_kept;
     for k in 0..k_count {
         let mut row = vec![
             Cell::from(k + r.summary.transient_periods),
@@ -397,7 +392,7 @@ pub fn write_stepped_sweep(
                         ]);
                     }
                     // Every mesh has one Poincaré sample per kept period.
-                    let k = s.meshes.first().map_or(0, |m| m.poincare_force_n.len());
+                    let k = s.periods_kept;
                     for i in 0..k {
                         let mut r =
                             vec![Cell::from(p.speed_rpm), b.direction.name().into(), i.into()];

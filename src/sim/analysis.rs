@@ -237,6 +237,8 @@ pub struct PointSummary {
     pub settled: bool,
     /// Periods discarded as the transient.
     pub transient_periods: usize,
+    /// Periods of the kept window (after the transient).
+    pub periods_kept: usize,
     pub meshes: Vec<MeshSummary>,
 }
 
@@ -563,6 +565,9 @@ fn run_point(
     // Transient.
     let mut hist_a: Vec<Vec<f64>> = vec![Vec::new(); m];
     let mut hist_p: Vec<Vec<f64>> = vec![Vec::new(); m];
+    // A plain rotor (no mesh) has no mesh force to judge by: the coordinates (first half of
+    // the state) at the period ends stand in, relative to the largest of them.
+    let mut hist_x: Vec<Vec<f64>> = Vec::new();
     let mut k = 0;
     let mut settled = false;
     while k < opts.max_transient_periods {
@@ -571,15 +576,26 @@ fn run_point(
             hist_a[j].push(r.max_uniform[j]);
             hist_p[j].push(r.poincare[j].0);
         }
+        if m == 0 {
+            hist_x.push(coordinates(&run.y).to_vec());
+        }
         k += 1;
         // Until it settles the transient may last to its limit.
         progress(k, opts.max_transient_periods + opts.periods_keep);
         if k >= opts.min_transient_periods.max(1) {
             let len = k;
             // Largest lag-n difference over the meshes (relative to |W_j|) at periods `from..len`.
+            let x_scale = coordinate_scale(&hist_x);
             let lag = |n: usize, from: usize| -> Vec<f64> {
                 (from..len)
                     .map(|i| {
+                        if m == 0 {
+                            return hist_x[i]
+                                .iter()
+                                .zip(&hist_x[i - n])
+                                .map(|(a, b)| (a - b).abs() / x_scale)
+                                .fold(0.0, f64::max);
+                        }
                         (0..m)
                             .map(|j| {
                                 let a = (hist_a[j][i] - hist_a[j][i - n]).abs();
@@ -636,9 +652,13 @@ fn run_point(
     let mut pv = vec![Vec::new(); m];
     // The DTE and mean force are always needed for the summary, so the uniform samples are
     // always recorded; `record` only decides whether they are returned.
+    let mut kept_x: Vec<Vec<f64>> = Vec::new();
     for i in 0..opts.periods_keep {
         let r = run.period(transient + i, Some(&mut rec))?;
         progress(transient + i + 1, transient + opts.periods_keep);
+        if m == 0 {
+            kept_x.push(coordinates(&run.y).to_vec());
+        }
         for j in 0..m {
             max_f[j] = max_f[j].max(r.max_f[j]);
             min_f[j] = min_f[j].min(r.min_f[j]);
@@ -647,14 +667,31 @@ fn run_point(
             pv[j].push(r.poincare[j].2);
         }
     }
-    let periodicity = classify(
-        &pf,
-        &pp,
-        &loads,
-        &stiff,
-        opts.period_tolerance,
-        opts.max_subharmonic,
-    );
+    let periodicity = if m == 0 {
+        // Every coordinate a sample series of its own, at the tolerance of the largest.
+        let scale = coordinate_scale(&kept_x);
+        let n_coord = kept_x.first().map_or(0, |x| x.len());
+        let series: Vec<Vec<f64>> = (0..n_coord)
+            .map(|c| kept_x.iter().map(|x| x[c]).collect())
+            .collect();
+        classify(
+            &series,
+            &series,
+            &vec![scale; n_coord],
+            &vec![1.0; n_coord],
+            opts.period_tolerance,
+            opts.max_subharmonic,
+        )
+    } else {
+        classify(
+            &pf,
+            &pp,
+            &loads,
+            &stiff,
+            opts.period_tolerance,
+            opts.max_subharmonic,
+        )
+    };
     let meshes = (0..m)
         .map(|j| {
             let f = &rec.f[j];
@@ -705,6 +742,7 @@ fn run_point(
             started_from: String::new(),
             settled,
             transient_periods: transient,
+            periods_kept: opts.periods_keep,
             meshes,
         },
         rec,
@@ -712,6 +750,20 @@ fn run_point(
         run.y,
         run.stats,
     ))
+}
+
+/// The coordinates of a state [x, v] (its first half).
+fn coordinates(y: &[f64]) -> &[f64] {
+    &y[..y.len() / 2]
+}
+
+/// The largest coordinate magnitude of a history (a floor keeps a state at rest finite).
+fn coordinate_scale(history: &[Vec<f64>]) -> f64 {
+    history
+        .iter()
+        .flat_map(|x| x.iter())
+        .fold(0.0f64, |a, &b| a.max(b.abs()))
+        .max(1e-300)
 }
 
 struct MeshHistoryExtra {

@@ -234,6 +234,12 @@ fn solve_small(m: usize, a: &mut [f64], rhs: &mut [f64]) {
     }
 }
 
+/// Displacement scale of the absolute tolerances of a plain rotor, which has no static mesh
+/// deflection to scale by: 1 um, below what is read of an unbalance response (m).
+pub const PLAIN_ROTOR_SCALE_M: f64 = 1e-6;
+/// Lever arm turning [`PLAIN_ROTOR_SCALE_M`] into the rotation scale of a plain rotor (m).
+pub const PLAIN_ROTOR_LEVER_M: f64 = 0.01;
+
 /// Fundamental of a model as a multiple of the driver speed: the largest frequency of which
 /// every excitation (mesh, eccentricity, periodic force) is a whole multiple.
 fn fundamental_ratio(model: &Model) -> Ratio {
@@ -245,7 +251,8 @@ fn fundamental_ratio(model: &Model) -> Ratio {
     freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b))
 }
 
-/// What every time-domain model needs: a finite speed > 0 and at least one mesh.
+/// What every time-domain model needs: a finite speed > 0 and an excitation (a mesh or a
+/// periodic force).
 fn check_speed_and_meshes(model: &Model, speed_rpm: f64) -> Result<(), ModelError> {
     if !(speed_rpm.is_finite() && speed_rpm > 0.0) {
         return Err(ModelError::input(
@@ -253,10 +260,12 @@ fn check_speed_and_meshes(model: &Model, speed_rpm: f64) -> Result<(), ModelErro
             format!("the time-domain model needs a finite speed > 0 rpm, got {speed_rpm}"),
         ));
     }
-    if model.meshes.is_empty() {
+    // A plain rotor (no mesh) is integrated like any other model; something periodic must set
+    // its fundamental (an unbalance, a torque fluctuation).
+    if model.meshes.is_empty() && model.forces.is_empty() {
         return Err(ModelError::input(
             "meshes",
-            "the model has no gear mesh (a plain rotor): its response is linear, and `gearsim sweep` gives its steady state exactly (bearing_forces.csv, probes.csv); the time integration needs a mesh",
+            "the model has no gear mesh and no periodic force (unbalance, torque fluctuation): nothing excites it, so there is no steady state to integrate",
         ));
     }
     Ok(())
@@ -1003,7 +1012,8 @@ impl GearedSystem {
     /// Tolerances scaled to this model: relative `relative`; absolute `relative` times the
     /// largest static mesh deflection d = max_j |W_j| / k_j for translations, d / r_b,min for
     /// rotations (r_b,min the smallest base radius), and those times the fundamental for
-    /// velocities. `max_step_s` is a fifth of the shortest excitation period present (mesh
+    /// velocities (a plain rotor, without meshes: [`PLAIN_ROTOR_SCALE_M`] and
+    /// [`PLAIN_ROTOR_LEVER_M`]). `max_step_s` is a fifth of the shortest excitation period present (mesh
     /// harmonic H), so that no step can straddle two crossings of a contact surface unseen.
     pub fn suggested_tolerances(model: &Model, speed_rpm: f64, relative: f64) -> Tolerances {
         let n = model.dof_count();
@@ -1018,6 +1028,12 @@ impl GearedSystem {
             .iter()
             .flat_map(|m| [m.driver_base_radius_m, m.driven_base_radius_m])
             .fold(f64::INFINITY, f64::min);
+        // A plain rotor has no mesh deflection to scale by.
+        let (d, r) = if model.meshes.is_empty() {
+            (PLAIN_ROTOR_SCALE_M, PLAIN_ROTOR_LEVER_M)
+        } else {
+            (d, r)
+        };
         let spin = Model::reference_speed_rad_s(speed_rpm);
         let w = fundamental_ratio(model).value() * spin;
         let top = model
