@@ -268,15 +268,7 @@ pub fn run(args: Args) -> Result<()> {
             );
         }
         say!("wrote {} files to {}", files.len(), dir.display());
-        let mut json = console::json_head(
-            "simulate",
-            &loaded.name(),
-            path,
-            &dir,
-            &files,
-            elapsed,
-            None,
-        );
+        let mut json = console::json_head(&loaded.name(), path, &dir, &files, elapsed, None);
         json.insert("analysis".into(), "steady_state".into());
         json.insert("speed_rpm".into(), speed.into());
         json.insert("periodicity".into(), s.periodicity.name().into());
@@ -353,15 +345,7 @@ pub fn run(args: Args) -> Result<()> {
             }));
         }
         say!("wrote {} files to {}", files.len(), dir.display());
-        let mut json = console::json_head(
-            "simulate",
-            &loaded.name(),
-            path,
-            &dir,
-            &files,
-            elapsed,
-            None,
-        );
+        let mut json = console::json_head(&loaded.name(), path, &dir, &files, elapsed, None);
         json.insert("analysis".into(), "ramp".into());
         json.insert("from_rpm".into(), from.into());
         json.insert("to_rpm".into(), to.into());
@@ -437,7 +421,6 @@ pub fn run(args: Args) -> Result<()> {
         )
     });
     let mut json = console::json_head(
-        "simulate",
         &loaded.name(),
         path,
         &dir,

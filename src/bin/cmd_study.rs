@@ -120,7 +120,6 @@ fn run_one(path: &Path, dir: PathBuf, report: bool) -> Result<StudyOutcome> {
         )
     });
     let mut json = console::json_head(
-        "study",
         &result.name,
         path,
         &dir,

@@ -29,6 +29,11 @@ pub fn init(console: Console, command: &'static str) {
     let _ = COMMAND.set(command);
 }
 
+/// The subcommand being run (as `init` was told).
+pub fn command() -> &'static str {
+    COMMAND.get().copied().unwrap_or("")
+}
+
 pub fn get() -> Console {
     CONSOLE.get().copied().unwrap_or_default()
 }
@@ -74,7 +79,7 @@ pub fn emit_json(value: serde_json::Value) {
 pub fn emit_json_error(message: &str) {
     emit_json(serde_json::json!({
         "gearsim_version": env!("CARGO_PKG_VERSION"),
-        "command": COMMAND.get().copied().unwrap_or(""),
+        "command": command(),
         "exit_status": 1,
         "status": "error",
         "error": message,
@@ -83,7 +88,6 @@ pub fn emit_json_error(message: &str) {
 
 /// The fields every command's JSON summary starts with (docs/cli.md, "JSON summary").
 pub fn json_head(
-    command: &str,
     case_name: &str,
     case_file: &std::path::Path,
     output_dir: &std::path::Path,
@@ -94,7 +98,7 @@ pub fn json_head(
     use serde_json::json;
     let mut m = serde_json::Map::new();
     m.insert("gearsim_version".into(), json!(env!("CARGO_PKG_VERSION")));
-    m.insert("command".into(), json!(command));
+    m.insert("command".into(), json!(command()));
     m.insert("case".into(), json!(case_name));
     m.insert("case_file".into(), json!(case_file.display().to_string()));
     m.insert("output_dir".into(), json!(output_dir.display().to_string()));

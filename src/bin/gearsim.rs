@@ -329,7 +329,6 @@ fn run_report(path: &Path, out: Option<PathBuf>) -> Result<()> {
         .as_ref()
         .map(|why| format!("{}: {why}", path.display()));
     let mut json = console::json_head(
-        "report",
         &loaded.name(),
         path,
         &dir,
@@ -418,7 +417,7 @@ fn modes(
         solve_s - modes_s
     );
     say!("wrote {} files to {}", files.len(), dir.display());
-    let mut json = console::json_head("modes", &loaded.name(), path, &dir, &files, solve_s, None);
+    let mut json = console::json_head(&loaded.name(), path, &dir, &files, solve_s, None);
     json.insert("dof".into(), model.dof_count().into());
     json.insert(
         "rigid_modes".into(),
@@ -614,7 +613,6 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
     say!("wrote {} files to {}", files.len(), dir.display());
     let failed = failed.map(|why| format!("{}: {why}", path.display()));
     let mut json = console::json_head(
-        "sweep",
         &loaded.name(),
         path,
         &dir,
@@ -971,7 +969,6 @@ fn run_ste(path: &Path, out: Option<PathBuf>) -> Result<()> {
     let files = commit_output(folder, "ste", (path, loaded.text()), true, &staged)?;
     say!("wrote {} files to {}", files.len(), dir.display());
     let mut json = console::json_head(
-        "ste",
         &loaded.name(),
         path,
         &dir,
