@@ -73,24 +73,32 @@ pub fn kubo_builder() -> CaseBuilder {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    run(&mut std::io::stdout().lock())
+}
+
+/// Build, print the modes, sweep around the resonance; the lines go to `out`
+/// (tests/examples.rs runs this and checks the lines).
+pub fn run(out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
     let loaded = kubo_rig()?;
     let model = Model::from_case(&loaded)?;
     let modes = modal::analyse(&model, 8)?;
     for m in &modes.modes {
-        println!(
+        writeln!(
+            out,
             "mode {}: {:8.1} Hz  {}",
             m.number,
             m.frequency_hz,
             m.energy.character()
-        );
+        )?;
     }
     if let Some(m) = modes.mesh_mode() {
         // Resonance where the mesh frequency (25 teeth x speed) meets the gear-pair mode.
-        println!(
+        writeln!(
+            out,
             "gear-pair mode {:.1} Hz: resonance near {:.0} rpm",
             m.frequency_hz,
             m.frequency_hz * 60.0 / 25.0
-        );
+        )?;
     }
     // Around the main resonance only (the case's 301 points take longer).
     let opts = SweepOptions {
@@ -102,9 +110,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let peak = result
         .max_dslr_of("test_pair")
         .ok_or("no converged point")?;
-    println!(
+    writeln!(
+        out,
         "test_pair: max DSLR {:.3} at {:.0} rpm",
         peak.dslr, peak.speed_rpm
-    );
+    )?;
     Ok(())
 }

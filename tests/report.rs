@@ -404,3 +404,100 @@ fn cli_report_writes_one_page() {
     assert!(dir2.join("modes.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Estimated box of an SVG text (0.6 em average advance, 0.8 em ascent, 0.25 em descent: the
+/// sans-serif metrics the drawing places its labels with).
+fn text_box(n: roxmltree::Node<'_, '_>) -> [f64; 4] {
+    let font = attr(n, "font-size");
+    let chars = n.text().unwrap_or("").chars().count() as f64;
+    let w = 0.6 * font * chars;
+    let (x, y) = (attr(n, "x"), attr(n, "y"));
+    let x0 = match n.attribute("text-anchor") {
+        Some("middle") => x - w / 2.0,
+        Some("end") => x - w,
+        _ => x,
+    };
+    [x0, y - 0.8 * font, x0 + w, y + 0.25 * font]
+}
+
+/// The labels of the side view of a report page, with their estimated boxes (the scale bar's
+/// label, under its own bar outside the lanes, left out).
+fn side_view_labels(html: &str) -> Vec<(String, [f64; 4])> {
+    let doc = parse(html);
+    let side = doc
+        .descendants()
+        .find(|n| n.tag_name().name() == "svg" && has_class(n, "model-side-view"))
+        .expect("side view");
+    side.descendants()
+        .filter(|n| n.tag_name().name() == "text")
+        .filter(|n| !n.text().unwrap_or("").ends_with(" mm"))
+        .map(|n| (n.text().unwrap_or("").to_string(), text_box(n)))
+        .collect()
+}
+
+/// Panics naming the first two labels whose boxes overlap.
+fn assert_no_overlap(what: &str, texts: &[(String, [f64; 4])]) {
+    for (i, (a, ba)) in texts.iter().enumerate() {
+        for (b, bb) in &texts[i + 1..] {
+            let overlap = ba[0] < bb[2] && bb[0] < ba[2] && ba[1] < bb[3] && bb[1] < ba[3];
+            assert!(
+                !overlap,
+                "{what}: labels {a:?} {ba:?} and {b:?} {bb:?} overlap"
+            );
+        }
+    }
+}
+
+#[test]
+fn no_two_labels_of_a_side_view_overlap() {
+    // The crowded trains (two_stage: a drive label beside a mesh name beside node numbers)
+    // printed text over text before the labels were placed.
+    for path in shipped_cases() {
+        let (loaded, model) = load(path.to_str().unwrap());
+        let html = report::html(&ReportInput::new(&loaded, &model)).unwrap();
+        let texts = side_view_labels(&html);
+        assert!(
+            texts.len() > 5,
+            "{}: {} labels",
+            path.display(),
+            texts.len()
+        );
+        assert_no_overlap(&path.display().to_string(), &texts);
+    }
+}
+
+#[test]
+fn labels_of_a_crowded_shaft_do_not_overlap() {
+    // Two_stage with everything at gear b's node: a disk and an inertia above (their names
+    // and the gear's at the same x) and a second bearing below (two tags at the same x). Drawn
+    // where each object is, the labels lie on top of each other.
+    let text = std::fs::read_to_string("cases/two_stage.toml").unwrap()
+        + r#"
+[[disks]]
+name = "flywheel_at_gear_b"
+shaft = "intermediate_shaft"
+node = 0
+mass_kg = 1.0
+polar_inertia_kg_m2 = 1e-3
+diametral_inertia_kg_m2 = 5e-4
+[[inertias]]
+name = "coupling_at_gear_b"
+shaft = "intermediate_shaft"
+node = 0
+polar_inertia_kg_m2 = 1e-3
+[[bearings]]
+name = "second_bearing_at_gear_b"
+shaft = "intermediate_shaft"
+node = 0
+kxx_n_per_m = 1e9
+kyy_n_per_m = 1e9
+"#;
+    let loaded = case::parse(&text, Path::new("crowded.toml")).unwrap();
+    let model = Model::from_case(&loaded).unwrap();
+    let html = report::html(&ReportInput::new(&loaded, &model)).unwrap();
+    let texts = side_view_labels(&html);
+    for name in ["flywheel_at_gear_b", "coupling_at_gear_b", "b", "B5"] {
+        assert!(texts.iter().any(|(t, _)| t == name), "no label {name:?}");
+    }
+    assert_no_overlap("crowded two_stage", &texts);
+}

@@ -7,10 +7,10 @@
 //! axial-load geometric stiffness).
 
 pub mod beam;
-pub mod bearing;
+pub(crate) mod bearing;
 pub mod disk;
-pub mod gear;
-pub mod segment;
+pub(crate) mod gear;
+pub(crate) mod segment;
 
 use nalgebra::DMatrix;
 

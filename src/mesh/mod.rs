@@ -13,14 +13,14 @@
 //! the generalised force -w F, w = dp/dx. DTE = w.x (eq. 2.38).
 //! Geometric eccentricities give e_ecc = eps_p sin(W_p t + phi_p) - eps_g sin(W_g t + phi_g)
 //! (eq. 2.44); the mean of the STE is dropped (the static load gives the mean deflection).
-//! w, m_e, c_m and e_ecc are computed in [`kinematics`] from the gears' geometry and dof
+//! w, m_e, c_m and e_ecc are computed in `kinematics` from the gears' geometry and dof
 //! indices; the STE and stiffness sources in [`excitation`].
 
 pub mod excitation;
-pub mod kinematics;
+pub(crate) mod kinematics;
 pub mod law;
 pub mod phasing;
-pub mod ste;
+pub(crate) mod ste;
 
 use num_complex::Complex64;
 use serde::Serialize;

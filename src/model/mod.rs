@@ -10,11 +10,11 @@
 //! Assembly (`build`, from a validated [`LoadedCase`] only) runs in three steps: element
 //! conversion (case -> element structs scattered into the shaft blocks, dof map), kinematics
 //! (shaft speed ratios through the meshes; each mesh's coupling vector, equivalent mass and
-//! damping asked of [`crate::mesh::kinematics`], its excitation of [`crate::mesh::excitation`])
+//! damping asked of `mesh::kinematics`, its excitation of [`crate::mesh::excitation`])
 //! and loads (static mesh torques, unbalance, torque fluctuations).
 
-pub mod block;
-pub mod dofs;
+pub(crate) mod block;
+pub(crate) mod dofs;
 
 use faer::Mat;
 use num_complex::Complex64;
@@ -36,7 +36,7 @@ use crate::sparse::SparseMatrix;
 pub use block::BlockMatrix;
 pub use dofs::{Dof, DofMap, Motion, DOF_PER_NODE};
 
-/// Matrices of one shaft block (size 6 * nodes), banded (see [`block`]): mass (kg, kg m^2),
+/// Matrices of one shaft block (size 6 * nodes), banded (see `model::block`): mass (kg, kg m^2),
 /// viscous damping (N s/m), gyroscopic (per rad/s of spin), hysteretic and stiffness (N/m).
 #[derive(Debug, Clone)]
 pub struct ShaftBlock {

@@ -700,6 +700,19 @@ impl Panels {
         height_px: u32,
     ) -> Result<(), OutputError> {
         let path = path.as_ref();
+        let svg = self.svg_named(path, width_px, height_px)?;
+        write_text_file(path, &svg)
+    }
+
+    /// Draw all panels into an SVG string, for embedding (e.g. in the HTML report); errors as
+    /// [`Panels::write_svg`], naming the panels' title.
+    pub fn to_svg_string(&self, width_px: u32, height_px: u32) -> Result<String, OutputError> {
+        let label = format!("panels \"{}\"", self.title);
+        self.svg_named(Path::new(&label), width_px, height_px)
+    }
+
+    /// The SVG text; `path` names the panels in errors.
+    fn svg_named(&self, path: &Path, width_px: u32, height_px: u32) -> Result<String, OutputError> {
         if self.plots.is_empty() {
             return Err(OutputError::NoData {
                 path: path.to_path_buf(),
@@ -723,14 +736,13 @@ impl Panels {
             .map(|p| legend_width_px(&p.legend_entries(), width_px))
             .max()
             .unwrap_or(0);
-        let svg = render(path, (width_px, height_px), |root| {
+        render(path, (width_px, height_px), |root| {
             let area = draw_title(root, &self.title, TITLE_PT + 2, path)?;
             for (p, a) in prepared.iter().zip(area.split_evenly((prepared.len(), 1))) {
                 p.draw(&a, AXIS_DESC_PT, Some((y_px, legend_px)), path)?;
             }
             Ok(())
-        })?;
-        write_text_file(path, &svg)
+        })
     }
 }
 

@@ -214,6 +214,22 @@ fn overlay(
     plot
 }
 
+/// The y label of the max-DSLR overlay.
+const MAX_DSLR_LABEL: &str = "max DSLR = max F / W (-)";
+
+/// The largest DSLR of mesh `j` over a period of the motion that happens at `p` (stable
+/// periodic solution, or the time integration where there is none).
+fn max_motion_dslr(p: &SpeedResult, j: usize) -> Option<f64> {
+    p.motion_dslr(j).map(|d| d.0)
+}
+
+/// The overlay of every variant's max DSLR of mesh `j` (dslr_max.svg and the report).
+pub(crate) fn max_dslr_overlay(result: &StudyResult, j: usize, title: String) -> LinePlot {
+    overlay(result, title, MAX_DSLR_LABEL, 1.0, |p| {
+        max_motion_dslr(p, j)
+    })
+}
+
 /// Plot label and factor from SI of a summary column: `<name>_m` in micrometres, `<name>_n`
 /// in newtons, anything else as it is.
 fn column_axis(column: &str) -> (String, f64) {
@@ -338,9 +354,9 @@ pub fn write_study(dir: &Path, result: &StudyResult) -> Result<Vec<PathBuf>, Out
                     "Max dynamic-to-static load ratio{of_mesh}: {}",
                     result.title
                 ),
-                "max DSLR = max F / W (-)",
+                MAX_DSLR_LABEL,
                 1.0,
-                Box::new(move |p: &SpeedResult| p.motion_dslr(j).map(|d| d.0)),
+                Box::new(move |p: &SpeedResult| max_motion_dslr(p, j)),
             ),
             (
                 "dslr_min",

@@ -225,25 +225,11 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
 
     // Plots.
     for (j, m) in result.mesh_names.iter().enumerate() {
-        let mut plot = LinePlot::new(
+        let plot = dslr_plot(
+            result,
+            j,
             format!("Dynamic-to-static load ratio, mesh {m}: {}", result.title),
-            "driver speed (rpm)",
-            "DSLR = F / W (-)",
         );
-        // Only stable solutions join a sweep's line; an unstable one (independent sweeps) is
-        // drawn with the unstable curve parts.
-        let stable_value = |p: &SpeedResult, f: &dyn Fn(&crate::sweep::MeshPoint) -> f64| {
-            p.stable_values().map(|v| f(&v.meshes[j]))
-        };
-        for s in series_for(result, "max", |p| stable_value(p, &|m| m.dslr_max)) {
-            plot = plot.series(s);
-        }
-        for s in series_for(result, "min", |p| stable_value(p, &|m| m.dslr_min)) {
-            plot = plot.series(s);
-        }
-        for s in stability_series(result, j) {
-            plot = plot.series(s);
-        }
         let p = dir.join(format!("dslr_{m}.svg"));
         write_plot(&plot, p, &mut written)?;
         if !result.curves.is_empty() {
@@ -258,66 +244,19 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             let p = dir.join(format!("branches_{m}.svg"));
             write_plot(&plot, p, &mut written)?;
         }
-
-        let mut plot = LinePlot::new(
+        let plot = dte_plot(
+            result,
+            j,
             format!("Dynamic transmission error, mesh {m}: {}", result.title),
-            "driver speed (rpm)",
-            "DTE peak-to-peak (um)",
         );
-        for s in series_for(result, "DTE p-p", |p| {
-            p.values().map(|v| v.meshes[j].dte_peak_to_peak_m)
-        }) {
-            plot = plot.series(s.scaled(1.0, UM_PER_M));
-        }
         let p = dir.join(format!("dte_{m}.svg"));
         write_plot(&plot, p, &mut written)?;
     }
-    // One panel per bearing, each with its own scale: on one axis the lightly loaded
-    // bearings were flat lines under the legend of twelve curves.
-    let force_of =
-        |bi: usize| move |p: &SpeedResult| p.values().map(|v| v.bearings[bi].dynamic_force_n);
-    let all_forces: Vec<f64> = (0..result.bearing_names.len())
-        .flat_map(|bi| {
-            result
-                .branches
-                .iter()
-                .flat_map(|b| b.points.iter())
-                .filter_map(force_of(bi))
-                .collect::<Vec<_>>()
-        })
-        .collect();
-    let (f_unit, f_name) = units::force(units::max_abs(&all_forces));
-    let mut panels = Panels::new(format!("Dynamic bearing forces: {}", result.title));
-    let mut drawable = 0;
-    for (bi, b) in result.bearing_names.iter().enumerate() {
-        let mut plot = LinePlot::new(
-            format!("bearing {b}"),
-            "driver speed (rpm)",
-            format!("dynamic force ({f_name})"),
-        );
-        let series: Vec<Series> = series_for(result, "", force_of(bi))
-            .into_iter()
-            .zip(&result.branches)
-            .map(|(s, br)| {
-                let mut s = s.scaled(1.0, f_unit);
-                s.name = format!("{} sweep", br.direction.name());
-                s
-            })
-            .collect();
-        if series
-            .iter()
-            .any(|s| s.points.iter().any(|p| p.0.is_finite() && p.1.is_finite()))
-        {
-            drawable += 1;
-            for s in series {
-                plot = plot.series(s);
-            }
-            panels = panels.panel(plot);
-        }
-    }
-    if drawable > 0 {
+    if let Some((panels, drawable)) =
+        bearing_force_panels(result, format!("Dynamic bearing forces: {}", result.title))
+    {
         let p = dir.join("bearing_forces.svg");
-        panels.write_svg(&p, 1000, 60 + 260 * drawable)?;
+        panels.write_svg(&p, 1000, bearing_force_panels_height_px(drawable))?;
         written.push(p);
     }
 
@@ -393,6 +332,93 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         written.push(p);
     }
     Ok(written)
+}
+
+/// The DSLR plot of mesh `j` (dslr_<mesh>.svg and the report): max and min of the stable
+/// solutions per branch (down sweeps dashed), the unstable parts, the located bifurcations and
+/// the time integration where no stable periodic motion exists.
+pub(crate) fn dslr_plot(result: &SweepResult, j: usize, title: String) -> LinePlot {
+    let mut plot = LinePlot::new(title, "driver speed (rpm)", "DSLR = F / W (-)");
+    // Only stable solutions join a sweep's line; an unstable one (independent sweeps) is
+    // drawn with the unstable curve parts.
+    let stable_value = |p: &SpeedResult, f: &dyn Fn(&crate::sweep::MeshPoint) -> f64| {
+        p.stable_values().map(|v| f(&v.meshes[j]))
+    };
+    for s in series_for(result, "max", |p| stable_value(p, &|m| m.dslr_max)) {
+        plot = plot.series(s);
+    }
+    for s in series_for(result, "min", |p| stable_value(p, &|m| m.dslr_min)) {
+        plot = plot.series(s);
+    }
+    for s in stability_series(result, j) {
+        plot = plot.series(s);
+    }
+    plot
+}
+
+/// The peak-to-peak dynamic transmission error of mesh `j` per branch, in um (dte_<mesh>.svg
+/// and the report).
+pub(crate) fn dte_plot(result: &SweepResult, j: usize, title: String) -> LinePlot {
+    let mut plot = LinePlot::new(title, "driver speed (rpm)", "DTE peak-to-peak (um)");
+    for s in series_for(result, "DTE p-p", |p| {
+        p.values().map(|v| v.meshes[j].dte_peak_to_peak_m)
+    }) {
+        plot = plot.series(s.scaled(1.0, UM_PER_M));
+    }
+    plot
+}
+
+/// Height (px) of the bearing-force panels for `panels` drawable bearings.
+pub(crate) fn bearing_force_panels_height_px(panels: u32) -> u32 {
+    60 + 260 * panels
+}
+
+/// The dynamic bearing forces, one panel per bearing with its own scale (on one axis the
+/// lightly loaded bearings were flat lines under the legend of twelve curves), with the number
+/// of panels; `None` when no bearing has a drawable point (bearing_forces.svg and the report).
+pub(crate) fn bearing_force_panels(result: &SweepResult, title: String) -> Option<(Panels, u32)> {
+    let force_of =
+        |bi: usize| move |p: &SpeedResult| p.values().map(|v| v.bearings[bi].dynamic_force_n);
+    let all_forces: Vec<f64> = (0..result.bearing_names.len())
+        .flat_map(|bi| {
+            result
+                .branches
+                .iter()
+                .flat_map(|b| b.points.iter())
+                .filter_map(force_of(bi))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let (f_unit, f_name) = units::force(units::max_abs(&all_forces));
+    let mut panels = Panels::new(title);
+    let mut drawable = 0;
+    for (bi, b) in result.bearing_names.iter().enumerate() {
+        let mut plot = LinePlot::new(
+            format!("bearing {b}"),
+            "driver speed (rpm)",
+            format!("dynamic force ({f_name})"),
+        );
+        let series: Vec<Series> = series_for(result, "", force_of(bi))
+            .into_iter()
+            .zip(&result.branches)
+            .map(|(s, br)| {
+                let mut s = s.scaled(1.0, f_unit);
+                s.name = format!("{} sweep", br.direction.name());
+                s
+            })
+            .collect();
+        if series
+            .iter()
+            .any(|s| s.points.iter().any(|p| p.0.is_finite() && p.1.is_finite()))
+        {
+            drawable += 1;
+            for s in series {
+                plot = plot.series(s);
+            }
+            panels = panels.panel(plot);
+        }
+    }
+    (drawable > 0).then_some((panels, drawable))
 }
 
 /// The per-mesh tables of a geared sweep: `dslr.csv` (.dsl) and `dte.csv` (.msh).

@@ -62,6 +62,67 @@ const MARGIN_PX: f64 = 50.0;
 const LANE_TOP_PX: f64 = 40.0;
 const LANE_BOTTOM_PX: f64 = 84.0;
 
+/// Estimated extent of a text of `chars` characters at `font_px` (DejaVu/Helvetica-like sans
+/// average advance 0.6 em; ascent 0.8 em above the baseline, descent 0.25 em below).
+fn text_box(x: f64, baseline_y: f64, chars: usize, font_px: f64, anchor: &str) -> [f64; 4] {
+    let w = 0.6 * font_px * chars as f64;
+    let x0 = match anchor {
+        "middle" => x - w / 2.0,
+        "end" => x - w,
+        _ => x,
+    };
+    [
+        x0,
+        baseline_y - 0.8 * font_px,
+        x0 + w,
+        baseline_y + 0.25 * font_px,
+    ]
+}
+
+/// Labels of a view placed so that none touches another: a label that would overlap one
+/// already placed moves away from its object (up or down) one line at a time. Crowded trains
+/// (a drive label beside a mesh name beside node numbers) otherwise printed text over text.
+#[derive(Debug, Default)]
+pub(crate) struct Labels {
+    boxes: Vec<[f64; 4]>,
+}
+
+impl Labels {
+    /// Keep the box of text drawn at a fixed place (node numbers): later labels avoid it.
+    fn reserve(&mut self, x: f64, y: f64, text: &str, font_px: f64, anchor: &str) {
+        self.boxes
+            .push(text_box(x, y, text.chars().count(), font_px, anchor));
+    }
+
+    /// The baseline for `text` wanted at (`x`, `y`), moved by whole lines in the direction
+    /// `step_sign` (-1 up, +1 down) until it overlaps no placed label (at most 12 lines).
+    fn place(
+        &mut self,
+        x: f64,
+        y: f64,
+        text: &str,
+        font_px: f64,
+        anchor: &str,
+        step_sign: f64,
+    ) -> f64 {
+        let overlaps = |b: &[f64; 4], o: &[f64; 4]| {
+            b[0] < o[2] + 1.0 && o[0] < b[2] + 1.0 && b[1] < o[3] && o[1] < b[3]
+        };
+        let mut y_try = y;
+        for _ in 0..12 {
+            let b = text_box(x, y_try, text.chars().count(), font_px, anchor);
+            if !self.boxes.iter().any(|o| overlaps(&b, o)) {
+                self.boxes.push(b);
+                return y_try;
+            }
+            y_try += step_sign * 1.1 * font_px;
+        }
+        self.boxes
+            .push(text_box(x, y_try, text.chars().count(), font_px, anchor));
+        y_try
+    }
+}
+
 /// A coordinate for the SVG text (three decimals are far below a pixel).
 fn c(v: f64) -> String {
     format!("{v:.3}")
@@ -232,6 +293,7 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
     }
     let notes = Vec::new();
     let mut body = String::new();
+    let mut labels = Labels::default();
     let x_of = |s: usize, z: f64| MARGIN_PX + 40.0 + (z + offsets[s] - z_min) * scale;
     // Lane centres from the top.
     let mut centres = Vec::with_capacity(n);
@@ -255,11 +317,41 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
             "<g class=\"shaft\" data-shaft=\"{}\">",
             escape(&shaft.name)
         );
+        // Nodes and their numbers, staggered in two rows where they would touch; drawn last,
+        // placed first (the other labels keep clear of them).
+        let mut nodes = String::new();
+        let label_y = yc + r_lane + 38.0;
+        let mut last_x = f64::NEG_INFINITY;
+        let mut row = 0;
+        for (i, &zi) in z.iter().enumerate() {
+            let x = x_of(s, zi);
+            row = if x - last_x < 14.0 { 1 - row } else { 0 };
+            last_x = x;
+            let y = label_y + 11.0 * row as f64;
+            labels.reserve(x, y, &i.to_string(), 10.0, "middle");
+            let _ = writeln!(
+                nodes,
+                "<circle class=\"node\" cx=\"{}\" cy=\"{}\" r=\"2\" fill=\"#000\"/>\
+                 <text class=\"node-label\" x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"middle\" fill=\"#444\">{i}</text>",
+                c(x),
+                c(yc),
+                c(x),
+                c(y)
+            );
+        }
+        let name_y = labels.place(
+            MARGIN_PX * 0.4,
+            yc - r_lane - 24.0,
+            &shaft.name,
+            14.0,
+            "start",
+            -1.0,
+        );
         let _ = writeln!(
             body,
             "<text x=\"{}\" y=\"{}\" font-size=\"14\" font-weight=\"bold\">{}</text>",
             c(MARGIN_PX * 0.4),
-            c(yc - r_lane - 24.0),
+            c(name_y),
             escape(&shaft.name)
         );
         // Stepped outline: the top edge left to right, the bottom edge back.
@@ -345,11 +437,12 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
                     );
                 }
             }
+            let y = labels.place(x, yc - r_lane - 18.0, &d.name, 11.0, "middle", -1.0);
             let _ = writeln!(
                 body,
                 "<text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\" fill=\"#375\">{}</text>",
                 c(x),
-                c(yc - r_lane - 18.0),
+                c(y),
                 escape(&d.name)
             );
         }
@@ -357,6 +450,7 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
         for j in case.inertias.iter().filter(|j| j.shaft == shaft.name) {
             let x = x_of(s, z.get(j.node).copied().unwrap_or(0.0));
             let h = (outer_radius_at(case, s, j.node) * scale + 8.0).max(12.0);
+            let label_y = labels.place(x, yc - h - 4.0, &j.name, 11.0, "middle", -1.0);
             let _ = writeln!(
                 body,
                 "<rect class=\"inertia\" x=\"{}\" y=\"{}\" width=\"8\" height=\"{}\" fill=\"#f2c57c\" stroke=\"#333\"><title>inertia {}: {} kg m^2 (drawn without size)</title></rect>\n\
@@ -367,7 +461,7 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
                 escape(&j.name),
                 num(j.polar_inertia_kg_m2, 4),
                 c(x),
-                c(yc - h - 4.0),
+                c(label_y),
                 escape(&j.name)
             );
         }
@@ -377,10 +471,12 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
             let r = g.pitch_diameter_m / 2.0 * scale;
             let w = g.face_width_m * scale;
             let driver = case.meshes.iter().any(|m| m.driver == g.name);
+            let text = format!("{}{}", g.name, if driver { " (driver)" } else { "" });
+            let label_y = labels.place(x, yc - r - 5.0, &text, 12.0, "middle", -1.0);
             let _ = writeln!(
                 body,
                 "<rect class=\"gear\" data-gear=\"{name}\" x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#9ec3e6\" fill-opacity=\"0.85\" stroke=\"#1f4e79\" stroke-width=\"1.2\"><title>gear {name}: {} teeth, pitch diameter {} mm, face width {} mm</title></rect>\n\
-                 <text x=\"{}\" y=\"{}\" font-size=\"12\" text-anchor=\"middle\" fill=\"#1f4e79\">{name}{}</text>",
+                 <text x=\"{}\" y=\"{}\" font-size=\"12\" text-anchor=\"middle\" fill=\"#1f4e79\">{}</text>",
                 c(x - w / 2.0),
                 c(yc - r),
                 c(w),
@@ -389,8 +485,8 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
                 mm(g.pitch_diameter_m),
                 mm(g.face_width_m),
                 c(x),
-                c(yc - r - 5.0),
-                if driver { " (driver)" } else { "" },
+                c(label_y),
+                escape(&text),
                 name = escape(&g.name),
             );
         }
@@ -402,6 +498,14 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
             let bearing_tag = bi + 1;
             let x = x_of(s, z.get(b.node).copied().unwrap_or(0.0));
             let top = yc + outer_radius_at(case, s, b.node) * scale;
+            let tag_y = labels.place(
+                x,
+                yc + r_lane + 18.0,
+                &format!("B{bearing_tag}"),
+                10.0,
+                "middle",
+                1.0,
+            );
             let _ = writeln!(
                 body,
                 "<g class=\"bearing\" data-bearing=\"{name}\"><title>B{bearing_tag} {name}: kxx {} N/m, kyy {} N/m, cxx {} N s/m, cyy {} N s/m</title>\
@@ -422,28 +526,11 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
                 c(x + 9.0),
                 c(top + 12.0),
                 c(x),
-                c(yc + r_lane + 18.0),
+                c(tag_y),
                 name = escape(&b.name),
             );
         }
-        // Nodes and their numbers, staggered in two rows where they would touch.
-        let label_y = yc + r_lane + 38.0;
-        let mut last_x = f64::NEG_INFINITY;
-        let mut row = 0;
-        for (i, &zi) in z.iter().enumerate() {
-            let x = x_of(s, zi);
-            row = if x - last_x < 14.0 { 1 - row } else { 0 };
-            last_x = x;
-            let _ = writeln!(
-                body,
-                "<circle class=\"node\" cx=\"{}\" cy=\"{}\" r=\"2\" fill=\"#000\"/>\
-                 <text class=\"node-label\" x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"middle\" fill=\"#444\">{i}</text>",
-                c(x),
-                c(yc),
-                c(x),
-                c(label_y + 11.0 * row as f64)
-            );
-        }
+        body += &nodes;
         let _ = writeln!(body, "</g>");
     }
 
@@ -473,10 +560,12 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
             .map(|_| model.static_force[model.dofs.index(s, node, Dof::Rz)])
             .unwrap_or(f64::NAN);
         let anchor = if x < width / 2.0 { "start" } else { "end" };
+        let text = format!("{what} {} N m", num(torque, 4));
+        let text_y = labels.place(x, y, &text, 11.0, anchor, 1.0);
         let _ = writeln!(
             body,
             "<g class=\"drive\"><path d=\"M {} {} L {} {} M {} {} L {} {} L {} {}\" stroke=\"#c00\" stroke-width=\"1.5\" fill=\"none\"/>\
-             <text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"{anchor}\" fill=\"#c00\">{what} {} N m</text></g>",
+             <text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"{anchor}\" fill=\"#c00\">{}</text></g>",
             c(x),
             c(y - 14.0),
             c(x),
@@ -488,8 +577,8 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
             c(x + 4.0),
             c(y - 19.0),
             c(x),
-            c(y),
-            num(torque, 4),
+            c(text_y),
+            escape(&text),
         );
     }
     // Meshes: a dashed link between the two gears, named.
@@ -511,16 +600,20 @@ pub fn side_view(case: &Case, model: &Model) -> Drawing {
         // Along the right part of the faces, clear of the labels centred on the nodes.
         let dx = (ga.face_width_m.min(gb.face_width_m) * scale / 2.0 - 2.0).max(0.0);
         let (xu, xl) = (xu + dx, xl + dx);
+        let text = format!("mesh {}", m.name);
+        let text_x = (xu + xl) / 2.0 + 6.0;
+        let text_y = labels.place(text_x, y1 - LANE_TOP_PX - 4.0, &text, 11.0, "start", 1.0);
         let _ = writeln!(
             body,
             "<g class=\"mesh-link\" data-mesh=\"{name}\"><path d=\"M {} {} L {} {}\" stroke=\"#c00\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\"/>\
-             <text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"#c00\">mesh {name}</text></g>",
+             <text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"#c00\">{}</text></g>",
             c(xu),
             c(y0),
             c(xl),
             c(y1 - 16.0),
-            c((xu + xl) / 2.0 + 6.0),
-            c(y1 - LANE_TOP_PX - 4.0),
+            c(text_x),
+            c(text_y),
+            escape(&text),
             name = escape(&m.name),
         );
     }

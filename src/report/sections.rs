@@ -5,8 +5,9 @@ use super::drawing;
 use super::html::{mm, num, Document, HtmlTable};
 use super::ReportInput;
 use crate::case::{Case, SteSource};
-use crate::output::{LinePlot, OutputError, Rgb, Series};
-use crate::sweep::{Direction, PointStatus, SweepResult};
+use crate::output::sweep as sweep_plots;
+use crate::output::{LinePlot, OutputError};
+use crate::sweep::{PointStatus, SweepResult};
 
 /// Plot size in the page, px.
 const PLOT_W: u32 = 1000;
@@ -461,29 +462,6 @@ fn plot(doc: &mut Document, p: &LinePlot, caption: &str) -> Result<(), OutputErr
     Ok(())
 }
 
-/// One series per branch of `value` over speed; down sweeps dashed.
-fn branch_series(
-    s: &SweepResult,
-    name: &str,
-    value: impl Fn(&crate::sweep::SpeedResult) -> Option<f64>,
-) -> Vec<Series> {
-    s.branches
-        .iter()
-        .map(|b| {
-            let pts = b
-                .points
-                .iter()
-                .map(|p| (p.speed_rpm, value(p).unwrap_or(f64::NAN)))
-                .collect();
-            let label = format!("{name}, {} sweep", b.direction.name());
-            match b.direction {
-                Direction::Down => Series::dashed(label, pts),
-                _ => Series::line(label, pts),
-            }
-        })
-        .collect()
-}
-
 fn sweep_section(
     doc: &mut Document,
     s: &SweepResult,
@@ -588,88 +566,31 @@ fn sweep_section(
     doc.table(&peaks);
 
     for (j, m) in s.mesh_names.iter().enumerate() {
-        let mut p = LinePlot::new(
-            format!("DSLR, mesh {m}"),
-            "driver speed (rpm)",
-            "DSLR = F / W (-)",
-        );
-        for x in branch_series(s, "max", |pt| pt.motion_dslr(j).map(|d| d.0)) {
-            p = p.series(x);
-        }
-        for x in branch_series(s, "min", |pt| pt.motion_dslr(j).map(|d| d.1)) {
-            p = p.series(x);
-        }
-        let unstable: Vec<(f64, f64)> = s
-            .branches
-            .iter()
-            .flat_map(|b| &b.points)
-            .filter(|pt| pt.status() == PointStatus::Unstable)
-            .filter_map(|pt| pt.values().map(|v| (pt.speed_rpm, v.meshes[j].dslr_max)))
-            .collect();
-        if !unstable.is_empty() {
-            p = p.series(
-                Series::scatter("unstable periodic solution", unstable)
-                    .with_markers()
-                    .with_color(Rgb(150, 150, 150)),
-            );
-        }
-        let bif: Vec<(f64, f64)> = s
-            .bifurcations
-            .iter()
-            .filter_map(|b| Some((b.speed_rpm, *b.dslr_max.get(j)?)))
-            .collect();
-        if !bif.is_empty() {
-            p = p.series(
-                Series::scatter("bifurcation", bif)
-                    .with_markers()
-                    .with_color(Rgb(214, 39, 40)),
-            );
-        }
         plot(
             doc,
-            &p,
+            &sweep_plots::dslr_plot(s, j, format!("DSLR, mesh {m}")),
             &format!(
-                "Dynamic-to-static load ratio of mesh {m}: max and min over a period of the motion \
-                 that happens (stable periodic solution, or the time integration where there is \
-                 none); up sweep solid, down sweep dashed; 0 = tooth separation, below 0 = \
-                 back-side impact."
+                "Dynamic-to-static load ratio of mesh {m}: max and min over a period of the \
+                 stable periodic solutions, up sweep solid, down sweep dashed; unstable \
+                 solutions grey dashed, bifurcations marked, and the time integration's values \
+                 where no stable periodic motion exists; 0 = tooth separation, below 0 = \
+                 back-side impact. The same plot as dslr_{m}.svg of `gearsim sweep`."
             ),
         )?;
-        let mut p = LinePlot::new(
-            format!("Dynamic transmission error, mesh {m}"),
-            "driver speed (rpm)",
-            "DTE peak-to-peak (um)",
-        );
-        for x in branch_series(s, "DTE p-p", |pt| {
-            pt.stable_values()
-                .map(|v| v.meshes[j].dte_peak_to_peak_m * crate::output::plot::units::UM_PER_M)
-        }) {
-            p = p.series(x);
-        }
         plot(
             doc,
-            &p,
-            &format!("Dynamic transmission error (peak-to-peak) of mesh {m}, stable solutions."),
+            &sweep_plots::dte_plot(s, j, format!("Dynamic transmission error, mesh {m}")),
+            &format!("Dynamic transmission error (peak-to-peak) of mesh {m} per branch."),
         )?;
     }
-    if !s.bearing_names.is_empty() {
-        let mut p = LinePlot::new(
-            "Dynamic bearing forces",
-            "driver speed (rpm)",
-            "dynamic bearing force (N)",
+    if let Some((panels, n)) =
+        sweep_plots::bearing_force_panels(s, "Dynamic bearing forces".to_string())
+    {
+        let svg = panels.to_svg_string(PLOT_W, sweep_plots::bearing_force_panels_height_px(n))?;
+        doc.figure(
+            &svg,
+            "Dynamic bearing force amplitude, one panel per bearing with its own scale.",
         );
-        for (bi, b) in s.bearing_names.iter().enumerate() {
-            for x in branch_series(s, b, |pt| {
-                pt.stable_values().map(|v| v.bearings[bi].dynamic_force_n)
-            }) {
-                p = p.series(x);
-            }
-        }
-        plot(
-            doc,
-            &p,
-            "Dynamic bearing force amplitude per bearing, stable solutions.",
-        )?;
     }
     Ok(())
 }
@@ -767,27 +688,12 @@ fn study_section(doc: &mut Document, s: &crate::study::StudyResult) -> Result<()
         .map(|v| v.sweep.mesh_names.clone())
         .unwrap_or_default();
     for (j, m) in mesh_names.iter().enumerate() {
-        let mut p = LinePlot::new(
-            format!("Max DSLR per variant, mesh {m}"),
-            "driver speed (rpm)",
-            "DSLR max = F / W (-)",
-        );
-        for v in &s.variants {
-            let Some(b) = v.sweep.branches.first() else {
-                continue;
-            };
-            p = p.series(Series::line(
-                format!("{} ({} sweep)", v.label, b.direction.name()),
-                b.points
-                    .iter()
-                    .map(|pt| (pt.speed_rpm, pt.motion_dslr(j).map_or(f64::NAN, |d| d.0)))
-                    .collect(),
-            ));
-        }
+        let p =
+            crate::output::study::max_dslr_overlay(s, j, format!("Max DSLR per variant, mesh {m}"));
         plot(
             doc,
             &p,
-            &format!("Largest DSLR of mesh {m} over speed, one line per variant (first branch)."),
+            &format!("Largest DSLR of mesh {m} over speed, one colour per variant, down sweeps dashed (the study's dslr_max plot)."),
         )?;
     }
     Ok(())

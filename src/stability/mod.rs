@@ -23,7 +23,7 @@
 //!
 //! gamma_j(t) is piecewise constant: it jumps where p_j(t) crosses a kink of the law (the
 //! gap edges +-b_j), located on the truncated Fourier series of the orbit to round-off.
-//! [`floquet`] gives the multipliers from the monodromy matrix (the default) or by Hill's
+//! `floquet` gives the multipliers from the monodromy matrix (the default) or by Hill's
 //! method. Rigid-body modes are outside the reduced model: they decouple exactly (no mesh,
 //! bearing or damper sees them) and would only add the trivial multiplier 1.
 //!
@@ -32,8 +32,8 @@
 //! ([`CrossingKind`]): +1 a fold (saddle-node), -1 a period doubling, a complex pair a
 //! Neimark-Sacker (secondary Hopf) bifurcation to quasi-periodic motion.
 
-pub mod expm;
-pub mod floquet;
+pub(crate) mod expm;
+pub(crate) mod floquet;
 
 use faer::Mat;
 use num_complex::Complex64;
