@@ -256,7 +256,7 @@ pub struct Inertia {
     pub diametral_inertia_kg_m2: f64,
 }
 
-/// A spur gear on a node: a disk with teeth.
+/// A spur or helical gear on a node: a disk with teeth.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gear {
@@ -267,7 +267,9 @@ pub struct Gear {
     pub teeth: u32,
     /// Pitch (reference) diameter (m).
     pub pitch_diameter_m: f64,
-    /// Pressure angle (deg); base diameter = pitch diameter * cos(pressure angle).
+    /// Pressure angle (deg); base diameter = pitch diameter * cos(pressure angle). For a
+    /// helical gear this is the normal pressure angle alpha_n (the hob's), and the transverse
+    /// one is alpha_t = atan(tan alpha_n / cos beta) (docs/helical.md).
     #[serde(default)]
     pub pressure_angle_deg: Option<f64>,
     /// Base diameter (m), instead of the pressure angle.
@@ -275,6 +277,14 @@ pub struct Gear {
     pub base_diameter_m: Option<f64>,
     /// Face width (m).
     pub face_width_m: f64,
+    /// Reference helix angle beta (deg) at the pitch diameter, 0 <= beta < 45; 0 (the
+    /// default) is a spur gear. The two gears of an external mesh have equal angles and
+    /// opposite hands, of an internal mesh equal angles and the same hand (docs/helical.md).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub helix_angle_deg: f64,
+    /// Hand of the helix, `"left"` or `"right"`; required when `helix_angle_deg` is not 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hand: Option<Hand>,
     /// Bore diameter (m) of the gear body (default 0).
     #[serde(default)]
     pub bore_diameter_m: f64,
@@ -303,6 +313,78 @@ pub struct Gear {
     #[serde(default)]
     pub unbalance_phase_deg: f64,
 }
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// Hand of a helical gear's teeth: a right-hand helix winds like a right-hand screw thread
+/// (the tooth advances in the sense of rotation about +z as z grows).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hand {
+    Left,
+    Right,
+}
+
+impl Hand {
+    /// +1 for a right hand, -1 for a left hand.
+    pub fn sign(self) -> f64 {
+        match self {
+            Hand::Right => 1.0,
+            Hand::Left => -1.0,
+        }
+    }
+}
+
+/// `"left"`, `"right"` or `"no hand"` (a spur gear), for messages.
+fn hand_name(hand: Option<Hand>) -> &'static str {
+    match hand {
+        Some(Hand::Left) => "\"left\"",
+        Some(Hand::Right) => "\"right\"",
+        None => "no hand",
+    }
+}
+
+impl Gear {
+    /// Whether the gear is helical (a helix angle other than 0).
+    pub fn is_helical(&self) -> bool {
+        self.helix_angle_deg != 0.0
+    }
+
+    /// Base radius r_b (m): half the base diameter, given or from the pressure angle. For a
+    /// helical gear the pressure angle is the normal one, alpha_n, and r_b = r cos alpha_t with
+    /// tan alpha_t = tan alpha_n / cos beta; a spur gear keeps r cos alpha exactly. None when
+    /// neither the base diameter nor the pressure angle is given.
+    pub fn base_radius_m(&self) -> Option<f64> {
+        // x * PI / 180 as model::deg has it: the spur base radius stays the same to the bit.
+        let rad = |x: f64| x * std::f64::consts::PI / 180.0;
+        match (self.base_diameter_m, self.pressure_angle_deg) {
+            (Some(db), _) => Some(db / 2.0),
+            (None, Some(a)) if self.is_helical() => {
+                let transverse = (rad(a).tan() / rad(self.helix_angle_deg).cos()).atan();
+                Some(self.pitch_diameter_m / 2.0 * transverse.cos())
+            }
+            (None, Some(a)) => Some(self.pitch_diameter_m / 2.0 * rad(a).cos()),
+            (None, None) => None,
+        }
+    }
+
+    /// Base helix angle beta_b (rad): tan beta_b = tan beta cos alpha_t = tan beta r_b / r (the
+    /// helix on the base cylinder, along which the contact lines lie). 0 for a spur gear.
+    pub fn base_helix_angle_rad(&self) -> f64 {
+        if !self.is_helical() {
+            return 0.0;
+        }
+        let r = self.pitch_diameter_m / 2.0;
+        let rb = self.base_radius_m().unwrap_or(r);
+        ((self.helix_angle_deg * std::f64::consts::PI / 180.0).tan() * rb / r).atan()
+    }
+}
+
+/// Largest reference helix angle accepted (deg): industrial helical gears have 8-35 deg (double
+/// helical up to 45); at 45 deg and above the axial load exceeds the tangential one.
+pub const MAX_HELIX_ANGLE_DEG: f64 = 45.0;
 
 /// A gear mesh between a driver and a driven gear.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -1296,6 +1378,58 @@ impl Case {
         Ok(())
     }
 
+    /// The helices of mesh `i`'s driver `d` and driven gear `g` mesh: equal helix angles, opposite
+    /// hands on an external mesh and the same hand on an internal one (the tooth lines must
+    /// coincide at the contact), and equal base helix angles (equal transverse pressure angles).
+    fn check_helix_pair(&self, m: &Mesh, d: usize, g: usize) -> Result<(), FieldError> {
+        let (gd, gg) = (&self.gears[d], &self.gears[g]);
+        if !gd.is_helical() && !gg.is_helical() {
+            return Ok(());
+        }
+        if gd.helix_angle_deg != gg.helix_angle_deg {
+            return Err(FieldError::new(
+                format!("gears[{g}].helix_angle_deg"),
+                format!(
+                    "gear \"{}\" has a helix angle of {} deg but its mate \"{}\" in mesh \"{}\" has {} deg: meshing helical gears have equal helix angles",
+                    gg.name, gg.helix_angle_deg, gd.name, m.name, gd.helix_angle_deg
+                ),
+            ));
+        }
+        if (gd.hand == gg.hand) != m.internal {
+            let (want, why) = if m.internal {
+                ("the same hand", "an internal mesh")
+            } else {
+                ("opposite hands", "an external mesh")
+            };
+            return Err(FieldError::new(
+                format!("gears[{g}].hand"),
+                format!(
+                    "gears \"{}\" and \"{}\" of {why} \"{}\" need {want}, got {} and {}",
+                    gd.name,
+                    gg.name,
+                    m.name,
+                    hand_name(gd.hand),
+                    hand_name(gg.hand)
+                ),
+            ));
+        }
+        let (bd, bg) = (gd.base_helix_angle_rad(), gg.base_helix_angle_rad());
+        // A thousandth of the angle: base diameters rounded to 0.1 mm stay well inside it.
+        if (bd - bg).abs() > 1e-3 * bd.abs().max(bg.abs()) {
+            return Err(FieldError::new(
+                format!("gears[{g}].base_diameter_m"),
+                format!(
+                    "the base helix angles of \"{}\" ({:.6} deg) and \"{}\" ({:.6} deg) differ: their base-to-pitch diameter ratios (transverse pressure angles) must be equal for the gears to mesh",
+                    gd.name,
+                    bd.to_degrees(),
+                    gg.name,
+                    bg.to_degrees()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Physical and referential checks: the first problem found, with its field path. A case
     /// that passes becomes a [`LoadedCase`] ([`LoadedCase::new`], [`parse`], [`load`]), the
     /// only input of [`crate::model::Model::from_case`].
@@ -1546,6 +1680,19 @@ impl Case {
                 })?;
                 positive(f("density_kg_per_m3"), rho)?;
             }
+            let beta = g.helix_angle_deg;
+            if !(beta.is_finite() && (0.0..MAX_HELIX_ANGLE_DEG).contains(&beta)) {
+                return Err(FieldError::new(
+                    f("helix_angle_deg"),
+                    format!("must lie in [0, {MAX_HELIX_ANGLE_DEG}) deg (0: spur), got {beta}; give the hand with hand = \"left\" or \"right\", not a negative angle"),
+                ));
+            }
+            if g.is_helical() && g.hand.is_none() {
+                return Err(FieldError::new(
+                    f("hand"),
+                    format!("is required for a helical gear (helix_angle_deg = {beta}): give hand = \"left\" or \"right\""),
+                ));
+            }
             non_negative(f("eccentricity_m"), g.eccentricity_m)?;
             finite(f("eccentricity_phase_deg"), g.eccentricity_phase_deg)?;
             non_negative(f("unbalance_kg_m"), g.unbalance_kg_m)?;
@@ -1577,6 +1724,7 @@ impl Case {
                     ),
                 ));
             }
+            self.check_helix_pair(m, d, g)?;
             // Where the mean stiffness k_h comes from when the field does not give it.
             let mean_from = match (&m.mesh_stiffness_variation, &m.ste) {
                 (MeshStiffnessVariation::Ldp, SteSource::Ldp) => {

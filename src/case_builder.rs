@@ -432,6 +432,8 @@ impl Gear {
             pressure_angle_deg: None,
             base_diameter_m: None,
             face_width_m,
+            helix_angle_deg: 0.0,
+            hand: None,
             bore_diameter_m: 0.0,
             density_kg_per_m3: None,
             mass_kg: None,
@@ -459,6 +461,13 @@ impl Gear {
     /// Density (kg/m^3) of the gear body, a disk of the pitch diameter and face width.
     pub fn density_kg_per_m3(mut self, rho: f64) -> Self {
         self.density_kg_per_m3 = Some(rho);
+        self
+    }
+
+    /// Helical teeth: reference helix angle `beta_deg` (deg) and hand (docs/helical.md).
+    pub fn helix(mut self, beta_deg: f64, hand: crate::case::Hand) -> Self {
+        self.helix_angle_deg = beta_deg;
+        self.hand = Some(hand);
         self
     }
 

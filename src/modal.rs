@@ -363,12 +363,25 @@ fn rigid_modes_from(
             cand.push((s, kind, v));
         }
     }
-    // Axial motion couples to nothing else (no mesh or bearing term links uz to other dof),
-    // so the axial candidates are searched apart: degenerate rigid modes then stay pure.
+    // Axial motion couples to nothing else (no bearing term and no spur mesh links uz to other
+    // dof), so the axial candidates are searched apart: degenerate rigid modes then stay pure.
+    // A helical mesh couples uz to torsion and tilt: then all candidates are searched together.
+    let helical = model.meshes.iter().any(|m| {
+        m.coupling
+            .iter()
+            .any(|&(i, _)| model.dofs.locate(i).2 == Dof::Uz)
+    });
+    let groups: &[Option<bool>] = if helical {
+        &[None]
+    } else {
+        &[Some(true), Some(false)]
+    };
     let mut modes = Vec::new();
-    for axial in [true, false] {
-        let group: Vec<&(usize, usize, Vec<f64>)> =
-            cand.iter().filter(|c| (c.1 == 2) == axial).collect();
+    for &axial in groups {
+        let group: Vec<&(usize, usize, Vec<f64>)> = cand
+            .iter()
+            .filter(|c| axial.is_none_or(|a| (c.1 == 2) == a))
+            .collect();
         let c = group.len();
         let basis = Mat::from_fn(n, c, |i, j| group[j].2[i]);
         let (kc, mc) = project(&basis);

@@ -12,11 +12,26 @@
 //! mesh and -1 for an internal one, sigma the sign of the driver's spin (see the parent
 //! module). The functions take plain inputs (angles, radii, global dof indices) so that the
 //! model assembler asks this module for the coupling and never computes it itself.
+//!
+//! A helical pair (base helix angle beta_b, driver hand h = +1 right, -1 left) pushes along
+//! the normal N = cos beta_b n + xi sin beta_b e_z of the tooth surface, xi = -h sigma; p stays
+//! the approach in the transverse plane along n (the normal approach divided by cos beta_b, so
+//! that k_h, W, the STE and the backlash keep their transverse meaning) and gains the relative
+//! axial displacement of the contact points (docs/helical.md):
+//!
+//! ```text
+//! p = p_spur + xi tan(beta_b) [ (uz_p + rx_p c_py - ry_p c_px) - (uz_g + rx_g c_gy - ry_g c_gx) ]
+//! c_p = sigma r_p t,   c_g = -sigma s r_g t,   t = (n_y, -n_x)
+//! ```
+//!
+//! with c the contact point (at the pitch radius r, mid-face) from the gear's centre: the axial
+//! force W tan(beta_b) tilts each gear by its lever r. beta_b = 0 leaves p_spur as it was.
 
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
 use super::KinematicExcitation;
+use crate::case::Hand;
 use crate::ratio::Ratio;
 
 /// Coupling coefficients at or below this magnitude are dropped from the coupling vector (a
@@ -26,12 +41,18 @@ const COUPLING_ZERO: f64 = 1e-15;
 /// What the mesh kinematics needs of one gear of the pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshGear {
-    /// Global indices of ux, uy and rz at the gear's node.
+    /// Global indices of ux, uy, uz, rx, ry and rz at the gear's node (uz, rx and ry enter a
+    /// helical mesh only).
     pub dof_ux: usize,
     pub dof_uy: usize,
+    pub dof_uz: usize,
+    pub dof_rx: usize,
+    pub dof_ry: usize,
     pub dof_rz: usize,
     /// Base radius r_b (m).
     pub base_radius_m: f64,
+    /// Pitch radius r (m): the lever of a helical mesh's axial force.
+    pub pitch_radius_m: f64,
     /// Polar moment of inertia I (kg m^2) of the gear body.
     pub polar_inertia_kg_m2: f64,
     /// Number of teeth.
@@ -53,6 +74,26 @@ pub struct MeshGeometry {
     pub internal: bool,
     /// Sign sigma of the driver's spin: +1 turning in +z, -1 in -z.
     pub driver_spin_sign: f64,
+    /// The helix of a helical pair; None: spur.
+    pub helix: Option<Helix>,
+}
+
+/// The helix of a helical pair, as the coupling needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Helix {
+    /// Base helix angle beta_b (rad), the inclination of the contact lines in the plane of action.
+    pub base_helix_angle_rad: f64,
+    /// Hand of the driver's teeth (the driven gear's follows from it).
+    pub driver_hand: Hand,
+}
+
+impl Helix {
+    /// xi tan(beta_b): the axial coupling per unit relative axial displacement of the contact
+    /// points, signed by xi = -h sigma (the axial direction of the normal along which the
+    /// driver pushes, see the module doc).
+    pub fn axial_coefficient(&self, driver_spin_sign: f64) -> f64 {
+        -self.driver_hand.sign() * driver_spin_sign * self.base_helix_angle_rad.tan()
+    }
 }
 
 fn deg(x: f64) -> f64 {
@@ -83,6 +124,21 @@ pub fn coupling(
         (driven.dof_uy, -ny),
         (driven.dof_rz, sigma * s * driven.base_radius_m),
     ];
+    if let Some(helix) = &geometry.helix {
+        // Axial displacement of a contact point c = (c_x, c_y) of a gear with tilts (rx, ry):
+        // uz + rx c_y - ry c_x; c_p = sigma r_p t, c_g = -sigma s r_g t, t = (n_y, -n_x).
+        let a = helix.axial_coefficient(sigma);
+        let (tx, ty) = (ny, -nx);
+        let (rp, rg) = (driver.pitch_radius_m, driven.pitch_radius_m);
+        coupling.extend([
+            (driver.dof_uz, a),
+            (driver.dof_rx, a * sigma * rp * ty),
+            (driver.dof_ry, -a * sigma * rp * tx),
+            (driven.dof_uz, -a),
+            (driven.dof_rx, a * sigma * s * rg * ty),
+            (driven.dof_ry, -a * sigma * s * rg * tx),
+        ]);
+    }
     coupling.retain(|&(_, c)| c.abs() > COUPLING_ZERO);
     coupling
 }
@@ -137,8 +193,12 @@ mod tests {
         MeshGear {
             dof_ux: first_dof,
             dof_uy: first_dof + 1,
+            dof_uz: first_dof + 2,
+            dof_rx: first_dof + 3,
+            dof_ry: first_dof + 4,
             dof_rz: first_dof + 5,
             base_radius_m,
+            pitch_radius_m: base_radius_m / 0.94,
             polar_inertia_kg_m2,
             teeth: 20,
             shaft_speed: Ratio::new(1, 1),
@@ -153,6 +213,7 @@ mod tests {
             line_of_action_deg: 90.0,
             internal: false,
             driver_spin_sign: 1.0,
+            helix: None,
         };
         let w = coupling(&geometry, &gear(0, 0.05, 1e-3), &gear(6, 0.1, 4e-3));
         // cos 90 deg = 6e-17 is dropped.

@@ -64,6 +64,10 @@ pub struct MeshModel {
     /// Tooth counts.
     pub driver_teeth: u32,
     pub driven_teeth: u32,
+    /// Base helix angle beta_b (rad); 0 for a spur pair. W, k_h, the STE, the backlash and the
+    /// mesh force are along the transverse line of action; the axial load is W tan(beta_b)
+    /// (docs/helical.md).
+    pub base_helix_angle_rad: f64,
     /// Equivalent mass m_e (kg) used for the damping.
     pub equivalent_mass_kg: f64,
     /// Mesh frequency as a multiple of the reference shaft speed.

@@ -110,6 +110,15 @@ pub struct BearingModel {
     pub stiffness_n_per_m: [[f64; 2]; 2],
     /// [[cxx, cxy], [cyx, cyy]] (N s/m).
     pub damping_n_s_per_m: [[f64; 2]; 2],
+    /// Global indices of uz, rx and ry at the bearing node (axial force and tilting moments,
+    /// reported when a helical mesh loads them).
+    pub dof_z: usize,
+    pub dof_rx: usize,
+    pub dof_ry: usize,
+    /// Axial stiffness kzz (N/m).
+    pub axial_n_per_m: f64,
+    /// Tilting stiffness about x and y (N m/rad).
+    pub tilt_n_m_per_rad: f64,
 }
 
 /// A gear of the assembled model.
@@ -119,7 +128,14 @@ pub struct GearModel {
     pub shaft: usize,
     pub node: usize,
     pub teeth: u32,
+    /// Base radius r_b (m), transverse.
     pub base_radius_m: f64,
+    /// Pitch (reference) radius r (m).
+    pub pitch_radius_m: f64,
+    /// Base helix angle beta_b (rad); 0 for a spur gear.
+    pub base_helix_angle_rad: f64,
+    /// Hand of a helical gear's teeth; None for a spur gear.
+    pub hand: Option<crate::case::Hand>,
     pub polar_inertia_kg_m2: f64,
 }
 
@@ -220,6 +236,12 @@ fn deg(x: f64) -> f64 {
 }
 
 impl Model {
+    /// Whether a mesh is helical (couples axial and tilting dof): the outputs then carry the
+    /// bearings' axial forces and tilting moments.
+    pub fn has_helical_mesh(&self) -> bool {
+        self.meshes.iter().any(|m| m.base_helix_angle_rad != 0.0)
+    }
+
     /// Assemble the model of a validated case (see [`LoadedCase`]: only validation makes one,
     /// so an edited or built case is checked again before it gets here).
     ///
@@ -543,6 +565,11 @@ fn convert_elements(case: &Case) -> Result<Elements, ModelError> {
             dof_y: dofs.index(s, b.node, Dof::Uy),
             stiffness_n_per_m: k,
             damping_n_s_per_m: c,
+            dof_z: dofs.index(s, b.node, Dof::Uz),
+            dof_rx: dofs.index(s, b.node, Dof::Rx),
+            dof_ry: dofs.index(s, b.node, Dof::Ry),
+            axial_n_per_m: b.kzz_n_per_m,
+            tilt_n_m_per_rad: b.tilt_stiffness_n_m_per_rad,
         });
     }
     for (i, d) in case.disks.iter().enumerate() {
@@ -583,22 +610,22 @@ fn convert_elements(case: &Case) -> Result<Elements, ModelError> {
             ),
         }
         .map_err(|e| ModelError::input(format!("gears[{i}]"), e.to_string()))?;
-        let base_radius_m = match (g.base_diameter_m, g.pressure_angle_deg) {
-            (Some(db), _) => db / 2.0,
-            (None, Some(a)) => g.pitch_diameter_m / 2.0 * deg(a).cos(),
-            (None, None) => {
-                return Err(ModelError::input(
-                    format!("gears[{i}].pressure_angle_deg"),
-                    "give pressure_angle_deg or base_diameter_m",
-                ))
-            }
-        };
+        // Transverse: a helical gear's pressure angle is the normal one (Gear::base_radius_m).
+        let base_radius_m = g.base_radius_m().ok_or_else(|| {
+            ModelError::input(
+                format!("gears[{i}].pressure_angle_deg"),
+                "give pressure_angle_deg or base_diameter_m",
+            )
+        })?;
         gears.push(GearModel {
             name: g.name.clone(),
             shaft: s,
             node: g.node,
             teeth: g.teeth,
             base_radius_m,
+            pitch_radius_m: g.pitch_diameter_m / 2.0,
+            base_helix_angle_rad: g.base_helix_angle_rad(),
+            hand: g.hand.filter(|_| g.is_helical()),
             polar_inertia_kg_m2: disk.polar_inertia_kg_m2,
         });
         blocks[s].add(&GearBody { node: g.node, disk }.contribution());
@@ -711,8 +738,12 @@ fn mesh_models(
         kinematics::MeshGear {
             dof_ux: dofs.index(g.shaft, g.node, Dof::Ux),
             dof_uy: dofs.index(g.shaft, g.node, Dof::Uy),
+            dof_uz: dofs.index(g.shaft, g.node, Dof::Uz),
+            dof_rx: dofs.index(g.shaft, g.node, Dof::Rx),
+            dof_ry: dofs.index(g.shaft, g.node, Dof::Ry),
             dof_rz: dofs.index(g.shaft, g.node, Dof::Rz),
             base_radius_m: g.base_radius_m,
+            pitch_radius_m: g.pitch_radius_m,
             polar_inertia_kg_m2: g.polar_inertia_kg_m2,
             teeth: g.teeth,
             shaft_speed: shafts[g.shaft].speed,
@@ -731,6 +762,12 @@ fn mesh_models(
             line_of_action_deg: m.line_of_action_deg,
             internal: m.internal,
             driver_spin_sign: shafts[gears[gd].shaft].speed_ratio.signum(),
+            // Validation made the pair's helices match; the driver's base helix angle is the
+            // mesh's.
+            helix: gears[gd].hand.map(|driver_hand| kinematics::Helix {
+                base_helix_angle_rad: gears[gd].base_helix_angle_rad,
+                driver_hand,
+            }),
         };
         let equivalent_mass_kg = kinematics::equivalent_mass_kg(&driver, &driven);
         let excitation = crate::mesh::excitation::resolve(m, mi, harmonics, read_table)?;
@@ -756,6 +793,7 @@ fn mesh_models(
             driven_base_radius_m: driven.base_radius_m,
             driver_teeth: driver.teeth,
             driven_teeth: driven.teeth,
+            base_helix_angle_rad: gears[gd].base_helix_angle_rad,
             equivalent_mass_kg,
             mesh_frequency: kinematics::mesh_frequency(&driver),
             mesh_phase,

@@ -207,6 +207,43 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             .collect()
     })?;
     written.push(p);
+    // Axial forces and tilting moments (helical meshes load them; spur models have none).
+    let helical = result
+        .branches
+        .iter()
+        .flat_map(|b| &b.points)
+        .filter_map(|p| p.values())
+        .any(|v| v.bearings.iter().any(|b| b.axial.is_some()));
+    if helical {
+        let mut cols = Vec::new();
+        for b in &result.bearing_names {
+            for c in [
+                "static_axial_force_n",
+                "axial_force_amplitude_n",
+                "static_moment_x_n_m",
+                "static_moment_y_n_m",
+                "dynamic_moment_n_m",
+            ] {
+                cols.push(format!("{b}_{c}"));
+            }
+        }
+        let p = write_sweep_table(dir.join("bearing_axial_forces.csv"), result, &cols, |v| {
+            v.bearings
+                .iter()
+                .flat_map(|b| match b.axial {
+                    Some(a) => vec![
+                        Cell::from(a.static_axial_force_n),
+                        a.axial_force_amplitude_n.into(),
+                        a.static_moment_x_n_m.into(),
+                        a.static_moment_y_n_m.into(),
+                        a.dynamic_moment_n_m.into(),
+                    ],
+                    None => vec![empty(); 5],
+                })
+                .collect()
+        })?;
+        written.push(p);
+    }
     let cols: Vec<String> = result
         .bearing_names
         .iter()

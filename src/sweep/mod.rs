@@ -127,6 +127,25 @@ pub struct BearingPoint {
     pub fy_amplitude_n: f64,
     /// Largest dynamic displacement magnitude at the bearing (m).
     pub dynamic_displacement_m: f64,
+    /// Axial force and tilting moments, recovered when the model has a helical mesh (None
+    /// otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axial: Option<BearingAxialPoint>,
+}
+
+/// The axial force and tilting moments a bearing transmits (helical meshes load them): kzz uz
+/// and k_tilt (rx, ry) over the period.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BearingAxialPoint {
+    /// Static (mean) axial force on the bearing, kzz uz_0 (N), signed along +z.
+    pub static_axial_force_n: f64,
+    /// Half peak-to-peak of the axial force (N).
+    pub axial_force_amplitude_n: f64,
+    /// Static tilting moments about x and y, k_tilt (rx_0, ry_0) (N m).
+    pub static_moment_x_n_m: f64,
+    pub static_moment_y_n_m: f64,
+    /// Largest magnitude of the dynamic part of the tilting moment (N m).
+    pub dynamic_moment_n_m: f64,
 }
 
 /// Response of one probe (case `[[probes]]`) at a converged point, per direction of the
@@ -787,8 +806,14 @@ impl From<ContinuationError<ModelError>> for SweepError {
 }
 
 /// The dof whose responses a sweep recovers: bearing nodes' ux, uy (pairs in bearing order),
-/// then every probe's directions (probe order).
+/// then every probe's directions (probe order), then, with a helical mesh, the bearing nodes'
+/// uz, rx, ry (triples in bearing order).
 fn observed_dofs(model: &Model) -> Vec<usize> {
+    let axial = if model.has_helical_mesh() {
+        model.bearings.as_slice()
+    } else {
+        &[]
+    };
     model
         .bearings
         .iter()
@@ -799,6 +824,7 @@ fn observed_dofs(model: &Model) -> Vec<usize> {
                 .iter()
                 .flat_map(|p| p.dofs.iter().map(|&(_, i)| i)),
         )
+        .chain(axial.iter().flat_map(|b| [b.dof_z, b.dof_rx, b.dof_ry]))
         .collect()
 }
 
@@ -1290,6 +1316,7 @@ fn structure_values(
             fx_amplitude_n: hb::peak_to_peak(&fx_t) / 2.0,
             fy_amplitude_n: hb::peak_to_peak(&fy_t) / 2.0,
             dynamic_displacement_m: disp,
+            axial: None,
         });
     }
     // The probes' dof follow the bearing pairs among the observed dof.
@@ -1312,6 +1339,34 @@ fn structure_values(
             o += 1;
         }
         probes.push(pp);
+    }
+    // The bearings' uz, rx, ry follow the probes' dof (helical meshes only).
+    if model.has_helical_mesh() {
+        let (mut fz_t, mut mx_t, mut my_t) =
+            (vec![0.0; samples], vec![0.0; samples], vec![0.0; samples]);
+        for (b, point) in model.bearings.iter().zip(bearings.iter_mut()) {
+            let series = |o: usize, k_b: f64| -> Vec<Complex64> {
+                (0..=h).map(|k| k_b * response(o, k)).collect()
+            };
+            let fz = series(o, b.axial_n_per_m);
+            let mx = series(o + 1, b.tilt_n_m_per_rad);
+            let my = series(o + 2, b.tilt_n_m_per_rad);
+            o += 3;
+            synthesize(&fz, &mut ws, &mut fz_t);
+            synthesize(&mx, &mut ws, &mut mx_t);
+            synthesize(&my, &mut ws, &mut my_t);
+            let (m0x, m0y) = (mx[0].re, my[0].re);
+            let dynamic = (0..samples)
+                .map(|t| (mx_t[t] - m0x).hypot(my_t[t] - m0y))
+                .fold(0.0f64, f64::max);
+            point.axial = Some(BearingAxialPoint {
+                static_axial_force_n: fz[0].re,
+                axial_force_amplitude_n: hb::peak_to_peak(&fz_t) / 2.0,
+                static_moment_x_n_m: m0x,
+                static_moment_y_n_m: m0y,
+                dynamic_moment_n_m: dynamic,
+            });
+        }
     }
     (bearings, probes)
 }
