@@ -192,6 +192,15 @@ fn two_stage_golden() {
     golden_case("two_stage");
 }
 
+/// Kubo's pair made helical (beta = 15 deg): the axial bearing forces in
+/// bearing_axial_forces.csv, the axial modes among the modes (tests/helical.rs has the physics).
+/// Regenerate only this case's files with
+///     GEARSIM_REGENERATE_GOLDEN=1 cargo test --release --test golden helical_golden
+#[test]
+fn helical_golden() {
+    golden_case("helical");
+}
+
 /// A shipped study, reduced to a coarse speed grid, against its golden summary and
 /// regression tables (the trends behind them are asserted in tests/study.rs).
 fn golden_study(name: &str) {
