@@ -380,7 +380,7 @@ fn rigid_modes_from(
     for &axial in groups {
         let group: Vec<&(usize, usize, Vec<f64>)> = cand
             .iter()
-            .filter(|c| axial.is_none_or(|a| (c.1 == 2) == a))
+            .filter(|c| axial.map_or(true, |a| (c.1 == 2) == a))
             .collect();
         let c = group.len();
         let basis = Mat::from_fn(n, c, |i, j| group[j].2[i]);

@@ -275,7 +275,7 @@ fn lumped_frequencies_hz(pinion_right_hand: bool) -> Vec<f64> {
     let t = n.cross(&Vector3::z());
     let (cp, cg) = (rp * t, -rg * t);
     let xi = if pinion_right_hand { -1.0 } else { 1.0 };
-    let mut w = vec![0.0; 12];
+    let mut w = [0.0; 12];
     for i in 0..2 {
         w[i] = n[i];
         w[6 + i] = -n[i];
@@ -381,7 +381,8 @@ fn helical_error(edit: impl FnOnce(&mut gearsim::case::Case)) -> String {
 
 #[test]
 fn bad_helix_data_is_refused_with_the_field_named() {
-    let cases: [(&str, Box<dyn FnOnce(&mut gearsim::case::Case)>); 7] = [
+    type Edit = Box<dyn FnOnce(&mut gearsim::case::Case)>;
+    let cases: [(&str, Edit); 7] = [
         (
             "gears[0].helix_angle_deg: must lie in [0, 45) deg",
             Box::new(|c| c.gears[0].helix_angle_deg = -15.0),
@@ -436,8 +437,7 @@ fn bad_helix_data_is_refused_with_the_field_named() {
         .unwrap()
         .replace("hand = \"left\"", "hand = \"sinistral\"");
     let e = case::parse(&text, Path::new("cases/helical.toml"))
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     println!("{e}");
     assert!(e.contains("unknown variant `sinistral`"), "{e}");
