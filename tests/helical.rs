@@ -179,6 +179,68 @@ fn static_axial_bearing_forces_carry_w_tan_beta_b_and_balance_the_tilting_moment
     }
 }
 
+/// cases/idler.toml made helical (20 deg; right-hand pinion, left-hand idler, right-hand gear),
+/// with axial bearing springs and the output mesh's line of action along x (perpendicular to
+/// its line of centres, the idler-to-gear direction +y). The idler drives the output mesh
+/// turning in -z, so its thrust there has the other sign of the screw rule: an idler passes
+/// the load on with no net thrust (its two meshes push it equally both ways) but with a
+/// tilting couple, W tan(beta_b) r at its two pitch points 90 deg apart: sqrt(2) W tan(beta_b) r.
+#[test]
+fn a_helical_idler_carries_no_net_thrust_but_a_tilting_couple() {
+    let loaded = load("cases/idler.toml")
+        .edit(|c| {
+            for (g, hand) in c
+                .gears
+                .iter_mut()
+                .zip([Hand::Right, Hand::Left, Hand::Right])
+            {
+                g.helix_angle_deg = 20.0;
+                g.hand = Some(hand);
+            }
+            for b in &mut c.bearings {
+                b.kzz_n_per_m = 1e9;
+            }
+            c.meshes[1].line_of_action_deg = 0.0;
+        })
+        .expect("valid helical idler train");
+    let model = Model::from_case(&loaded).unwrap();
+    let w = 1000.0;
+    let thrust = w * base_helix_angle(20.0, 20.0).tan();
+    let r = sweep::run(&model, &options(&loaded, &[3000.0])).unwrap();
+    let v = r.branches[0].points[0].values().unwrap();
+    let bearing = |name: &str| v.bearings[r.bearing_index(name).unwrap()].axial.unwrap();
+    let moment = |name: &str| {
+        let a = bearing(name);
+        a.static_moment_x_n_m.hypot(a.static_moment_y_n_m)
+    };
+    for name in ["pinion_bearing", "idler_bearing", "gear_bearing"] {
+        println!(
+            "{name}: axial {:.6} N, tilting moment {:.6} N m",
+            bearing(name).static_axial_force_n,
+            moment(name)
+        );
+    }
+    // Axial forces on the bearings: the right-hand pinion screws itself towards +z, the gear
+    // is pushed towards -z, the idler not at all (1e-9 W: round-off of the 1e9 N/m springs).
+    assert!((bearing("pinion_bearing").static_axial_force_n - thrust).abs() < 1e-9 * w);
+    assert!(bearing("idler_bearing").static_axial_force_n.abs() < 1e-9 * w);
+    assert!((bearing("gear_bearing").static_axial_force_n + thrust).abs() < 1e-9 * w);
+    // Tilting moments (the bodies are single nodes: the bearings' tilt springs take them all),
+    // pitch radii 50, 66 and 100 mm.
+    for (name, lever) in [
+        ("pinion_bearing", 0.050),
+        ("idler_bearing", 2f64.sqrt() * 0.066),
+        ("gear_bearing", 0.100),
+    ] {
+        let expected = thrust * lever;
+        assert!(
+            (moment(name) - expected).abs() < 1e-6 * expected,
+            "{name}: {} N m against {expected} N m",
+            moment(name)
+        );
+    }
+}
+
 /// A lumped helical pair: two rigid gears, each on one node with its own bearing (radial, axial,
 /// tilting and torsional springs: no rigid mode), line of action at 60 deg, the gear shaft at
 /// the angle the line of action is perpendicular to.

@@ -228,6 +228,60 @@ mod tests {
     }
 
     #[test]
+    fn a_helical_mesh_adds_axial_and_tilting_terms_signed_by_hand_and_spin() {
+        let tan = 0.25f64;
+        let helix = |hand| Helix {
+            base_helix_angle_rad: tan.atan(),
+            driver_hand: hand,
+        };
+        let geometry = MeshGeometry {
+            line_of_action_deg: 90.0,
+            internal: false,
+            driver_spin_sign: 1.0,
+            helix: Some(helix(Hand::Right)),
+        };
+        let (p, g) = (gear(0, 0.047, 1e-3), gear(6, 0.094, 4e-3));
+        let (rp, rg) = (p.pitch_radius_m, g.pitch_radius_m);
+        let close = |w: Vec<(usize, f64)>, expected: &[(usize, f64)]| {
+            assert_eq!(w.len(), expected.len(), "{w:?}");
+            for (a, b) in w.iter().zip(expected) {
+                assert!(a.0 == b.0 && (a.1 - b.1).abs() < 1e-15, "{w:?}");
+            }
+        };
+        // Right-hand driver turning in +z: xi = -1. Its contact point at (+r_p, 0) (t = +x)
+        // moves by -ry r_p axially; the gear's at (-r_g, 0) by +ry r_g.
+        let spur = [(1, 1.0), (5, 0.047), (7, -1.0), (11, 0.094)];
+        let mut expected = spur.to_vec();
+        expected.extend([(2, -tan), (4, tan * rp), (8, tan), (10, tan * rg)]);
+        close(coupling(&geometry, &p, &g), &expected);
+        // A left hand reverses every axial and tilting term.
+        let left = MeshGeometry {
+            helix: Some(helix(Hand::Left)),
+            ..geometry
+        };
+        let mut expected = spur.to_vec();
+        expected.extend([(2, tan), (4, -tan * rp), (8, -tan), (10, -tan * rg)]);
+        close(coupling(&left, &p, &g), &expected);
+        // The driver turning in -z: xi = +1 for the right hand, and the contact points on the
+        // other side (t = -x): the tilting terms keep their sign, the axial ones flip.
+        let reversed = MeshGeometry {
+            driver_spin_sign: -1.0,
+            ..geometry
+        };
+        let expected = [
+            (1, 1.0),
+            (5, -0.047),
+            (7, -1.0),
+            (11, -0.094),
+            (2, tan),
+            (4, tan * rp),
+            (8, -tan),
+            (10, tan * rg),
+        ];
+        close(coupling(&reversed, &p, &g), &expected);
+    }
+
+    #[test]
     fn equal_gears_have_half_the_mass_of_one_and_the_damping_of_its_ratio() {
         // I / r^2 = 0.4 kg each: m_e = 0.2 kg; c = 2 * 0.1 * sqrt(1e8 * 0.2).
         let g = gear(0, 0.05, 1e-3);
