@@ -1378,7 +1378,7 @@ impl Case {
         Ok(())
     }
 
-    /// The helices of mesh `i`'s driver `d` and driven gear `g` mesh: equal helix angles, opposite
+    /// The helices of mesh `m`'s driver `d` and driven gear `g` mesh: equal helix angles, opposite
     /// hands on an external mesh and the same hand on an internal one (the tooth lines must
     /// coincide at the contact), and equal base helix angles (equal transverse pressure angles).
     fn check_helix_pair(&self, m: &Mesh, d: usize, g: usize) -> Result<(), FieldError> {
@@ -1691,6 +1691,19 @@ impl Case {
                 return Err(FieldError::new(
                     f("hand"),
                     format!("is required for a helical gear (helix_angle_deg = {beta}): give hand = \"left\" or \"right\""),
+                ));
+            }
+            // The axial load W tan(beta_b) must reach the ground: without an axial spring the
+            // shaft screws along its axis (a rigid-body mode the drive torque works on).
+            if g.is_helical()
+                && !self
+                    .bearings
+                    .iter()
+                    .any(|b| b.shaft == g.shaft && b.kzz_n_per_m > 0.0)
+            {
+                return Err(FieldError::new(
+                    f("helix_angle_deg"),
+                    format!("helical gear \"{}\" needs an axial bearing on its shaft \"{}\" (a bearing there with kzz_n_per_m > 0) to carry its axial load", g.name, g.shaft),
                 ));
             }
             non_negative(f("eccentricity_m"), g.eccentricity_m)?;

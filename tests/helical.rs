@@ -488,6 +488,12 @@ fn bad_helix_data_is_refused_with_the_field_named() {
             "{message}\nexpected: {expected}"
         );
     }
+    // The axial load needs an axial bearing on the shaft.
+    let message = helical_error(|c| c.bearings[0].kzz_n_per_m = 0.0);
+    assert!(
+        message.contains("gears[0].helix_angle_deg: helical gear \"pinion\" needs an axial bearing on its shaft \"pinion_shaft\""),
+        "{message}"
+    );
     // An internal mesh needs the same hand on both gears.
     let message = helical_error(|c| c.meshes[0].internal = true);
     assert!(
