@@ -40,7 +40,7 @@ use crate::ldp::compliance::{tooth_compliance, HertzContact};
 use crate::ldp::contact::{solve_contact, ComplianceMatrix};
 use crate::ldp::error::LdpError;
 use crate::ldp::geometry::GearPairGeometry;
-use crate::ldp::input::LdpInput;
+use crate::ldp::input::{Hand, LdpInput};
 use crate::ldp::modifications::{check_lead, check_spacing, lead_separation_m, ProfileModel};
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -54,13 +54,16 @@ const HERTZ_MAX_ITER: usize = 200;
 /// Load and contact data of one tooth pair at one position.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PairResult {
-    /// Pair index k at this position (0 = newest pair, nearest the start of contact).
+    /// Pair index k at this position (0 = newest pair, nearest the start of contact; for a
+    /// helical pair the one whose leading face end is nearest it).
     pub pair_index: usize,
     /// Pinion tooth number (0-based, in order of engagement).
     pub pinion_tooth: usize,
     /// Gear tooth number (0-based, in order of engagement).
     pub gear_tooth: usize,
-    /// Roll distance of the contact point on the pinion (from T1), m.
+    /// Roll distance of the contact point on the pinion (from T1), m; for a helical pair that
+    /// of the contact line at the face centre (z = 0), which may lie outside the path of
+    /// contact while other slices are inside it.
     pub pinion_roll_distance_m: f64,
     /// Roll angle of the contact point on the pinion, degrees.
     pub pinion_roll_angle_deg: f64,
@@ -68,9 +71,12 @@ pub struct PairResult {
     pub gear_roll_angle_deg: f64,
     /// Normal load carried by the pair, N.
     pub load_n: f64,
-    /// Line load of each face slice (from z = -b/2 to +b/2), N/m.
+    /// Line load of each face slice (from z = -b/2 to +b/2), N/m. For a helical pair this
+    /// is the normal load per unit length of contact line, which equals the transverse load
+    /// per unit face width; 0 on slices outside the path of contact.
     pub line_load_n_per_m: Vec<f64>,
-    /// Initial separation of each face slice, m.
+    /// Initial separation of each face slice, m; infinite on slices outside the path of
+    /// contact (helical pairs), where the flanks do not meet.
     pub initial_separation_m: Vec<f64>,
 }
 
@@ -99,6 +105,10 @@ pub struct PositionResult {
     pub mesh_stiffness_tangent_n_per_m: f64,
     /// Number of pairs carrying load.
     pub pairs_in_contact: usize,
+    /// Total length of the contact lines within the path of contact (loaded or not), m:
+    /// the number of slices in the path times b / (n_s cos(beta_b)). Its mean over a mesh
+    /// cycle tends to b epsilon_alpha / cos(beta_b).
+    pub contact_line_length_m: f64,
     /// All pairs within the path of contact at this position (loaded or not).
     pub pairs: Vec<PairResult>,
 }
@@ -149,6 +159,12 @@ pub struct Summary {
     pub unloaded_te_peak_to_peak_m: f64,
     /// Transverse contact ratio.
     pub contact_ratio: f64,
+    /// Overlap ratio epsilon_beta (0 for spur gears).
+    pub overlap_ratio: f64,
+    /// Total contact ratio epsilon_gamma = epsilon_alpha + epsilon_beta.
+    pub total_contact_ratio: f64,
+    /// Mean over the record of the total contact-line length in the path of contact, m.
+    pub mean_contact_line_length_m: f64,
     /// Operating pressure angle, rad.
     pub operating_pressure_angle_rad: f64,
     /// Mean over the record of the secant mesh stiffness, N/m.
@@ -208,15 +224,25 @@ pub fn analyze(input: &LdpInput) -> Result<LdpResult, LdpError> {
     })
 }
 
+/// One face slice of a tooth pair within the path of contact.
 #[derive(Debug, Clone)]
-struct PairSetup {
-    pinion_roll: f64,
-    gear_roll: f64,
+struct SliceSetup {
     /// Structural compliance of both teeth, per unit width, m^2/N.
     structural: f64,
     hertz: HertzContact,
     /// Profile separation of both members, m.
     profile_separation: f64,
+}
+
+#[derive(Debug, Clone)]
+struct PairSetup {
+    /// Pair index k (0 = the pair whose leading face end is nearest the start of contact).
+    pair_index: usize,
+    /// Pinion roll distance at the face centre (spur: of the contact line), m.
+    pinion_roll: f64,
+    gear_roll: f64,
+    /// Face slices, None where the slice is outside the path of contact (helical pairs).
+    slices: Vec<Option<SliceSetup>>,
 }
 
 /// A prepared load-distribution model: geometry, compliances and separations at every
@@ -230,6 +256,11 @@ pub struct LoadDistributionModel {
     slice_z: Vec<f64>,
     lead_separation: Vec<f64>,
     setups: Vec<Vec<PairSetup>>,
+    /// Length of contact line of one face slice, b / (n_s cos(beta_b)), m.
+    contact_line_length_per_slice: f64,
+    /// Hertzian compliance factor from the normal to the transverse direction,
+    /// 1 / cos(beta_b) (exactly 1 for spur gears).
+    hertz_factor: f64,
     pinion_spacing: Vec<f64>,
     gear_spacing: Vec<f64>,
 }
@@ -328,55 +359,98 @@ impl LoadDistributionModel {
         let end = geometry.end_of_contact_m();
         let loa = geometry.line_of_action_length_m;
         let (p, g) = (&input.pinion, &input.gear);
-        let mut setups = Vec::with_capacity(n_pos);
-        for r in 0..n_pos {
-            let s = r as f64 * pb / n_pos as f64;
-            let mut pairs = Vec::new();
-            let mut k = 0;
-            loop {
-                let l1 = start + s + k as f64 * pb;
-                if l1 > end + 1e-12 * pb {
-                    break;
+        // Contact lines of a helical pair are inclined across the path of contact: the
+        // face slice at z meets its tooth pair u(z) = (z + b/2) tan(beta_b) (right-hand
+        // pinion; (b/2 - z) tan(beta_b) left-hand) behind the face end that enters first.
+        // A spur pair has u = 0 on every slice.
+        let slope = geometry.contact_line_slope();
+        let left_hand = geometry.pinion_hand == Some(Hand::Left);
+        let lag: Vec<f64> = slice_z
+            .iter()
+            .map(|&z| if left_hand { 0.5 * b - z } else { z + 0.5 * b } * slope)
+            .collect();
+        let face_lag = b * slope;
+        // The thin-slice model along the normal to the tooth surface (docs/ldp.md,
+        // "Helical gears"): Weber's Hertzian approach with the normal radii of curvature
+        // l / cos(beta_b) and normal depths h cos(beta_b), expressed along the transverse
+        // line of action (factor 1 / cos(beta_b)). All factors are exactly 1 for spur gears.
+        let cos_bb = geometry.base_helix_angle_rad.cos();
+        let slice_setup = |l1: f64| -> Result<SliceSetup, LdpError> {
+            let l2 = loa - l1;
+            let cp = tooth_compliance(
+                &geometry.pinion_form,
+                p.youngs_modulus_pa,
+                p.poisson_ratio,
+                l1,
+                a.profile_segments,
+            )?;
+            let cg = tooth_compliance(
+                &geometry.gear_form,
+                g.youngs_modulus_pa,
+                g.poisson_ratio,
+                l2,
+                a.profile_segments,
+            )?;
+            let hertz = HertzContact::new(
+                [p.youngs_modulus_pa, g.youngs_modulus_pa],
+                [p.poisson_ratio, g.poisson_ratio],
+                [cp.weber_depth_m * cos_bb, cg.weber_depth_m * cos_bb],
+                [l1 / cos_bb, l2 / cos_bb],
+            );
+            Ok(SliceSetup {
+                structural: cp.structural() + cg.structural(),
+                hertz,
+                profile_separation: pinion_profile.separation_m(l1) + gear_profile.separation_m(l2),
+            })
+        };
+        let helical = geometry.is_helical();
+        let setups = (0..n_pos)
+            .into_par_iter()
+            .map(|r| {
+                let s = r as f64 * pb / n_pos as f64;
+                let mut pairs = Vec::new();
+                let mut k = 0;
+                loop {
+                    // Roll distance of the face end that enters contact first.
+                    let lead_end = start + s + k as f64 * pb;
+                    if lead_end - face_lag > end + 1e-12 * pb {
+                        break;
+                    }
+                    let in_path = |l1: f64| l1 >= start - 1e-12 * pb && l1 <= end + 1e-12 * pb;
+                    let slices: Vec<Option<SliceSetup>> = if helical {
+                        lag.iter()
+                            .map(|u| {
+                                let l1 = lead_end - u;
+                                in_path(l1)
+                                    .then(|| slice_setup(l1.clamp(start, end)))
+                                    .transpose()
+                            })
+                            .collect::<Result<_, _>>()?
+                    } else {
+                        // One contact point across the face: every slice shares it.
+                        vec![Some(slice_setup(lead_end.min(end))?); ns]
+                    };
+                    if slices.iter().any(Option::is_some) {
+                        let centre = lead_end - 0.5 * face_lag;
+                        let centre = if helical { centre } else { lead_end.min(end) };
+                        pairs.push(PairSetup {
+                            pair_index: k,
+                            pinion_roll: centre,
+                            gear_roll: loa - centre,
+                            slices,
+                        });
+                    }
+                    k += 1;
                 }
-                let l1 = l1.min(end);
-                let l2 = loa - l1;
-                let cp = tooth_compliance(
-                    &geometry.pinion_form,
-                    p.youngs_modulus_pa,
-                    p.poisson_ratio,
-                    l1,
-                    a.profile_segments,
-                )?;
-                let cg = tooth_compliance(
-                    &geometry.gear_form,
-                    g.youngs_modulus_pa,
-                    g.poisson_ratio,
-                    l2,
-                    a.profile_segments,
-                )?;
-                let hertz = HertzContact::new(
-                    [p.youngs_modulus_pa, g.youngs_modulus_pa],
-                    [p.poisson_ratio, g.poisson_ratio],
-                    [cp.weber_depth_m, cg.weber_depth_m],
-                    [l1, l2],
-                );
-                pairs.push(PairSetup {
-                    pinion_roll: l1,
-                    gear_roll: l2,
-                    structural: cp.structural() + cg.structural(),
-                    hertz,
-                    profile_separation: pinion_profile.separation_m(l1)
-                        + gear_profile.separation_m(l2),
-                });
-                k += 1;
-            }
-            if pairs.is_empty() {
-                return Err(LdpError::NonFinite {
-                    what: format!("no tooth pair in the path of contact at position {r}"),
-                });
-            }
-            setups.push(pairs);
-        }
+                if pairs.is_empty() {
+                    return Err(LdpError::NonFinite {
+                        what: format!("no tooth pair in the path of contact at position {r}"),
+                    });
+                }
+                Ok(pairs)
+            })
+            .collect::<Result<Vec<_>, LdpError>>()?;
+        let contact_line_length_per_slice = b / ns as f64 / cos_bb;
         Ok(LoadDistributionModel {
             geometry,
             positions_per_cycle: n_pos,
@@ -385,6 +459,8 @@ impl LoadDistributionModel {
             slice_z,
             lead_separation,
             setups,
+            contact_line_length_per_slice,
+            hertz_factor: 1.0 / cos_bb,
             pinion_spacing: p.spacing_errors_m.clone().unwrap_or_else(|| vec![0.0; z1]),
             gear_spacing: g.spacing_errors_m.clone().unwrap_or_else(|| vec![0.0; z2]),
         })
@@ -429,20 +505,26 @@ impl LoadDistributionModel {
         let b = self.geometry.face_width_m;
         let db = b / ns as f64;
         let (z1, z2) = (self.pinion_spacing.len(), self.gear_spacing.len());
-        let teeth: Vec<(usize, usize)> = (0..pairs.len())
-            .map(|k| {
-                let c = cycle as i64 - k as i64;
+        let teeth: Vec<(usize, usize)> = pairs
+            .iter()
+            .map(|pair| {
+                let c = cycle as i64 - pair.pair_index as i64;
                 (
                     c.rem_euclid(z1 as i64) as usize,
                     c.rem_euclid(z2 as i64) as usize,
                 )
             })
             .collect();
+        // Contact points: the slices within the path of contact, pair by pair.
+        let mut points: Vec<(usize, usize, &SliceSetup)> = Vec::with_capacity(pairs.len() * ns);
         let mut gaps = Vec::with_capacity(pairs.len() * ns);
         for (k, pair) in pairs.iter().enumerate() {
             let spacing = self.pinion_spacing[teeth[k].0] + self.gear_spacing[teeth[k].1];
-            for j in 0..ns {
-                gaps.push(pair.profile_separation + self.lead_separation[j] + spacing);
+            for (j, slice) in pair.slices.iter().enumerate() {
+                if let Some(slice) = slice {
+                    points.push((k, j, slice));
+                    gaps.push(slice.profile_separation + self.lead_separation[j] + spacing);
+                }
             }
         }
         let unloaded_te = gaps.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -458,10 +540,10 @@ impl LoadDistributionModel {
         let mut converged = None;
         for _ in 0..HERTZ_MAX_ITER {
             let mut diag = Vec::with_capacity(gaps.len());
-            for (k, pair) in pairs.iter().enumerate() {
-                for j in 0..ns {
-                    let w = line_loads[k * ns + j].max(w_floor);
-                    let q = (pair.structural + pair.hertz.secant(w)) / db;
+            for (i, (_, _, slice)) in points.iter().enumerate() {
+                {
+                    let w = line_loads[i].max(w_floor);
+                    let q = (slice.structural + slice.hertz.secant(w) * self.hertz_factor) / db;
                     if !q.is_finite() || q <= 0.0 {
                         return Err(LdpError::NonFinite {
                             what: format!(
@@ -507,9 +589,9 @@ impl LoadDistributionModel {
         // Tangent stiffness of the active set (uncoupled slices).
         let mut k_tangent = 0.0;
         for &i in &sol.active {
-            let pair = &pairs[i / ns];
+            let slice = points[i].2;
             let w = line_loads[i].max(w_floor);
-            let qt = (pair.structural + pair.hertz.tangent(w)) / db;
+            let qt = (slice.structural + slice.hertz.tangent(w) * self.hertz_factor) / db;
             if !qt.is_finite() || qt <= 0.0 {
                 return Err(LdpError::NonFinite {
                     what: format!(
@@ -522,13 +604,21 @@ impl LoadDistributionModel {
         let deflection = delta - unloaded_te;
         let k_secant = load_n / deflection;
         let z1f = self.geometry.pinion.teeth as f64;
+        // Per pair and slice: force (0 outside the path) and initial separation (infinite
+        // outside the path: the flanks do not meet there).
+        let mut slice_forces = vec![vec![0.0; ns]; pairs.len()];
+        let mut slice_gaps = vec![vec![f64::INFINITY; ns]; pairs.len()];
+        for (i, &(k, j, _)) in points.iter().enumerate() {
+            slice_forces[k][j] = sol.forces_n[i];
+            slice_gaps[k][j] = gaps[i];
+        }
         let pair_results: Vec<PairResult> = pairs
             .iter()
             .enumerate()
             .map(|(k, pair)| {
-                let f = &sol.forces_n[k * ns..(k + 1) * ns];
+                let f = &slice_forces[k];
                 PairResult {
-                    pair_index: k,
+                    pair_index: pair.pair_index,
                     pinion_tooth: teeth[k].0,
                     gear_tooth: teeth[k].1,
                     pinion_roll_distance_m: pair.pinion_roll,
@@ -536,7 +626,7 @@ impl LoadDistributionModel {
                     gear_roll_angle_deg: self.geometry.gear.roll_angle_deg(pair.gear_roll),
                     load_n: f.iter().sum(),
                     line_load_n_per_m: f.iter().map(|x| x / db).collect(),
-                    initial_separation_m: gaps[k * ns..(k + 1) * ns].to_vec(),
+                    initial_separation_m: slice_gaps[k].clone(),
                 }
             })
             .collect();
@@ -557,6 +647,7 @@ impl LoadDistributionModel {
             mesh_stiffness_secant_n_per_m: k_secant,
             mesh_stiffness_tangent_n_per_m: k_tangent,
             pairs_in_contact,
+            contact_line_length_m: points.len() as f64 * self.contact_line_length_per_slice,
             pairs: pair_results,
         };
         if ![delta, unloaded_te, k_secant, k_tangent]
@@ -605,6 +696,13 @@ impl LoadDistributionModel {
             ste_mean_m: ste.iter().sum::<f64>() / n,
             unloaded_te_peak_to_peak_m: te_pp,
             contact_ratio: self.geometry.contact_ratio,
+            overlap_ratio: self.geometry.overlap_ratio,
+            total_contact_ratio: self.geometry.total_contact_ratio,
+            mean_contact_line_length_m: positions
+                .iter()
+                .map(|p| p.contact_line_length_m)
+                .sum::<f64>()
+                / n,
             operating_pressure_angle_rad: self.geometry.operating_pressure_angle_rad,
             mean_mesh_stiffness_secant_n_per_m: ks.iter().sum::<f64>() / n,
             mean_mesh_stiffness_tangent_n_per_m: positions
@@ -679,14 +777,26 @@ pub struct IsoMeshStiffness {
     pub mesh_stiffness_n_per_m: f64,
 }
 
-/// ISO 6336-1 method B mesh stiffness of a solid spur pair at normal load `load_n`:
-/// q' = 0.04723 + 0.15551/z1 + 0.25791/z2 - 0.00635 x1 - 0.11654 x1/z1 - 0.00193 x2
-///      - 0.24188 x2/z2 + 0.00529 x1^2 + 0.00182 x2^2   (mm um / N),  c'_th = 1/q',
-/// c' = c'_th C_M C_R C_B (F_t/b / 100 N/mm)^0.25 when F_t/b < 100 N/mm, C_M = 0.8, C_R = 1,
-/// C_B = [1 + 0.5 (1.2 - h_fP/m)] [1 - 0.02 (20 deg - alpha)] (mean of the two racks),
-/// c_gamma_alpha = c' (0.75 eps_alpha + 0.25), F_t = W cos(alpha).
+/// ISO 6336-1 method B mesh stiffness of a solid spur or helical pair at the load `load_n`
+/// along the (transverse) line of action:
+/// q' = 0.04723 + 0.15551/z_n1 + 0.25791/z_n2 - 0.00635 x1 - 0.11654 x1/z_n1 - 0.00193 x2
+///      - 0.24188 x2/z_n2 + 0.00529 x1^2 + 0.00182 x2^2   (mm um / N),  c'_th = 1/q',
+/// with the virtual numbers of teeth z_n = z / (cos^2(beta_b) cos(beta)) (z for spur gears)
+/// and the normal shift coefficients x,
+/// c' = c'_th C_M C_R C_B cos(beta) (F_t/b / 100 N/mm)^0.25 when F_t/b < 100 N/mm,
+/// C_M = 0.8, C_R = 1,
+/// C_B = [1 + 0.5 (1.2 - h_fP/m_n)] [1 - 0.02 (20 deg - alpha_n)] (mean of the two racks),
+/// c_gamma_alpha = c' (0.75 eps_alpha + 0.25) (eps_alpha transverse), F_t = W cos(alpha_t).
 pub fn iso6336_mesh_stiffness(geometry: &GearPairGeometry, load_n: f64) -> IsoMeshStiffness {
-    let (z1, z2) = (geometry.pinion.teeth as f64, geometry.gear.teeth as f64);
+    let beta = geometry.helix_angle_rad;
+    let virtual_teeth = |z: u32| {
+        let cb = geometry.base_helix_angle_rad.cos();
+        z as f64 / (cb * cb * beta.cos())
+    };
+    let (z1, z2) = (
+        virtual_teeth(geometry.pinion.teeth),
+        virtual_teeth(geometry.gear.teeth),
+    );
     let (x1, x2) = (geometry.pinion.profile_shift, geometry.gear.profile_shift);
     let q = 0.04723 + 0.15551 / z1 + 0.25791 / z2
         - 0.00635 * x1
@@ -696,7 +806,7 @@ pub fn iso6336_mesh_stiffness(geometry: &GearPairGeometry, load_n: f64) -> IsoMe
         + 0.00529 * x1 * x1
         + 0.00182 * x2 * x2;
     let c_th = 1.0 / q; // N/(mm um)
-    let alpha_deg = geometry.pressure_angle_rad.to_degrees();
+    let alpha_deg = geometry.normal_pressure_angle_rad.to_degrees();
     let cb = |hf: f64| (1.0 + 0.5 * (1.2 - hf)) * (1.0 - 0.02 * (20.0 - alpha_deg));
     let c_b =
         0.5 * (cb(geometry.pinion.dedendum_coefficient) + cb(geometry.gear.dedendum_coefficient));
@@ -707,7 +817,7 @@ pub fn iso6336_mesh_stiffness(geometry: &GearPairGeometry, load_n: f64) -> IsoMe
     } else {
         1.0
     };
-    let c_single = c_th * 0.8 * 1.0 * c_b * load_factor;
+    let c_single = c_th * 0.8 * 1.0 * c_b * beta.cos() * load_factor;
     let c_gamma = c_single * (0.75 * geometry.contact_ratio + 0.25);
     IsoMeshStiffness {
         theoretical_single_stiffness_n_per_m2: c_th * 1e9,

@@ -1,4 +1,18 @@
-//! Involute spur-gear pair geometry and the generated tooth form (thesis appendix A; ISO 21771).
+//! Involute spur- and helical-gear pair geometry and the generated tooth form (thesis
+//! appendix A; ISO 21771).
+//!
+//! A helical pair is analysed in its transverse section, which is an involute spur pair
+//! (ISO 21771): from the normal module m_n, normal pressure angle alpha_n, helix angle beta and
+//! the normal coefficients (x_n, h_aP*, h_fP*, rho_fP*, all referred to m_n),
+//!   m_t = m_n / cos(beta),  tan(alpha_t) = tan(alpha_n) / cos(beta),
+//!   sin(beta_b) = sin(beta) cos(alpha_n),  shift x_n m_n,  addendum h_aP* m_n ...,
+//! and below every relation is the transverse one (m = m_t, alpha = alpha_t, p_b = p_bt,
+//! epsilon_alpha the transverse contact ratio). The overlap ratio is
+//! epsilon_beta = b sin(beta) / (pi m_n) = b tan(beta_b) / p_bt and the total contact ratio
+//! epsilon_gamma = epsilon_alpha + epsilon_beta. The rack tip fillet, a circle of radius
+//! rho_fP in the normal section, is taken as a circle of the same radius in the transverse
+//! section (it is an ellipse with semi-axes rho_fP and rho_fP / cos(beta) there; the fillet,
+//! hence the root compliance, is slightly too sharp at large helix angles).
 //!
 //! Pair relations (external spur gears, pinion driving):
 //!   r = m z / 2,  r_b = r cos(alpha),  inv(a) = tan(a) - a,
@@ -26,7 +40,7 @@
 //! teeth). Undercut gears (form roll distance <= 0) are rejected.
 
 use crate::ldp::error::LdpError;
-use crate::ldp::input::{GearInput, LdpInput};
+use crate::ldp::input::{GearInput, Hand, LdpInput};
 use std::f64::consts::PI;
 
 /// Involute function inv(a) = tan(a) - a (a in rad).
@@ -75,7 +89,7 @@ pub fn inverse_involute(value: f64) -> Result<f64, LdpError> {
 pub struct MemberGeometry {
     /// Number of teeth.
     pub teeth: u32,
-    /// Module, m.
+    /// Module, m (transverse module m_t of a helical gear).
     pub module_m: f64,
     /// Reference (standard pitch) radius r = m z / 2, m.
     pub reference_radius_m: f64,
@@ -89,11 +103,13 @@ pub struct MemberGeometry {
     pub form_radius_m: f64,
     /// Operating pitch radius r_w = r_b / cos(alpha_w), m.
     pub operating_pitch_radius_m: f64,
-    /// Nominal profile shift coefficient x (input).
+    /// Nominal profile shift coefficient x (input; the normal coefficient x_n of a helical
+    /// gear).
     pub profile_shift: f64,
-    /// Dedendum coefficient h_f* of the input (basic rack dedendum / m).
+    /// Dedendum coefficient h_f* of the input (basic rack dedendum / m; / m_n when helical).
     pub dedendum_coefficient: f64,
-    /// Generating profile shift x_gen that produces the actual tooth thickness.
+    /// Generating profile shift x_gen that produces the actual tooth thickness (transverse:
+    /// referred to the transverse module).
     pub generating_profile_shift: f64,
     /// Transverse circular tooth thickness at the reference circle, m.
     pub tooth_thickness_m: f64,
@@ -163,8 +179,20 @@ pub struct GearPairGeometry {
     pub pinion: MemberGeometry,
     /// Driven member.
     pub gear: MemberGeometry,
-    /// Pressure angle of the basic rack, rad.
+    /// Pressure angle of the basic rack, rad (transverse pressure angle alpha_t of a helical
+    /// pair).
     pub pressure_angle_rad: f64,
+    /// Normal module m_n, m (equal to the module of a spur pair).
+    pub normal_module_m: f64,
+    /// Normal pressure angle alpha_n of the basic rack, rad (equal to `pressure_angle_rad` for
+    /// a spur pair).
+    pub normal_pressure_angle_rad: f64,
+    /// Helix angle at the reference circle beta, rad (0 for a spur pair).
+    pub helix_angle_rad: f64,
+    /// Base helix angle beta_b, rad: sin(beta_b) = sin(beta) cos(alpha_n).
+    pub base_helix_angle_rad: f64,
+    /// Hand of the pinion's helix (None for a spur pair; the gear has the other hand).
+    pub pinion_hand: Option<Hand>,
     /// Standard centre distance m (z1 + z2) / 2, m.
     pub standard_centre_distance_m: f64,
     /// Zero-backlash centre distance for the nominal thicknesses of the profile shifts, m.
@@ -173,7 +201,7 @@ pub struct GearPairGeometry {
     pub operating_centre_distance_m: f64,
     /// Operating (working) pressure angle alpha_w, rad.
     pub operating_pressure_angle_rad: f64,
-    /// Base pitch p_b = pi m cos(alpha), m.
+    /// Base pitch p_b = pi m cos(alpha), m (transverse base pitch p_bt of a helical pair).
     pub base_pitch_m: f64,
     /// Length T1T2 of the line of action between the base-circle tangency points, m.
     pub line_of_action_length_m: f64,
@@ -185,7 +213,12 @@ pub struct GearPairGeometry {
     pub recess_length_m: f64,
     /// Transverse contact ratio epsilon_alpha = g_alpha / p_b.
     pub contact_ratio: f64,
-    /// Normal backlash along the line of action j_bn, m.
+    /// Overlap ratio epsilon_beta = b sin(beta) / (pi m_n) (0 for a spur pair).
+    pub overlap_ratio: f64,
+    /// Total contact ratio epsilon_gamma = epsilon_alpha + epsilon_beta.
+    pub total_contact_ratio: f64,
+    /// Normal backlash j_bn, m: along the line of action, j_wt cos(alpha_w) (for a helical
+    /// pair normal to the tooth surface, j_wt cos(alpha_wt) cos(beta_b)).
     pub normal_backlash_m: f64,
     /// Circumferential backlash at the operating pitch circle j_wt, m.
     pub circumferential_backlash_m: f64,
@@ -204,6 +237,17 @@ impl GearPairGeometry {
     pub fn operating_pressure_angle_deg(&self) -> f64 {
         self.operating_pressure_angle_rad.to_degrees()
     }
+    /// True for a helical pair (helix angle > 0).
+    pub fn is_helical(&self) -> bool {
+        self.helix_angle_rad > 0.0
+    }
+    /// Shift of the contact line along the transverse line of action per unit face
+    /// coordinate, tan(beta_b) (0 for a spur pair): the contact point of the face slice at z
+    /// is z tan(beta_b) behind that of the face centre for a right-hand pinion, ahead for a
+    /// left-hand one.
+    pub fn contact_line_slope(&self) -> f64 {
+        self.base_helix_angle_rad.tan()
+    }
     /// Pinion roll distance of the start of contact A (on the pinion's SAP), m.
     pub fn start_of_contact_m(&self) -> f64 {
         self.pinion.sap_roll_distance_m
@@ -219,6 +263,14 @@ impl GearPairGeometry {
         let g = &input.gear;
         check_member_input("pinion", p)?;
         check_member_input("gear", g)?;
+        check_helix(p, g)?;
+        let beta = p.helix_angle_deg.to_radians();
+        let alpha_n = p.pressure_angle_deg.to_radians();
+        let normal_module = p.module_m;
+        // The transverse section of a helical pair is a spur pair (module docs); a spur pair
+        // is its own transverse section, bit for bit.
+        let (p, g) = (&transverse_section(p, beta), &transverse_section(g, beta));
+        let (original_p, original_g) = (&input.pinion, &input.gear);
         if ((p.module_m - g.module_m) / p.module_m).abs() > 1e-12 {
             return Err(LdpError::input(
                 "gear.module_m",
@@ -238,7 +290,13 @@ impl GearPairGeometry {
             ));
         }
         let m = p.module_m;
-        let alpha = p.pressure_angle_deg.to_radians();
+        let alpha = if beta > 0.0 {
+            (alpha_n.tan() / beta.cos()).atan()
+        } else {
+            alpha_n
+        };
+        let beta_b = (beta.sin() * alpha_n.cos()).asin();
+        let cos_bb = beta_b.cos();
         let (z1, z2) = (p.teeth as f64, g.teeth as f64);
         let (r1, r2) = (m * z1 / 2.0, m * z2 / 2.0);
         let (rb1, rb2) = (r1 * alpha.cos(), r2 * alpha.cos());
@@ -313,7 +371,7 @@ impl GearPairGeometry {
                 let sw1 = to_operating(nominal(p.profile_shift), r1, rw1);
                 let sw2 = to_operating(nominal(g.profile_shift), r2, rw2);
                 let jt_nominal = pitch_w - sw1 - sw2;
-                let thinning = jn / cos_w - jt_nominal;
+                let thinning = jn / (cos_w * cos_bb) - jt_nominal;
                 (
                     from_operating(sw1 - 0.5 * thinning, r1, rw1),
                     from_operating(sw2 - 0.5 * thinning, r2, rw2),
@@ -326,7 +384,7 @@ impl GearPairGeometry {
         };
         let (sw1, sw2) = (to_operating(s1, r1, rw1), to_operating(s2, r2, rw2));
         let jt = pitch_w - sw1 - sw2;
-        let jn = jt * cos_w;
+        let jn = jt * cos_w * cos_bb;
         if jn < -1e-12 * m {
             return Err(LdpError::geometry(
                 "pair",
@@ -446,7 +504,7 @@ impl GearPairGeometry {
             }
         };
         let pinion = member(
-            p,
+            original_p,
             &pinion_form,
             r1,
             rb1,
@@ -460,7 +518,7 @@ impl GearPairGeometry {
             start + pb,
         );
         let gear = member(
-            g,
+            original_g,
             &gear_form,
             r2,
             rb2,
@@ -474,10 +532,17 @@ impl GearPairGeometry {
             loa - (end - pb),
         );
         let pitch_point = rb1 * alpha_w.tan();
+        let face_width = p.face_width_m.min(g.face_width_m);
+        let overlap = face_width * beta.sin() / (PI * normal_module);
         Ok(GearPairGeometry {
             pinion,
             gear,
             pressure_angle_rad: alpha,
+            normal_module_m: normal_module,
+            normal_pressure_angle_rad: alpha_n,
+            helix_angle_rad: beta,
+            base_helix_angle_rad: beta_b,
+            pinion_hand: original_p.hand,
             standard_centre_distance_m: standard_a,
             zero_backlash_centre_distance_m: zero_backlash_a,
             operating_centre_distance_m: a_w,
@@ -488,15 +553,80 @@ impl GearPairGeometry {
             approach_length_m: pitch_point - start,
             recess_length_m: end - pitch_point,
             contact_ratio: eps,
+            overlap_ratio: overlap,
+            total_contact_ratio: eps + overlap,
             normal_backlash_m: jn.max(0.0),
             circumferential_backlash_m: jt.max(0.0),
             pinion_tip_clearance_m: clear1,
             gear_tip_clearance_m: clear2,
-            face_width_m: p.face_width_m.min(g.face_width_m),
+            face_width_m: face_width,
             pinion_form,
             gear_form,
         })
     }
+}
+
+/// The transverse section of a helical member as a spur-gear input (module docs): transverse
+/// module, the normal coefficients re-referred to it (x_t m_t = x_n m_n ...). The transverse
+/// pressure angle is passed on separately; a spur member (beta = 0) is returned unchanged.
+fn transverse_section(g: &GearInput, beta: f64) -> GearInput {
+    if beta == 0.0 {
+        return g.clone();
+    }
+    let c = beta.cos();
+    GearInput {
+        module_m: g.module_m / c,
+        profile_shift: g.profile_shift * c,
+        addendum_coefficient: g.addendum_coefficient * c,
+        dedendum_coefficient: g.dedendum_coefficient * c,
+        root_radius_coefficient: g.root_radius_coefficient * c,
+        ..g.clone()
+    }
+}
+
+/// Helix angle and hand of the pair: within [0, 45) deg, equal on both members, opposite
+/// hands (an external pair), a hand exactly when the helix angle is not zero.
+fn check_helix(p: &GearInput, g: &GearInput) -> Result<(), LdpError> {
+    for (name, m) in [("pinion", p), ("gear", g)] {
+        let b = m.helix_angle_deg;
+        if !b.is_finite() || !(0.0..45.0).contains(&b) {
+            return Err(LdpError::input(
+                format!("{name}.helix_angle_deg"),
+                format!("must be within [0, 45) deg (got {b}); the hand gives the direction"),
+            ));
+        }
+        match (b > 0.0, m.hand) {
+            (true, None) => return Err(LdpError::input(
+                format!("{name}.hand"),
+                format!(
+                    "is required for a helical gear (helix_angle_deg = {b}): \"left\" or \"right\""
+                ),
+            )),
+            (false, Some(_)) => {
+                return Err(LdpError::input(
+                    format!("{name}.hand"),
+                    "is only for a helical gear (helix_angle_deg is 0)",
+                ))
+            }
+            _ => {}
+        }
+    }
+    if p.helix_angle_deg != g.helix_angle_deg {
+        return Err(LdpError::input(
+            "gear.helix_angle_deg",
+            format!(
+                "must equal pinion.helix_angle_deg ({} deg) in an external pair, got {} deg",
+                p.helix_angle_deg, g.helix_angle_deg
+            ),
+        ));
+    }
+    if p.hand.is_some() && p.hand == g.hand {
+        return Err(LdpError::input(
+            "gear.hand",
+            "must be opposite to pinion.hand in an external pair (one left, one right)",
+        ));
+    }
+    Ok(())
 }
 
 fn finite_positive(field: String, v: f64) -> Result<(), LdpError> {

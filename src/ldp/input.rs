@@ -6,7 +6,13 @@
 //!
 //! Conventions (see also the module documentation of [`crate::ldp`]):
 //! - The pinion drives; contact moves along the line of action from the pinion root (start of
-//!   active profile, SAP) to the pinion tip. External spur gears only.
+//!   active profile, SAP) to the pinion tip. External spur or helical gears.
+//! - Helical gears (`helix_angle_deg` > 0): `module_m`, `pressure_angle_deg`, `profile_shift`,
+//!   `addendum_coefficient`, `dedendum_coefficient` and `root_radius_coefficient` are the
+//!   **normal** values of ISO 21771 (m_n, alpha_n, x_n, h_aP*/m_n ...); the transverse section
+//!   is derived (m_t = m_n / cos beta, tan alpha_t = tan alpha_n / cos beta, x_n m_n shift,
+//!   sin beta_b = sin beta cos alpha_n). `tooth_thickness_m` is transverse. Loads, STE and
+//!   stiffness are along the transverse line of action (see docs/ldp.md, "Helical gears").
 //! - The roll angle of a profile point at radius r on a member with base radius r_b is
 //!   xi = sqrt(r^2 - r_b^2) / r_b (rad), i.e. the member's rotation while the contact point
 //!   travels from the base-circle tangency point T to that point; the corresponding roll
@@ -42,8 +48,23 @@ fn harmonics_default() -> usize {
 fn profile_segments_default() -> usize {
     16
 }
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
 
-/// Complete input of a load-distribution (LDP) analysis of one external spur gear pair.
+/// Hand of a helical gear (ISO 21771: right hand when the teeth, seen along the axis, wind
+/// clockwise away from the observer, like a right-hand screw thread).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hand {
+    /// Left hand.
+    Left,
+    /// Right hand.
+    Right,
+}
+
+/// Complete input of a load-distribution (LDP) analysis of one external spur or helical gear
+/// pair.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LdpInput {
@@ -58,7 +79,8 @@ pub struct LdpInput {
     #[serde(default)]
     pub operating_centre_distance_m: Option<f64>,
     /// Normal backlash along the line of action at the operating centre distance, m
-    /// (j_bn = j_wt cos(alpha_w)). If given, the tooth thicknesses of both members are derived
+    /// (j_bn = j_wt cos(alpha_w); for a helical pair the backlash normal to the tooth surface,
+    /// j_bn = j_wt cos(alpha_wt) cos(beta_b)). If given, the tooth thicknesses of both members are derived
     /// from it (the thinning is split equally between the members at the operating pitch
     /// circles) and `tooth_thickness_m` must not be given for either member.
     /// Default: none (thicknesses from profile shifts or `tooth_thickness_m`; backlash is then
@@ -81,10 +103,20 @@ pub struct LdpInput {
 pub struct GearInput {
     /// Number of teeth (>= 5; external gear).
     pub teeth: u32,
-    /// Module, m (e.g. 0.004 for m = 4 mm). Must be the same on both members.
+    /// Module, m (e.g. 0.004 for m = 4 mm); the normal module m_n of a helical gear. Must be
+    /// the same on both members.
     pub module_m: f64,
-    /// Pressure angle of the basic rack at the reference circle, degrees. Same on both members.
+    /// Pressure angle of the basic rack at the reference circle, degrees; the normal pressure
+    /// angle alpha_n of a helical gear. Same on both members.
     pub pressure_angle_deg: f64,
+    /// Helix angle at the reference circle beta, degrees, within [0, 45). 0 is a spur gear.
+    /// An external pair has equal helix angles of opposite hands. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub helix_angle_deg: f64,
+    /// Hand of the helix: "left" or "right". Required when `helix_angle_deg` > 0, not allowed
+    /// for a spur gear. Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hand: Option<Hand>,
     /// Addendum coefficient h_a* (tip radius r_a = r + (h_a* + x) m). Default 1.0.
     #[serde(default = "one")]
     pub addendum_coefficient: f64,
@@ -96,7 +128,8 @@ pub struct GearInput {
     /// Default 0.38.
     #[serde(default = "root_radius_default")]
     pub root_radius_coefficient: f64,
-    /// Profile shift coefficient x (positive away from the gear centre). Default 0.
+    /// Profile shift coefficient x (positive away from the gear centre; the normal coefficient
+    /// x_n of a helical gear, shift x_n m_n). Default 0.
     #[serde(default)]
     pub profile_shift: f64,
     /// Face width, m. The effective face width of the pair is the smaller of the two.
@@ -216,7 +249,9 @@ pub struct LeadModification {
 pub struct AnalysisSettings {
     /// Normal loads along the line of action, N (the primary load input; a list gives a
     /// family of curves, LDP's "multi-torque"). For a pinion torque T_1 the normal load is
-    /// T_1 / r_b1. At least one, each > 0.
+    /// T_1 / r_b1. For a helical pair this is the load along the transverse line of action,
+    /// F_bt = T_1 / r_b1 (the force normal to the tooth surface is F_bt / cos beta_b).
+    /// At least one, each > 0.
     pub loads_n: Vec<f64>,
     /// Mesh positions per mesh cycle (one base pitch of travel). Default 64 (>= 8).
     #[serde(default = "positions_default")]

@@ -13,8 +13,12 @@ use crate::ldp::LdpResult;
 pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathBuf>, OutputError> {
     let mut written = Vec::new();
     let stem = |s: &str| dir.join(format!("ste_{mesh}_{s}"));
+    // A helical pair adds columns at the end (docs/ldp.md, "Helical gears"); a spur pair's
+    // files keep their columns.
+    let geometry = &result.geometry;
+    let helical = geometry.is_helical();
 
-    let mut t = Table::new([
+    let mut columns = vec![
         "load_n",
         "mesh_cycle",
         "mesh_cycle_fraction",
@@ -27,7 +31,11 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
         "mesh_stiffness_tangent_n_per_m",
         "pairs_in_contact",
         "pair_loads_n",
-    ])?;
+    ];
+    if helical {
+        columns.extend(["contact_line_length_m"]);
+    }
+    let mut t = Table::new(columns)?;
     for lc in &result.load_cases {
         for p in &lc.positions {
             let loads: Vec<String> = p
@@ -35,7 +43,7 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
                 .iter()
                 .map(|q| format!("{:.6e}", q.load_n))
                 .collect();
-            t.push_row([
+            let mut row = vec![
                 Cell::from(lc.load_n),
                 p.mesh_cycle.into(),
                 p.mesh_cycle_fraction.into(),
@@ -48,14 +56,18 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
                 p.mesh_stiffness_tangent_n_per_m.into(),
                 p.pairs_in_contact.into(),
                 loads.join(" ").into(),
-            ])?;
+            ];
+            if helical {
+                row.push(p.contact_line_length_m.into());
+            }
+            t.push_row(row)?;
         }
     }
     let p = stem("positions.csv");
     t.write_csv(&p)?;
     written.push(p);
 
-    let mut t = Table::new([
+    let mut columns = vec![
         "load_n",
         "ste_peak_to_peak_m",
         "ste_amplitude_m",
@@ -69,10 +81,23 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
         "max_mesh_stiffness_secant_n_per_m",
         "max_line_load_n_per_m",
         "iso6336_mesh_stiffness_n_per_m",
-    ])?;
+    ];
+    if helical {
+        columns.extend([
+            "helix_angle_deg",
+            "base_helix_angle_deg",
+            "overlap_ratio",
+            "total_contact_ratio",
+            "mean_contact_line_length_m",
+            "ste_peak_to_peak_normal_m",
+            "mean_mesh_stiffness_secant_normal_n_per_m",
+        ]);
+    }
+    let mut t = Table::new(columns)?;
+    let cos_bb = geometry.base_helix_angle_rad.cos();
     for lc in &result.load_cases {
         let s = &lc.summary;
-        t.push_row([
+        let mut row = vec![
             Cell::from(s.load_n),
             s.ste_peak_to_peak_m.into(),
             s.ste_amplitude_m.into(),
@@ -86,7 +111,21 @@ pub fn write_ste(dir: &Path, mesh: &str, result: &LdpResult) -> Result<Vec<PathB
             s.max_mesh_stiffness_secant_n_per_m.into(),
             s.max_line_load_n_per_m.into(),
             s.iso6336_mesh_stiffness_n_per_m.into(),
-        ])?;
+        ];
+        if helical {
+            // Along the normal to the tooth surface: delta_n = delta_t cos(beta_b),
+            // k_n = k_t / cos^2(beta_b).
+            row.extend([
+                Cell::from(geometry.helix_angle_rad.to_degrees()),
+                geometry.base_helix_angle_rad.to_degrees().into(),
+                s.overlap_ratio.into(),
+                s.total_contact_ratio.into(),
+                s.mean_contact_line_length_m.into(),
+                (s.ste_peak_to_peak_m * cos_bb).into(),
+                (s.mean_mesh_stiffness_secant_n_per_m / (cos_bb * cos_bb)).into(),
+            ]);
+        }
+        t.push_row(row)?;
     }
     let p = stem("summary.csv");
     t.write_csv(&p)?;
