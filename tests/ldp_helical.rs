@@ -184,51 +184,71 @@ fn mean_contact_line_length_is_b_eps_alpha_over_cos_beta_b() {
             "{max_pairs}"
         );
     }
-    // At an integer overlap ratio the total length is constant up to the slicing (one slice
-    // length per end of each contact line, at most 3 lines here): at eps_beta = 0.5 it swings
-    // by about half the face width.
-    let beta: f64 = 15f64.to_radians();
-    let swing = |eps_beta: f64| {
+    // The length at every position against its closed form: with the leading face end of
+    // pair k at x_k = t + k base pitches from the start of contact (t the mesh-cycle
+    // fraction), its contact line covers [x_k - eps_beta, x_k], and the part within
+    // [0, eps_alpha] has length b' / eps_beta times their overlap (b' = b / cos(beta_b)).
+    // The slicing counts whole slices: at most one slice length off at each end of each of
+    // the (at most ceil(eps_gamma) + 1) lines. At an integer overlap ratio the closed form is
+    // constant.
+    for eps_beta in [0.5, 1.0, 1.37] {
+        let beta: f64 = 15f64.to_radians();
         let b = eps_beta * PI * 0.004 / beta.sin();
         let mut t = helical(25, 41, 0.004, b, 15.0, &[3000.0]);
         t.slices = 60;
         let r = run(&t);
-        let len: Vec<f64> = r.load_cases[0]
-            .positions
-            .iter()
-            .map(|p| p.contact_line_length_m)
-            .collect();
-        let slice = b / 60.0 / r.geometry.base_helix_angle_rad.cos();
-        let max = len.iter().cloned().fold(f64::MIN, f64::max);
-        let min = len.iter().cloned().fold(f64::MAX, f64::min);
-        (max - min, slice, b / r.geometry.base_helix_angle_rad.cos())
-    };
-    let (s1, slice1, _) = swing(1.0);
-    assert!(s1 <= 6.0 * slice1 + 1e-12, "{s1} vs slice {slice1}");
-    let (s05, _, face05) = swing(0.5);
-    // Closed form at eps_beta = 0.5 with 1 < eps_alpha < 1.5: min 1.5 b', max 2 b' (b' = b /
-    // cos(beta_b)) when eps_alpha + eps_beta >= 2, i.e. a swing of half the contact line.
-    println!(
-        "swing at eps_beta 1: {s1:.3e} m, at 0.5: {s05:.3e} m (b' / 2 = {:.3e} m)",
-        face05 / 2.0
-    );
-    assert!((s05 - 0.5 * face05).abs() < 0.1 * face05, "{s05}");
+        let g = &r.geometry;
+        let full = b / g.base_helix_angle_rad.cos();
+        let slice = full / 60.0;
+        let lines = g.total_contact_ratio.ceil() + 1.0;
+        let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+        for p in &r.load_cases[0].positions {
+            let tt = p.mesh_cycle_fraction;
+            let closed: f64 = (0..6)
+                .map(|k| {
+                    let x = tt + k as f64;
+                    let overlap = x.min(g.contact_ratio) - (x - eps_beta).max(0.0);
+                    overlap.max(0.0) * full / eps_beta
+                })
+                .sum();
+            lo = lo.min(closed);
+            hi = hi.max(closed);
+            assert!(
+                (p.contact_line_length_m - closed).abs() <= 2.0 * lines * slice + 1e-12,
+                "eps_beta {eps_beta}, t {tt}: {} vs closed form {closed}",
+                p.contact_line_length_m
+            );
+        }
+        println!("eps_beta {eps_beta}: closed-form contact length {lo:.4e} .. {hi:.4e} m");
+        if eps_beta == 1.0 {
+            assert!(hi - lo < 1e-12 * full);
+        }
+    }
 }
 
-/// STE peak-to-peak (m), first-harmonic amplitude (m) and mean secant stiffness (N/m) of an
-/// unmodified 25/41 pair, m_n = 4 mm, beta = 15 deg, at overlap ratio `eps_beta` and 300 N/mm.
-fn ste_at_overlap(eps_beta: f64) -> (f64, f64, f64, f64) {
+/// STE peak-to-peak (m), STE first-harmonic amplitude (m), mean STE (m), mean secant
+/// stiffness per unit face width (N/m^2) and first-harmonic amplitude of the secant stiffness
+/// per unit face width (N/m^2) of an unmodified 25/41 pair, m_n = 4 mm, beta = 15 deg, at
+/// overlap ratio `eps_beta` and 300 N/mm.
+fn ste_at_overlap(eps_beta: f64) -> (f64, f64, f64, f64, f64) {
     let beta = 15f64.to_radians();
     let b = eps_beta * PI * 0.004 / beta.sin();
     let mut t = helical(25, 41, 0.004, b, 15.0, &[3.0e5 * b]);
     t.slices = 80;
     let r = run(&t);
     let lc = &r.load_cases[0];
+    let k: Vec<f64> = lc
+        .positions
+        .iter()
+        .map(|p| p.mesh_stiffness_secant_n_per_m / b)
+        .collect();
+    let k1 = gearsim::ldp::fourier_coefficients(&k, 1).unwrap()[1].norm();
     (
         lc.summary.ste_peak_to_peak_m,
         lc.harmonics.amplitudes_m[1],
         lc.summary.ste_mean_m,
         lc.summary.mean_mesh_stiffness_secant_n_per_m / b,
+        k1,
     )
 }
 
@@ -243,15 +263,17 @@ fn ste_falls_with_the_overlap_ratio_and_is_least_near_one() {
     // harmonic h is that of a zero-overlap pair times sinc(h eps_beta) =
     // sin(pi h eps_beta) / (pi h eps_beta); the STE, W / k to first order, follows it.
     let eps = [0.1, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0];
-    let rows: Vec<(f64, f64, f64, f64)> = eps.iter().map(|&e| ste_at_overlap(e)).collect();
+    let rows: Vec<(f64, f64, f64, f64, f64)> = eps.iter().map(|&e| ste_at_overlap(e)).collect();
     let sinc = |x: f64| (PI * x).sin() / (PI * x);
-    let (_, a_ref, _, _) = rows[0];
-    for (e, (pp, a1, mean, k)) in eps.iter().zip(&rows) {
+    let (_, a_ref, _, _, k1_ref) = rows[0];
+    for (e, (pp, a1, mean, k, k1)) in eps.iter().zip(&rows) {
         println!(
-            "eps_beta {e:4.2}: STE p-p {:.4e} m, |X_1| {:.4e} m ({:.4} of eps 0.1; sinc ratio {:.4}), mean {:.4e} m, k/b {:.4e} N/m^2",
+            "eps_beta {e:4.2}: STE p-p {:.4e} m, |X_1| {:.4e} m ({:.4} of eps 0.1), |K_1|/b {:.4e} N/m^2 ({:.4} of eps 0.1; sinc ratio {:.4}), mean {:.4e} m, k/b {:.4e} N/m^2",
             pp,
             a1,
             a1 / a_ref,
+            k1,
+            k1 / k1_ref,
             (sinc(*e) / sinc(0.1)).abs(),
             mean,
             k
@@ -276,29 +298,28 @@ fn ste_falls_with_the_overlap_ratio_and_is_least_near_one() {
     assert!(rows[4].0 < rows[3].0 && rows[4].0 < rows[5].0);
     assert!(rows[4].1 < 0.03 * a_ref, "{}", rows[4].1 / a_ref);
     assert!(rows[7].1 < 0.03 * a_ref, "{}", rows[7].1 / a_ref);
-    // The first harmonic follows the sinc law within 5 % of the eps 0.1 value where it is
-    // large (the Hertzian non-linearity and W/k's second order make the rest).
-    for i in 1..4 {
+    // The first harmonic of the mesh stiffness follows the sinc law within 0.01 of the
+    // eps 0.1 value (the Hertzian non-linearity and the slicing make the rest). The STE's
+    // first harmonic falls faster (measured 0.89, 0.58, 0.26 against sinc 0.92, 0.65, 0.31 at
+    // 0.25, 0.5, 0.75): W / k is far from linear in k when k swings by +-30 %.
+    for i in 1..7 {
         let law = (sinc(eps[i]) / sinc(0.1)).abs();
         assert!(
-            (rows[i].1 / a_ref - law).abs() < 0.05,
+            (rows[i].4 / k1_ref - law).abs() < 0.01,
             "eps_beta {}: {} vs sinc {}",
             eps[i],
-            rows[i].1 / a_ref,
+            rows[i].4 / k1_ref,
             law
         );
+        assert!(rows[i].1 / a_ref < law + 0.01);
     }
-    // At constant load per unit face width the mean STE and the stiffness per unit face
-    // width hardly change with the face width (the same transverse section): within 2 %.
+    // At constant load per unit face width the mean stiffness per unit face width hardly
+    // changes with the face width (the same transverse section): within 1 % (measured 0.4 %).
+    // The mean STE does change (by 6 %): the mean of W / k exceeds W / mean(k) by about the
+    // variance of k, which the overlap removes.
     for r in &rows {
         assert!(
-            (r.2 / rows[0].2 - 1.0).abs() < 0.02,
-            "{} vs {}",
-            r.2,
-            rows[0].2
-        );
-        assert!(
-            (r.3 / rows[0].3 - 1.0).abs() < 0.02,
+            (r.3 / rows[0].3 - 1.0).abs() < 0.01,
             "{} vs {}",
             r.3,
             rows[0].3
@@ -325,7 +346,9 @@ fn mean_mesh_stiffness_against_iso_6336_method_b_for_helical_pairs() {
         let beta_b = g.base_helix_angle_rad;
         let zn = |z: u32| z as f64 / (beta_b.cos().powi(2) * beta.cos());
         let q = 0.04723 + 0.15551 / zn(z1) + 0.25791 / zn(z2);
-        let c_single = 1.0 / q * 0.8 * beta.cos(); // N/(mm um), C_B = C_R = 1, F_t/b > 100 N/mm
+        // N/(mm um): C_M = 0.8, C_R = 1, C_B = 1 + 0.5 (1.2 - 1.25) = 0.975 (h_fP = 1.25 m_n,
+        // alpha_n = 20 deg), no load factor (F_t/b > 100 N/mm).
+        let c_single = 1.0 / q * 0.8 * 0.975 * beta.cos();
         assert!(w * g.pressure_angle_rad.cos() / (b * 1e3) > 100.0);
         let c_gamma = c_single * (0.75 * g.contact_ratio + 0.25);
         let iso = c_gamma * 1e9 * b;

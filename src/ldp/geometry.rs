@@ -596,12 +596,14 @@ fn check_helix(p: &GearInput, g: &GearInput) -> Result<(), LdpError> {
             ));
         }
         match (b > 0.0, m.hand) {
-            (true, None) => return Err(LdpError::input(
-                format!("{name}.hand"),
-                format!(
+            (true, None) => {
+                return Err(LdpError::input(
+                    format!("{name}.hand"),
+                    format!(
                     "is required for a helical gear (helix_angle_deg = {b}): \"left\" or \"right\""
                 ),
-            )),
+                ))
+            }
             (false, Some(_)) => {
                 return Err(LdpError::input(
                     format!("{name}.hand"),
