@@ -7,6 +7,16 @@
 //! is pinion tooth (n - k) mod z1 against gear tooth (n - k) mod z2. Without spacing errors the
 //! record is one mesh cycle; with them it is the tooth-hunting cycle of lcm(z1, z2) mesh cycles.
 //!
+//! Helical pairs: the mesh cycle is one transverse base pitch p_bt, the pair index k counts
+//! the face end that enters contact first (z = -b/2 for a right-hand pinion), and face slice
+//! z meets pair k at A + r p_bt / N + k p_bt - u(z), u(z) = (z + b/2) tan(beta_b) (left-hand
+//! pinion: (b/2 - z) tan(beta_b)): the contact lines are inclined across the path of contact,
+//! and only the slices within [A, E] are contact points. Each slice is a thin spur gear of
+//! the transverse section; its compliance along the transverse line of action is
+//! [q_pinion + q_gear + q_Hertz,n(w) / cos(beta_b)] / (b/n_s), q_Hertz,n the Weber approach
+//! along the normal with radii l_i / cos(beta_b) and depths h_i cos(beta_b), w = F_t / (b/n_s)
+//! the normal load per unit length of contact line (docs/ldp.md, "Helical gears").
+//!
 //! At each position every pair is cut into `slices_across_face` slices of width b/n_s; each
 //! slice is a contact point with compliance (q_pinion + q_gear + q_Hertz(w)) / (b/n_s)
 //! ([`crate::ldp::compliance`]) and initial separation from [`crate::ldp::modifications`].

@@ -1,5 +1,8 @@
-//! Load distribution of spur gears: loaded static transmission error (STE) and mesh stiffness
-//! over the mesh cycle (re-creates the role of LDP in NLGRD, thesis sections 2.4-2.5).
+//! Load distribution of spur and helical gears: loaded static transmission error (STE) and
+//! mesh stiffness over the mesh cycle (re-creates the role of LDP in NLGRD, thesis sections
+//! 2.4-2.5). A helical pair is analysed in its transverse section with inclined contact lines
+//! over the face slices (thin-slice model; docs/ldp.md, "Helical gears"); its loads, STE and
+//! stiffness are along the transverse line of action.
 //!
 //! Pipeline: [`LdpInput`] (serde, from the case file) -> [`GearPairGeometry`] (involute
 //! geometry, generated tooth form) -> tooth compliances along the path of contact
