@@ -177,6 +177,24 @@ pub struct Bearing {
     /// Optional torsional spring to ground (N m/rad).
     #[serde(default)]
     pub torsional_stiffness_n_m_per_rad: f64,
+    /// Radial clearance c (m): a radial dead zone of the journal, no radial force while
+    /// r = |(ux, uy)| <= c, the radial force k (r - c) beyond it (k = kxx = kyy; a bearing in
+    /// clearance must be isotropic and without cross-coupled stiffness). 0: the linear
+    /// bearing.
+    #[serde(default)]
+    pub radial_clearance_m: f64,
+    /// Constant radial preload [Fx, Fy] (N) on the journal at this bearing (a spring preload,
+    /// or the share of the weight the bearing carries): a static force on the node that
+    /// pushes the journal towards the race. Default [0, 0].
+    #[serde(default)]
+    pub preload_n: [f64; 2],
+}
+
+impl Bearing {
+    /// True when the bearing has a radial clearance (a non-linear element).
+    pub fn has_clearance(&self) -> bool {
+        self.radial_clearance_m > 0.0
+    }
 }
 
 /// Weight element (disk, flywheel): from geometry and density, or from mass and inertias.
@@ -1187,6 +1205,56 @@ fn plausible(field: &str, v: f64) -> Result<(), String> {
     Ok(())
 }
 
+/// The radial clearance and preload of bearing `b` (`f` names its fields): the clearance
+/// finite and >= 0 (a preloaded, negative-clearance bearing is not modelled: give the
+/// preload as a force), the preload finite; a clearance only on a bearing whose radial
+/// stiffness is isotropic (kxx = kyy) and without cross-coupled terms, since the law
+/// k (r - c) along the radial direction has one stiffness k.
+fn check_clearance(f: &dyn Fn(&str) -> String, b: &Bearing) -> Result<(), FieldError> {
+    let c = b.radial_clearance_m;
+    if !c.is_finite() {
+        return Err(FieldError::new(
+            f("radial_clearance_m"),
+            format!("must be finite, got {c}"),
+        ));
+    }
+    if c < 0.0 {
+        return Err(FieldError::new(
+            f("radial_clearance_m"),
+            format!("must be >= 0 m, got {c} (a preloaded bearing is given by preload_n, not by a negative clearance)"),
+        ));
+    }
+    for (axis, v) in ["x", "y"].iter().zip(b.preload_n) {
+        if !v.is_finite() {
+            return Err(FieldError::new(
+                f("preload_n"),
+                format!("the {axis} component must be finite, got {v}"),
+            ));
+        }
+    }
+    if c > 0.0 {
+        if b.kxx_n_per_m != b.kyy_n_per_m {
+            return Err(FieldError::new(
+                f("radial_clearance_m"),
+                format!(
+                    "a bearing in clearance needs one radial stiffness (the law is k (r - c) along the radial direction): kxx_n_per_m = {} and kyy_n_per_m = {} differ",
+                    b.kxx_n_per_m, b.kyy_n_per_m
+                ),
+            ));
+        }
+        if b.kxy_n_per_m != 0.0 || b.kyx_n_per_m != 0.0 {
+            return Err(FieldError::new(
+                f("radial_clearance_m"),
+                format!(
+                    "a bearing in clearance cannot have cross-coupled stiffness (kxy_n_per_m = {}, kyx_n_per_m = {}): the radial dead zone acts along the radial direction only",
+                    b.kxy_n_per_m, b.kyx_n_per_m
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn positive(field: String, v: f64) -> Result<(), FieldError> {
     if !(v.is_finite() && v > 0.0) {
         return Err(FieldError::new(
@@ -1409,6 +1477,7 @@ impl Case {
                 f("torsional_stiffness_n_m_per_rad"),
                 b.torsional_stiffness_n_m_per_rad,
             )?;
+            check_clearance(&f, b)?;
         }
         unique("disks", self.disks.iter().map(|d| &d.name))?;
         for (i, d) in self.disks.iter().enumerate() {

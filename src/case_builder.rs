@@ -320,7 +320,22 @@ impl Bearing {
             kzz_n_per_m: 0.0,
             tilt_stiffness_n_m_per_rad: 0.0,
             torsional_stiffness_n_m_per_rad: 0.0,
+            radial_clearance_m: 0.0,
+            preload_n: [0.0, 0.0],
         }
+    }
+
+    /// Radial clearance c (m): no radial force while the journal's radial displacement is
+    /// below c (the bearing must be isotropic).
+    pub fn radial_clearance_m(mut self, c: f64) -> Self {
+        self.radial_clearance_m = c;
+        self
+    }
+
+    /// Constant radial preload [Fx, Fy] (N) on the journal.
+    pub fn preload_n(mut self, preload_n: [f64; 2]) -> Self {
+        self.preload_n = preload_n;
+        self
     }
 
     /// The same stiffness `k_n_per_m` (N/m) and damping `c_n_s_per_m` (N s/m) in x and y.

@@ -37,7 +37,7 @@ use std::sync::Mutex;
 
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
-use crate::hb::{HarmonicProblem, HbError, MeshContact, NonlinearElement};
+use crate::hb::{BearingContact, HarmonicProblem, HbError, MeshContact, NonlinearElement};
 use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
 use crate::model::Model;
@@ -259,6 +259,9 @@ pub struct Condensation<'m> {
     /// The non-linear elements: mesh j on coordinate j, with its stiffness variation over
     /// the fundamental period.
     elements: Vec<NonlinearElement>,
+    /// The condensed coordinates: mesh j is coordinate j, then ux and uy of every bearing in
+    /// clearance (bearing order).
+    coordinates: Vec<CondensedCoordinate>,
     /// Static (harmonic 0) data.
     alpha0: Vec<Complex64>,
     plin0: Vec<Complex64>,
@@ -302,6 +305,59 @@ fn mesh_elements(model: &Model, mesh_order: &[u64], harmonics: usize) -> Vec<Non
                 coordinate: j,
                 force: mesh.force(),
                 stiffness_variation_n_per_m,
+            })
+        })
+        .collect()
+}
+
+/// A condensed non-linear coordinate q = w . x with the linear coupling kappa = k + i w c that
+/// the condensation takes out of the blocks (a mesh: its coupling vector, mean stiffness and
+/// damping), or none (a bearing's ux or uy: its linear stiffness and damping stay in the
+/// shaft block, only the clearance's correction acts on the coordinate).
+#[derive(Debug, Clone)]
+struct CondensedCoordinate {
+    /// (global dof, dq/dx) pairs.
+    coupling: Vec<(usize, f64)>,
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64,
+}
+
+/// The condensed coordinates of `model`: every mesh, then ux and uy of every bearing in
+/// clearance.
+fn condensed_coordinates(model: &Model) -> Vec<CondensedCoordinate> {
+    let mut out: Vec<CondensedCoordinate> = model
+        .meshes
+        .iter()
+        .map(|mesh| CondensedCoordinate {
+            coupling: mesh.coupling.clone(),
+            stiffness_n_per_m: mesh.stiffness_n_per_m,
+            damping_n_s_per_m: mesh.damping_n_s_per_m,
+        })
+        .collect();
+    for b in model.bearings.iter().filter(|b| b.clearance.is_some()) {
+        for dof in [b.dof_x, b.dof_y] {
+            out.push(CondensedCoordinate {
+                coupling: vec![(dof, 1.0)],
+                stiffness_n_per_m: 0.0,
+                damping_n_s_per_m: 0.0,
+            });
+        }
+    }
+    out
+}
+
+/// The clearance element of every bearing in clearance, on the coordinates after the `meshes`
+/// mesh coordinates (ux, uy in bearing order).
+fn bearing_elements(model: &Model, meshes: usize) -> Vec<NonlinearElement> {
+    model
+        .bearings
+        .iter()
+        .filter_map(|b| b.clearance)
+        .enumerate()
+        .map(|(i, law)| {
+            NonlinearElement::Bearing(BearingContact {
+                coordinates: [meshes + 2 * i, meshes + 2 * i + 1],
+                law,
             })
         })
         .collect()
@@ -461,10 +517,11 @@ impl<'m> Condensation<'m> {
             }
         }
         let n = model.dof_count();
-        let m = model.meshes.len();
+        let coordinates = condensed_coordinates(model);
+        let m = coordinates.len();
         let statics = StaticSolver::new(model)?;
         let mut rhs = Mat::<f64>::zeros(n, m + 1);
-        for (j, mesh) in model.meshes.iter().enumerate() {
+        for (j, mesh) in coordinates.iter().enumerate() {
             for &(i, c) in &mesh.coupling {
                 rhs[(i, j)] += c;
             }
@@ -475,7 +532,7 @@ impl<'m> Condensation<'m> {
         let x = statics.solve(&rhs)?;
         let mut alpha0 = vec![cz(0.0); m * m];
         let mut plin0 = vec![cz(0.0); m];
-        for (a, mesh) in model.meshes.iter().enumerate() {
+        for (a, mesh) in coordinates.iter().enumerate() {
             for &(i, c) in &mesh.coupling {
                 for b in 0..m {
                     alpha0[a * m + b] += cz(c * x[(i, b)]);
@@ -514,8 +571,7 @@ impl<'m> Condensation<'m> {
             };
             let mut reached = vec![false; n];
             let mut stack: Vec<usize> = Vec::new();
-            let seeds = model
-                .meshes
+            let seeds = coordinates
                 .iter()
                 .flat_map(|mesh| mesh.coupling.iter().map(|&(i, _)| i))
                 .chain(model.forces.iter().map(|f| f.dof))
@@ -562,7 +618,12 @@ impl<'m> Condensation<'m> {
             observed,
             fundamental,
             harmonics,
-            elements: mesh_elements(model, &mesh_order, harmonics),
+            elements: {
+                let mut elements = mesh_elements(model, &mesh_order, harmonics);
+                elements.extend(bearing_elements(model, model.meshes.len()));
+                elements
+            },
+            coordinates,
             mesh_order,
             alpha0,
             plin0,
@@ -658,7 +719,7 @@ impl<'m> Condensation<'m> {
     }
 
     fn at_with(&self, speed_rpm: f64, path: BlockPath) -> Result<SpeedPoint, ModelError> {
-        let m = self.model.meshes.len();
+        let m = self.coordinates.len();
         let w0 = self.fundamental_rad_s(speed_rpm);
         let mut receptance = vec![self.alpha0.clone()];
         let mut linear_response = vec![self.plin0.clone()];
@@ -679,9 +740,23 @@ impl<'m> Condensation<'m> {
             linear_response,
         )
         .map_err(|e| match e {
-            // Element j is mesh j: name the mesh's field.
+            // Element j < meshes is mesh j, then the bearings in clearance: name the field.
             HbError::InvalidElement { element, reason } => {
-                ModelError::input(format!("meshes[{element}]"), reason)
+                let meshes = self.model.meshes.len();
+                let field = if element < meshes {
+                    format!("meshes[{element}]")
+                } else {
+                    let bearing = self
+                        .model
+                        .bearings
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, b)| b.clearance.is_some())
+                        .nth(element - meshes)
+                        .map_or(0, |(i, _)| i);
+                    format!("bearings[{bearing}].radial_clearance_m")
+                };
+                ModelError::input(field, reason)
             }
             e => ModelError::numerics("harmonic problem", e.to_string()),
         })?;
@@ -718,7 +793,7 @@ impl<'m> Condensation<'m> {
 
     /// Buffers of one harmonic's solves, reused over the harmonics one task computes.
     fn workspace(&self) -> HarmonicWorkspace {
-        let m = self.model.meshes.len();
+        let m = self.coordinates.len();
         HarmonicWorkspace {
             lu: DenseLu::new(m),
             matrices: self
@@ -754,7 +829,7 @@ impl<'m> Condensation<'m> {
         ws: &mut HarmonicWorkspace,
     ) -> Result<HarmonicData, ModelError> {
         let model = self.model;
-        let m = model.meshes.len();
+        let m = self.coordinates.len();
         let n_obs = self.observed.len();
         let spin = Model::reference_speed_rad_s(speed_rpm);
         let w0 = self.fundamental_rad_s(speed_rpm);
@@ -786,8 +861,8 @@ impl<'m> Condensation<'m> {
             }
             BlockPath::WholeBlock => self.structure_whole_block(w, spin, order)?,
         };
-        let kappa: Vec<Complex64> = model
-            .meshes
+        let kappa: Vec<Complex64> = self
+            .coordinates
             .iter()
             .map(|mesh| Complex64::new(mesh.stiffness_n_per_m, w * mesh.damping_n_s_per_m))
             .collect();
@@ -841,10 +916,10 @@ impl<'m> Condensation<'m> {
         mut add: impl FnMut(P, usize, Complex64),
     ) -> bool {
         let model = self.model;
-        let m = model.meshes.len();
+        let m = self.coordinates.len();
         let r = &shaft.dofs;
         let mut touched = false;
-        for (j, mesh) in model.meshes.iter().enumerate() {
+        for (j, mesh) in self.coordinates.iter().enumerate() {
             for &(i, c) in &mesh.coupling {
                 if let Some(at) = place(i) {
                     add(at, j, cz(c));
@@ -877,8 +952,8 @@ impl<'m> Condensation<'m> {
         at: impl Fn(usize, usize) -> Complex64,
         out: &mut StructureResponse,
     ) {
-        let m = self.model.meshes.len();
-        for (a, mesh) in self.model.meshes.iter().enumerate() {
+        let m = self.coordinates.len();
+        for (a, mesh) in self.coordinates.iter().enumerate() {
             for &(i, c) in &mesh.coupling {
                 if r.contains(&i) {
                     for bb in 0..m {
@@ -900,7 +975,7 @@ impl<'m> Condensation<'m> {
 
     /// Zeroed structure results for this model's meshes and observed dof.
     fn structure_zeros(&self) -> StructureResponse {
-        let m = self.model.meshes.len();
+        let m = self.coordinates.len();
         let n_obs = self.observed.len();
         StructureResponse {
             alpha_s: vec![cz(0.0); m * m],
@@ -918,7 +993,7 @@ impl<'m> Condensation<'m> {
         spin: f64,
         order: Ratio,
     ) -> Result<StructureResponse, ModelError> {
-        let m = self.model.meshes.len();
+        let m = self.coordinates.len();
         let mut out = self.structure_zeros();
         for (si, shaft) in self.model.shafts.iter().enumerate() {
             let r = shaft.dofs.clone();
@@ -971,7 +1046,7 @@ impl<'m> Condensation<'m> {
         matrices: &mut [Vec<BandedMatrix>],
         rhs: &mut [Vec<Vec<Complex64>>],
     ) -> Result<StructureResponse, ModelError> {
-        let m = self.model.meshes.len();
+        let m = self.coordinates.len();
         let mut out = self.structure_zeros();
         for (si, shaft) in self.model.shafts.iter().enumerate() {
             let r = shaft.dofs.clone();

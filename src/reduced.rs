@@ -116,6 +116,8 @@ pub struct ReducedModel {
     pub gyroscopic: Mat<f64>,
     /// Reduced coupling vector V^T w_j of every mesh.
     pub mesh_coupling: Vec<Vec<f64>>,
+    /// V^T e of ux, then uy, of every bearing in radial clearance (bearing order).
+    pub clearance_coupling: Vec<Vec<f64>>,
     /// V^T e_i of every periodic force of the model (its unit load at its dof), in the
     /// model's force order.
     pub force_vectors: Vec<Vec<f64>>,
@@ -185,9 +187,32 @@ pub(crate) fn input_vectors(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f6
     out
 }
 
-/// [`input_vectors`] without those that vanish (no static load, a purely rigid input).
+/// Unit forces at ux and uy of every bearing in radial clearance (bearing order): the inputs
+/// through which a clearance acts.
+fn clearance_inputs(model: &Model) -> Vec<Vec<f64>> {
+    let n = model.dof_count();
+    model
+        .bearings
+        .iter()
+        .filter(|b| b.clearance.is_some())
+        .flat_map(|b| [b.dof_x, b.dof_y])
+        .map(|dof| {
+            let mut u = vec![0.0; n];
+            u[dof] = 1.0;
+            u
+        })
+        .collect()
+}
+
+/// [`input_vectors`], with the bearing clearances' unit forces before the static load,
+/// without those that vanish (no static load, a purely rigid input).
 fn inputs(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f64>> {
     let mut out = input_vectors(model, elastic);
+    let clearances = clearance_inputs(model);
+    if !clearances.is_empty() {
+        let at = out.len() - 1;
+        out.splice(at..at, clearances);
+    }
     out.retain(|u| u.iter().any(|&v| v != 0.0));
     out
 }
@@ -235,7 +260,8 @@ impl ReducedModel {
             .collect();
         // The static load (last input, if any) only needs its attachment vector: the
         // dynamics are driven through the meshes and the periodic forces.
-        let dynamic_inputs = model.meshes.len() + model.forces.len();
+        let dynamic_inputs =
+            model.meshes.len() + model.forces.len() + clearance_inputs(model).len();
         let mut e: Vec<f64> = (0..m_modes)
             .map(|i| {
                 let w2 = elastic.eigenvalues[i];
@@ -379,6 +405,10 @@ impl ReducedModel {
             })
             .collect();
         let static_force = reduce_vec(&model.static_force);
+        let clearance_coupling = clearance_inputs(model)
+            .iter()
+            .map(|u| reduce_vec(u))
+            .collect();
         let mass_basis = mass * &basis;
         let reduced = ReducedModel {
             force_vectors,
@@ -393,6 +423,7 @@ impl ReducedModel {
                 .take(model.meshes.len())
                 .map(|w| (0..r).map(|c| dot(&columns[c], w)).collect())
                 .collect(),
+            clearance_coupling,
             basis,
             kept,
             dropped,

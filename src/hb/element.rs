@@ -27,6 +27,7 @@
 
 use num_complex::Complex64;
 
+use super::clearance::{BearingContact, ClearanceScratch};
 use super::exact::{self, ExactScratch};
 use super::fourier::{self, FourierWorkspace};
 use super::HbError;
@@ -225,6 +226,8 @@ impl MeshContact {
 pub enum NonlinearElement {
     /// A gear mesh with backlash, damper and time-varying stiffness on one coordinate.
     Mesh(MeshContact),
+    /// A bearing with radial clearance on two coordinates (ux, uy of its node).
+    Bearing(BearingContact),
 }
 
 /// Where an element writes what it computes: the one-sided harmonics of its force on each
@@ -256,6 +259,7 @@ impl NonlinearElement {
     pub fn coordinates(&self) -> &[usize] {
         match self {
             NonlinearElement::Mesh(mesh) => std::slice::from_ref(&mesh.coordinate),
+            NonlinearElement::Bearing(bearing) => &bearing.coordinates,
         }
     }
 
@@ -263,22 +267,34 @@ impl NonlinearElement {
     pub fn as_mesh(&self) -> Option<&MeshContact> {
         match self {
             NonlinearElement::Mesh(mesh) => Some(mesh),
+            NonlinearElement::Bearing(_) => None,
+        }
+    }
+
+    /// The bearing clearance this element is, if it is one.
+    pub fn as_bearing(&self) -> Option<&BearingContact> {
+        match self {
+            NonlinearElement::Bearing(bearing) => Some(bearing),
+            NonlinearElement::Mesh(_) => None,
         }
     }
 
     /// A length (m) that sets the scale of the response when there is no excitation: the
-    /// half backlash of a mesh.
+    /// half backlash of a mesh, the radial clearance of a bearing.
     pub fn reference_length_m(&self) -> f64 {
         match self {
             NonlinearElement::Mesh(mesh) => mesh.law().half_backlash_m(),
+            NonlinearElement::Bearing(bearing) => bearing.law.clearance_m,
         }
     }
 
     /// Largest |dG/dQ| (N/m) the element can have on its coordinates: k_h for a mesh (the
-    /// bound of a single-harmonic gain in the describing-function method).
+    /// bound of a single-harmonic gain in the describing-function method), the radial
+    /// stiffness for a bearing in clearance.
     pub fn stiffness_bound_n_per_m(&self) -> f64 {
         match self {
             NonlinearElement::Mesh(mesh) => mesh.law().stiffness_n_per_m(),
+            NonlinearElement::Bearing(bearing) => bearing.law.stiffness_n_per_m,
         }
     }
 
@@ -306,6 +322,9 @@ impl NonlinearElement {
                         * law.half_backlash_m();
                 }
             }
+            NonlinearElement::Bearing(bearing) => {
+                bearing.add_permanent_contact_shift(receptance_0, linear_mean_m, shift_m)
+            }
         }
     }
 
@@ -319,6 +338,7 @@ impl NonlinearElement {
     ) -> Result<(), HbError> {
         match self {
             NonlinearElement::Mesh(mesh) => mesh.validate(element, coordinates, harmonics),
+            NonlinearElement::Bearing(bearing) => bearing.validate(element, coordinates),
         }
     }
 
@@ -342,6 +362,13 @@ impl NonlinearElement {
             NonlinearElement::Mesh(mesh) => {
                 mesh.evaluate(coeffs, harmonics, fundamental_rad_s, scratch, out)
             }
+            NonlinearElement::Bearing(bearing) => bearing.evaluate(
+                coeffs,
+                harmonics,
+                &mut scratch.fourier,
+                &mut scratch.clearance,
+                out,
+            ),
         }
     }
 }
@@ -365,6 +392,8 @@ pub(crate) struct ElementScratch {
     /// Jacobian block of a damper switched off in the gap (nh x nh).
     gap_block: Vec<f64>,
     exact: ExactScratch,
+    /// Sample buffers of bearing clearances (sized on first use).
+    clearance: ClearanceScratch,
 }
 
 impl ElementScratch {
@@ -385,6 +414,7 @@ impl ElementScratch {
             gamma_extra: vec![zc; 2 * h + 1],
             gap_block: vec![0.0; nh * nh],
             exact: ExactScratch::default(),
+            clearance: ClearanceScratch::default(),
         }
     }
 }
@@ -399,7 +429,7 @@ impl ElementScratch {
 /// ```
 ///
 /// a Toeplitz (k-l) plus Hankel (k+l) structure.
-fn toeplitz_hankel_block(gamma: &[Complex64], h: usize, b: &mut [f64]) {
+pub(super) fn toeplitz_hankel_block(gamma: &[Complex64], h: usize, b: &mut [f64]) {
     let nh = fourier::coefficient_count(h);
     let g = |idx: isize| -> Complex64 {
         if idx >= 0 {

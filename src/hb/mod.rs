@@ -40,6 +40,7 @@
 //! n = m (2H+1).
 
 pub mod branch;
+pub mod clearance;
 pub mod continuation;
 pub mod describing;
 pub mod element;
@@ -59,6 +60,7 @@ pub use branch::{
     BranchOptions, BranchPoint, PointSolver, Predictor, StartGuess,
 };
 pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
+pub use clearance::BearingContact;
 pub use element::{MeshContact, NonlinearElement};
 pub use homotopy::HomotopyOptions;
 pub use newton::{solve_point, NewtonOptions};

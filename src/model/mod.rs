@@ -24,7 +24,7 @@ use std::f64::consts::PI;
 
 use crate::case::{Case, FrequencyReference, LoadedCase};
 use crate::elements::beam::TimoshenkoBeam;
-use crate::elements::bearing::BearingElement;
+use crate::elements::bearing::{BearingElement, RadialClearance};
 use crate::elements::disk::RigidDisk;
 use crate::elements::gear::{DiskElement, GearBody};
 use crate::elements::segment::SegmentElement;
@@ -110,6 +110,9 @@ pub struct BearingModel {
     pub stiffness_n_per_m: [[f64; 2]; 2],
     /// [[cxx, cxy], [cyx, cyy]] (N s/m).
     pub damping_n_s_per_m: [[f64; 2]; 2],
+    /// The radial clearance law (case `radial_clearance_m` > 0), a non-linear element on
+    /// (ux, uy); `None`: the linear bearing.
+    pub clearance: Option<RadialClearance>,
 }
 
 /// A gear of the assembled model.
@@ -403,7 +406,24 @@ fn build(
     } = convert_elements(case)?;
     let (reference_shaft, shafts) = shaft_models(case, &dofs, &gears, blocks)?;
     let meshes = mesh_models(case, &dofs, &gears, &shafts, &read_table)?;
-    let static_force = static_force(case, &dofs, &gears, &shafts, &meshes)?;
+    let mut static_force = static_force(case, &dofs, &gears, &shafts, &meshes)?;
+    // Bearing preloads: constant forces on the journals (added only where given, so that a
+    // case without them keeps its static force bit for bit).
+    for (b, cb) in bearings.iter().zip(&case.bearings) {
+        for (dof, f) in [b.dof_x, b.dof_y].into_iter().zip(cb.preload_n) {
+            if f != 0.0 {
+                static_force[dof] += f;
+            }
+        }
+    }
+    if meshes.is_empty() {
+        if let Some(i) = bearings.iter().position(|b| b.clearance.is_some()) {
+            return Err(ModelError::input(
+                format!("bearings[{i}].radial_clearance_m"),
+                "a bearing clearance needs at least one gear mesh in the case: the sweep of a plain rotor is linear (give radial_clearance_m = 0, or add the meshes)",
+            ));
+        }
+    }
     let forces = periodic_forces(case, &dofs, &gears, &shafts, &meshes)?;
     let probes = case
         .probes
@@ -543,6 +563,10 @@ fn convert_elements(case: &Case) -> Result<Elements, ModelError> {
             dof_y: dofs.index(s, b.node, Dof::Uy),
             stiffness_n_per_m: k,
             damping_n_s_per_m: c,
+            clearance: b.has_clearance().then_some(RadialClearance {
+                stiffness_n_per_m: b.kxx_n_per_m,
+                clearance_m: b.radial_clearance_m,
+            }),
         });
     }
     for (i, d) in case.disks.iter().enumerate() {

@@ -219,6 +219,49 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             .collect()
     })?;
     written.push(p);
+    // Bearings in radial clearance: contact per speed (only when the case has one, so that
+    // other cases write the same files as before).
+    let in_clearance: Vec<usize> = result
+        .branches
+        .iter()
+        .flat_map(|b| b.points.iter())
+        .find_map(|p| p.values())
+        .map(|v| {
+            v.bearings
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.clearance.is_some())
+                .map(|(i, _)| i)
+                .collect()
+        })
+        .unwrap_or_default();
+    if !in_clearance.is_empty() {
+        let mut cols = Vec::new();
+        for &i in &in_clearance {
+            let b = &result.bearing_names[i];
+            for c in ["contact_fraction", "max_eccentricity_m", "max_radial_force_n"] {
+                cols.push(format!("{b}_{c}"));
+            }
+        }
+        let p = write_sweep_table(dir.join("bearing_contact.csv"), result, &cols, |v| {
+            in_clearance
+                .iter()
+                .flat_map(|&i| {
+                    let c = v.bearings[i].clearance.unwrap_or(crate::sweep::ClearancePoint {
+                        contact_fraction: 0.0,
+                        max_eccentricity_m: 0.0,
+                        max_radial_force_n: 0.0,
+                    });
+                    vec![
+                        Cell::from(c.contact_fraction),
+                        c.max_eccentricity_m.into(),
+                        c.max_radial_force_n.into(),
+                    ]
+                })
+                .collect()
+        })?;
+        written.push(p);
+    }
     if !result.probes.is_empty() {
         written.push(super::probes::write_sweep_probes(dir, result)?);
     }

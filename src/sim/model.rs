@@ -57,6 +57,7 @@ use std::f64::consts::PI;
 use super::ode::{Dopri5, OdeError, OdeSystem, Sample, Stats, Tolerances};
 use super::truncation::Truncation;
 use crate::condense::Condensation;
+use crate::elements::bearing::RadialClearance;
 use crate::error::ModelError;
 use crate::hb::fourier;
 use crate::linalg::RealLu;
@@ -108,6 +109,14 @@ pub enum SimError {
     Ode { speed_rpm: f64, source: OdeError },
 }
 
+impl TimeClearance {
+    /// [ux, uy] (m) of the journal at the system coordinates `x`.
+    fn displacement_m(&self, x: &[f64]) -> [f64; 2] {
+        let along = |w: &[(usize, f64)]| w.iter().map(|&(i, c)| c * x[i]).sum::<f64>();
+        [along(&self.coupling[0]), along(&self.coupling[1])]
+    }
+}
+
 /// One mesh as the time-domain model needs it.
 #[derive(Debug, Clone)]
 struct TimeMesh {
@@ -125,6 +134,19 @@ struct TimeMesh {
     stiffness_variation_n_per_m: Vec<Complex64>,
     /// Eccentricities: (frequency rad/s, complex amplitude m).
     eccentricities: Vec<(f64, Complex64)>,
+}
+
+/// A bearing in radial clearance as the time-domain model needs it: the journal's ux and uy
+/// in the system's coordinates and the clearance's correction force g(u) =
+/// F(u) - k u ([`RadialClearance`]) applied through M^-1. No event surfaces: g is continuous
+/// (only its slope jumps at |u| = c), and the step-size control resolves the kink.
+#[derive(Debug, Clone)]
+struct TimeClearance {
+    /// ux and uy as (coordinate, coefficient) pairs.
+    coupling: [Vec<(usize, f64)>; 2],
+    /// M^-1 e_x and M^-1 e_y (length n).
+    minv: [Vec<f64>; 2],
+    law: RadialClearance,
 }
 
 /// A periodic force, already turned into an acceleration pattern.
@@ -151,6 +173,8 @@ pub struct GearedSystem {
     /// M^-1 f_static.
     static_acc: Vec<f64>,
     meshes: Vec<TimeMesh>,
+    /// Bearings in radial clearance.
+    clearances: Vec<TimeClearance>,
     forces: Vec<TimeForce>,
     /// Event surfaces: (mesh, offset), g = p_mesh - offset.
     events: Vec<(usize, f64)>,
@@ -356,14 +380,17 @@ impl GearedSystem {
                 w
             })
             .collect();
-        let force_vectors: Vec<Vec<f64>> = model
-            .forces
+        let unit = |dof: usize| {
+            let mut v = vec![0.0; n];
+            v[dof] = 1.0;
+            v
+        };
+        let force_vectors: Vec<Vec<f64>> = model.forces.iter().map(|f| unit(f.dof)).collect();
+        let clearance_couplings: Vec<Vec<f64>> = model
+            .bearings
             .iter()
-            .map(|f| {
-                let mut v = vec![0.0; n];
-                v[f.dof] = 1.0;
-                v
-            })
+            .filter(|b| b.clearance.is_some())
+            .flat_map(|b| [unit(b.dof_x), unit(b.dof_y)])
             .collect();
         Self::from_parts(
             model,
@@ -371,7 +398,7 @@ impl GearedSystem {
             &minv,
             (stiffness_acc, damping_acc),
             &model.static_force,
-            &mesh_couplings,
+            (&mesh_couplings, &clearance_couplings),
             &force_vectors,
             None,
         )
@@ -395,7 +422,7 @@ impl GearedSystem {
             &minv,
             (stiffness_acc, damping_acc),
             &red.static_force,
-            &red.mesh_coupling,
+            (&red.mesh_coupling, &red.clearance_coupling),
             &red.force_vectors,
             Some(Arc::clone(&red)),
         )
@@ -411,6 +438,12 @@ impl GearedSystem {
         k_total: &Mat<f64>,
         damping: &Mat<f64>,
     ) -> Result<Self, ModelError> {
+        if model.bearings.iter().any(|b| b.clearance.is_some()) {
+            return Err(ModelError::input(
+                "time-domain model",
+                "the modal truncation (--truncated) does not model bearings in radial clearance: use the full or the reduced model",
+            ));
+        }
         let m = model.meshes.len();
         if m > MAX_TRUNCATED_MESHES {
             return Err(ModelError::input(
@@ -493,7 +526,7 @@ impl GearedSystem {
             &identity,
             (project(k_total), project(damping)),
             &reduce(&model.static_force),
-            &mesh_couplings,
+            (&mesh_couplings, &[]),
             &force_vectors,
             None,
         )?;
@@ -511,7 +544,7 @@ impl GearedSystem {
         minv: &Mat<f64>,
         (stiffness_acc, damping_acc): (Vec<f64>, Vec<f64>),
         static_force: &[f64],
-        mesh_couplings: &[Vec<f64>],
+        (mesh_couplings, clearance_couplings): (&[Vec<f64>], &[Vec<f64>]),
         force_vectors: &[Vec<f64>],
         reduction: Option<Arc<ReducedModel>>,
     ) -> Result<Self, ModelError> {
@@ -552,6 +585,24 @@ impl GearedSystem {
                     .collect(),
             });
         }
+        let sparse = |w: &[f64]| -> Vec<(usize, f64)> {
+            w.iter()
+                .enumerate()
+                .filter(|(_, c)| **c != 0.0)
+                .map(|(i, &c)| (i, c))
+                .collect()
+        };
+        let clearances = model
+            .bearings
+            .iter()
+            .filter_map(|b| b.clearance)
+            .zip(clearance_couplings.chunks(2))
+            .map(|(law, pair)| TimeClearance {
+                coupling: [sparse(&pair[0]), sparse(&pair[1])],
+                minv: [minv_vec(&pair[0]), minv_vec(&pair[1])],
+                law,
+            })
+            .collect();
         let forces = model
             .forces
             .iter()
@@ -583,6 +634,7 @@ impl GearedSystem {
             damping_acc,
             static_acc: minv_vec(static_force),
             meshes,
+            clearances,
             forces,
             events,
             static_loads_n: model.meshes.iter().map(|m| m.static_load_n).collect(),
@@ -651,6 +703,27 @@ impl GearedSystem {
             (None, None) => y.get(dof).copied(),
             _ => None,
         }
+    }
+
+    /// Journal displacement [ux, uy] (m) of every bearing in radial clearance (bearing order)
+    /// at state `y` (this system's own state).
+    pub fn clearance_displacements_m(&self, y: &[f64]) -> Vec<[f64; 2]> {
+        self.clearances
+            .iter()
+            .map(|cl| cl.displacement_m(&y[..self.n]))
+            .collect()
+    }
+
+    /// Elastic force F(u) (N) of every bearing in radial clearance (bearing order) at state
+    /// `y` (this system's own state).
+    pub fn clearance_forces_n(&self, y: &[f64]) -> Vec<[f64; 2]> {
+        self.clearances
+            .iter()
+            .map(|cl| {
+                let [ux, uy] = cl.displacement_m(&y[..self.n]);
+                cl.law.force_n(ux, uy)
+            })
+            .collect()
     }
 
     /// Number of meshes.
@@ -1121,6 +1194,15 @@ impl OdeSystem for GearedSystem {
                 }
             }
         }
+        for cl in &self.clearances {
+            let [ux, uy] = cl.displacement_m(x);
+            let [gx, gy] = cl.law.correction_force_n(ux, uy);
+            if gx != 0.0 || gy != 0.0 {
+                for ((d, ax), ay) in dv.iter_mut().zip(&cl.minv[0]).zip(&cl.minv[1]) {
+                    *d -= ax * gx + ay * gy;
+                }
+            }
+        }
         for f in &self.forces {
             let s = (f.amplitude * Complex64::from_polar(1.0, f.omega_rad_s * t)).re;
             for (d, c) in dv.iter_mut().zip(&f.minv_col) {
@@ -1373,16 +1455,17 @@ pub fn initial_state_from_hb_period(
     period: u64,
 ) -> Result<Vec<f64>, SimError> {
     let n = model.dof_count();
-    let m = model.meshes.len();
     let cond = Condensation::with_period(model, (0..n).collect(), 0, period)?;
     let point = cond.at(speed_rpm)?;
+    // Every condensed coordinate: the meshes, then ux and uy of each bearing in clearance.
+    let m = point.problem.coordinate_count();
     let h = point.problem.harmonics;
     let nc = fourier::coefficient_count(h);
     if coefficients.len() != m * nc {
         return Err(ModelError::input(
             "coefficients",
             format!(
-                "expected {} coefficients ({m} meshes x (2H+1), H = {h}), got {}",
+                "expected {} coefficients ({m} condensed coordinates x (2H+1), H = {h}), got {}",
                 m * nc,
                 coefficients.len()
             ),

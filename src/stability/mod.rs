@@ -40,7 +40,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::hb::exact;
-use crate::hb::{MeshContact, NonlinearElement};
+use crate::hb::{BearingContact, MeshContact, NonlinearElement};
 use crate::linalg::RealLu;
 use crate::mesh::law::MeshLaw;
 use crate::reduced::ReducedModel;
@@ -152,6 +152,42 @@ impl Floquet {
     }
 }
 
+/// Appends to `out` the phases (rad, in [0, 2 pi)) where the orbit (x, y) with two-sided
+/// series `orbit` crosses the circle r = `clearance` (m): the sign changes of r^2 - c^2 on
+/// `samples` uniform samples, each refined by bisection to round-off.
+fn contact_changes(orbit: &[Vec<Complex64>; 2], clearance: f64, samples: usize, out: &mut Vec<f64>) {
+    let f = |theta: f64| {
+        let (x, y) = (exact::value(&orbit[0], theta), exact::value(&orbit[1], theta));
+        x * x + y * y - clearance * clearance
+    };
+    let step = 2.0 * std::f64::consts::PI / samples as f64;
+    let mut fa = f(0.0);
+    for s in 0..samples {
+        let (a, b) = (s as f64 * step, (s + 1) as f64 * step);
+        let fb = f(b);
+        if fa == 0.0 {
+            out.push(a);
+        } else if fa * fb < 0.0 {
+            let (mut lo, mut hi, mut flo) = (a, b, fa);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                let fm = f(mid);
+                if (fm < 0.0) == (flo < 0.0) {
+                    lo = mid;
+                    flo = fm;
+                } else {
+                    hi = mid;
+                }
+                if hi - lo <= 4.0 * f64::EPSILON * (1.0 + mid) {
+                    break;
+                }
+            }
+            out.push(0.5 * (lo + hi));
+        }
+        fa = fb;
+    }
+}
+
 /// The reduced model in the first-order form of the module doc, built once per sweep.
 #[derive(Debug, Clone)]
 pub struct StabilityModel {
@@ -223,19 +259,30 @@ impl StabilityModel {
         let r = red.dimension();
         let m = red.mesh_coupling.len();
         // The segments below hold piecewise-constant mesh stiffnesses: one gear mesh per
-        // mesh coordinate, in order.
+        // mesh coordinate, in order; then the bearings in clearance on the next coordinates
+        // in pairs (ux, uy), in the order of the reduced model's clearance couplings.
         let meshes: Vec<&MeshContact> = elements.iter().filter_map(|e| e.as_mesh()).collect();
-        let in_order = meshes.iter().enumerate().all(|(j, mc)| mc.coordinate == j);
-        if meshes.len() != elements.len()
+        let bearings: Vec<&BearingContact> =
+            elements.iter().filter_map(|e| e.as_bearing()).collect();
+        let in_order = meshes.iter().enumerate().all(|(j, mc)| mc.coordinate == j)
+            && bearings
+                .iter()
+                .enumerate()
+                .all(|(i, b)| b.coordinates == [m + 2 * i, m + 2 * i + 1]);
+        let coordinates = m + 2 * bearings.len();
+        if meshes.len() + bearings.len() != elements.len()
             || meshes.len() != m
+            || 2 * bearings.len() != red.clearance_coupling.len()
             || !in_order
             || m == 0
-            || coeffs.len() % m != 0
+            || coeffs.len() % coordinates != 0
         {
             return Err(StabilityError::Input(format!(
-                "{} non-linear elements ({} gear meshes, one per mesh coordinate in order expected) for {m} meshes and {} coefficients",
+                "{} non-linear elements ({} gear meshes, one per mesh coordinate in order, and {} bearing clearances on the next pairs expected) for {m} meshes, {} clearance couplings and {} coefficients",
                 elements.len(),
                 meshes.len(),
+                bearings.len(),
+                red.clearance_coupling.len(),
                 coeffs.len()
             )));
         }
@@ -247,7 +294,7 @@ impl StabilityModel {
                 "the fundamental must be > 0 and the coefficients finite".into(),
             ));
         }
-        let nc = coeffs.len() / m;
+        let nc = coeffs.len() / coordinates;
         debug_assert_eq!(nc % 2, 1);
         let s = &self.scale;
         let mk = &self.stiffness_acc;
@@ -264,9 +311,21 @@ impl StabilityModel {
             (false, true) => -mk[(i - r, j)] / s[j],
             (false, false) => -(mc[(i - r, j - r)] + spin_rad_s * mg[(i - r, j - r)]),
         });
+        // Channels: one per mesh; three per bearing in clearance, along ux, uy and ux + uy, since
+        // a symmetric 2 x 2 stiffness [a b; b d] is (a - b) e_x e_x^T + (d - b) e_y e_y^T +
+        // b (e_x + e_y)(e_x + e_y)^T.
+        let clearance_channels: Vec<Vec<f64>> = red
+            .clearance_coupling
+            .chunks(2)
+            .flat_map(|pair| {
+                let sum: Vec<f64> = pair[0].iter().zip(&pair[1]).map(|(a, b)| a + b).collect();
+                [pair[0].clone(), pair[1].clone(), sum]
+            })
+            .collect();
         let channels: Vec<Channel> = red
             .mesh_coupling
             .iter()
+            .chain(&clearance_channels)
             .map(|w| {
                 let minv_w: Vec<f64> = (0..r)
                     .map(|i| (0..r).map(|k| self.mass_inverse[(i, k)] * w[k]).sum())
@@ -308,6 +367,22 @@ impl StabilityModel {
             }
             two.push(c);
         }
+        // Bearings in clearance: the orbit's two-sided series and the contact changes
+        // r(theta) = c.
+        let orbits: Vec<[Vec<Complex64>; 2]> = bearings
+            .iter()
+            .map(|b| {
+                let series = |c: usize| {
+                    let mut two_sided = Vec::new();
+                    exact::two_sided(&coeffs[c * nc..(c + 1) * nc], &mut two_sided);
+                    two_sided
+                };
+                [series(b.coordinates[0]), series(b.coordinates[1])]
+            })
+            .collect();
+        for (b, orbit) in bearings.iter().zip(&orbits) {
+            contact_changes(orbit, b.law.clearance_m, samples, &mut bounds);
+        }
         bounds.sort_by(f64::total_cmp);
         bounds.dedup_by(|a, b| (*a - *b).abs() <= 1e-14);
         let period = two_pi / fundamental_rad_s;
@@ -331,6 +406,13 @@ impl StabilityModel {
             })
             .max()
             .unwrap_or(0);
+        // A bearing in contact has a stiffness that varies smoothly with the orbit: cut the
+        // period as for the highest balanced harmonic.
+        let top_harmonic = if bearings.is_empty() {
+            top_harmonic
+        } else {
+            h.max(1)
+        };
         let max_piece = if top_harmonic > 0 {
             two_pi / (top_harmonic * SUBSTEPS_PER_HARMONIC) as f64
         } else {
@@ -395,6 +477,22 @@ impl StabilityModel {
                     }
                 })
                 .collect();
+            let mut damping: Vec<f64> = damping;
+            for (bearing, orbit) in bearings.iter().zip(&orbits) {
+                // Values at the Gauss points, as for a varying mesh stiffness.
+                let at = |theta: f64| {
+                    let (x, y) = (exact::value(&orbit[0], theta), exact::value(&orbit[1], theta));
+                    let [a, b, d] = bearing.law.correction_stiffness_n_per_m(x, y);
+                    [a - b, d - b, b]
+                };
+                let (k1, k2) = (at(mid - half_gauss), at(mid + half_gauss));
+                for i in 0..3 {
+                    stiffness.push(0.5 * (k1[i] + k2[i]));
+                    stiffness_slope
+                        .push((k2[i] - k1[i]) / (2.0 * half_gauss) * fundamental_rad_s);
+                    damping.push(0.0);
+                }
+            }
             segments.push(Segment {
                 duration_s: (b - a) / two_pi * period,
                 stiffness,

@@ -652,9 +652,10 @@ impl<'a, 'm> Tracer<'a, 'm> {
     ) -> Result<(Vec<f64>, Vec<f64>, Vec<usize>), SweepError> {
         let parent = &self.families[parent_fi];
         let child = &self.families[child_fi];
-        let m = parent.static_loads.len();
         let (h1, h2) = (parent.harmonics(), child.harmonics());
         let (n1, n2) = (2 * h1 + 1, 2 * h2 + 1);
+        // Every condensed coordinate: the meshes, then any bearing clearances.
+        let m = coeffs.len() / n1;
         let mut x2 = vec![0.0; m * n2];
         for j in 0..m {
             let src = &coeffs[j * n1..(j + 1) * n1];

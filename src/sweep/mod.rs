@@ -127,6 +127,22 @@ pub struct BearingPoint {
     pub fy_amplitude_n: f64,
     /// Largest dynamic displacement magnitude at the bearing (m).
     pub dynamic_displacement_m: f64,
+    /// Contact of a bearing in radial clearance (None: a linear bearing).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<ClearancePoint>,
+}
+
+/// Contact of a bearing in radial clearance over one period, from the journal's orbit
+/// (ux(t), uy(t)) at the output samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ClearancePoint {
+    /// Share of the period with the journal on the race, r = |u| > c (-): 1 permanent
+    /// contact, 0 never touching.
+    pub contact_fraction: f64,
+    /// Largest radial displacement r = |u| of the journal over the period (m).
+    pub max_eccentricity_m: f64,
+    /// Largest elastic radial force k (r - c) over the period (N; 0 without contact).
+    pub max_radial_force_n: f64,
 }
 
 /// Response of one probe (case `[[probes]]`) at a converged point, per direction of the
@@ -1229,8 +1245,11 @@ fn structure_values(
     samples: usize,
 ) -> (Vec<BearingPoint>, Vec<ProbePoint>) {
     let h = recovery.len() - 1;
-    let m = model.meshes.len();
+    // Every condensed coordinate's correction acts: the meshes', then the bearing clearances'.
+    let m = g.len();
     let mut ws = FourierWorkspace::new(h, samples);
+    // The coordinate of ux of each bearing in clearance (uy follows it).
+    let mut clearance_coordinate = model.meshes.len();
     // Observed dof response x_k = x_lin - X~_W G_k, at bearing ux, uy (pairs in bearing order).
     let response = |o: usize, k: usize| -> Complex64 {
         let rec = &recovery[k];
@@ -1264,6 +1283,15 @@ fn structure_values(
             ux[k] = x;
             uy[k] = y;
         }
+        if b.clearance.is_some() {
+            // In clearance: (K + i w C) u + G, G the clearance's correction k (r-c)+ e - k u.
+            let c = clearance_coordinate;
+            for k in 0..=h {
+                fx[k] += g[c][k];
+                fy[k] += g[c + 1][k];
+            }
+            clearance_coordinate += 2;
+        }
         synthesize(&fx, &mut ws, &mut fx_t);
         synthesize(&fy, &mut ws, &mut fy_t);
         synthesize(&ux, &mut ws, &mut ux_t);
@@ -1283,6 +1311,22 @@ fn structure_values(
             disp = disp.max(squared(ux_t[t] - u0x, uy_t[t] - u0y));
         }
         let (dynamic, total, disp) = (dynamic.sqrt(), total.sqrt(), disp.sqrt());
+        let clearance = b.clearance.map(|law| {
+            let mut touching = 0usize;
+            let (mut radius, mut force): (f64, f64) = (0.0, 0.0);
+            for t in 0..samples {
+                let (x, y) = (ux_t[t], uy_t[t]);
+                touching += usize::from(law.in_contact(x, y));
+                radius = radius.max(x.hypot(y));
+                let [f_x, f_y] = law.force_n(x, y);
+                force = force.max(f_x.hypot(f_y));
+            }
+            ClearancePoint {
+                contact_fraction: touching as f64 / samples as f64,
+                max_eccentricity_m: radius,
+                max_radial_force_n: force,
+            }
+        });
         bearings.push(BearingPoint {
             static_force_n: f0x.hypot(f0y),
             dynamic_force_n: dynamic,
@@ -1290,6 +1334,7 @@ fn structure_values(
             fx_amplitude_n: hb::peak_to_peak(&fx_t) / 2.0,
             fy_amplitude_n: hb::peak_to_peak(&fy_t) / 2.0,
             dynamic_displacement_m: disp,
+            clearance,
         });
     }
     // The probes' dof follow the bearing pairs among the observed dof.
@@ -1325,7 +1370,13 @@ fn checked_values(values: PointValues, speed_rpm: f64) -> Result<PointValues, Sw
     }) && values
         .bearings
         .iter()
-        .all(|b| b.dynamic_force_n.is_finite() && b.max_force_n.is_finite())
+        .all(|b| {
+            b.dynamic_force_n.is_finite()
+                && b.max_force_n.is_finite()
+                && b.clearance.is_none_or(|c| {
+                    c.max_eccentricity_m.is_finite() && c.max_radial_force_n.is_finite()
+                })
+        })
         && values
             .probes
             .iter()

@@ -588,7 +588,17 @@ impl<'a, 'm> Walker<'a, 'm> {
             return Ok(None);
         };
         let mut n = n;
-        let meshes = self.model.meshes.len();
+        let mut meshes = self.model.meshes.len();
+        if self.model.bearings.iter().any(|b| b.clearance.is_some()) {
+            // The steady response gives the meshes' coefficients; the journals of bearings in
+            // clearance start from the problem's permanent-contact guess.
+            let problem = self.tracer.families[fi].problem(speed_rpm)?;
+            let guess = problem.contact_coeffs();
+            if x.len() < guess.len() {
+                x.extend_from_slice(&guess[x.len()..]);
+            }
+            meshes = problem.coordinate_count();
+        }
         // A remnant of 0.1 % of the alternating part is noise of the steady state.
         while n > 1 && odd_fraction(&x, meshes) < 1e-3 {
             x = halve(&x, meshes);
