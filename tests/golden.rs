@@ -192,6 +192,16 @@ fn two_stage_golden() {
     golden_case("two_stage");
 }
 
+/// The pair with the pinion bearing in radial clearance: bearing_contact.csv beside the usual
+/// tables (the physics behind it, HB against time integration where the journal leaves the
+/// race and the static closed form c + F/k, is in tests/bearing_clearance.rs). Regenerate only
+/// this case's files with
+///     GEARSIM_REGENERATE_GOLDEN=1 cargo test --release --test golden clearance_golden
+#[test]
+fn clearance_golden() {
+    golden_case("clearance");
+}
+
 /// A shipped study, reduced to a coarse speed grid, against its golden summary and
 /// regression tables (the trends behind them are asserted in tests/study.rs).
 fn golden_study(name: &str) {

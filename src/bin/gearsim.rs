@@ -811,6 +811,38 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
                 None => say!("  {name} sweep, mesh {m}: no point with a result"),
             }
         }
+        // Bearings in radial clearance: where the journal leaves the race, and its largest
+        // radial force.
+        for (bi, bearing) in result.bearing_names.iter().enumerate() {
+            let contact: Vec<(f64, gearsim::sweep::ClearancePoint)> = b
+                .points
+                .iter()
+                .filter_map(|p| Some((p.speed_rpm, p.values()?.bearings.get(bi)?.clearance?)))
+                .collect();
+            if contact.is_empty() {
+                continue;
+            }
+            let (least_speed, least) = contact.iter().map(|(s, c)| (*s, c.contact_fraction)).fold(
+                (f64::NAN, f64::INFINITY),
+                |a, x| if x.1 < a.1 { x } else { a },
+            );
+            let (force_speed, force) = contact
+                .iter()
+                .map(|(s, c)| (*s, c.max_radial_force_n))
+                .fold(
+                    (f64::NAN, f64::NEG_INFINITY),
+                    |a, x| if x.1 > a.1 { x } else { a },
+                );
+            let lost = contact
+                .iter()
+                .filter(|(_, c)| c.contact_fraction < 1.0)
+                .count();
+            say!(
+                "  {name} sweep, bearing {bearing} (clearance): journal leaves the race at {lost} of {} speeds, least contact {:.0} % of the period at {least_speed:.0} rpm; max radial force {force:.1} N at {force_speed:.0} rpm",
+                contact.len(),
+                100.0 * least
+            );
+        }
         for jmp in result.jumps.iter().filter(|j| j.direction == b.direction) {
             let to = match jmp.jump.to_curve {
                 Some(c) => format!("curve {c}"),

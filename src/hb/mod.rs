@@ -59,8 +59,8 @@ pub use branch::{
     follow_branch, follow_branch_with, solve_independent, solve_independent_at, BranchError,
     BranchOptions, BranchPoint, PointSolver, Predictor, StartGuess,
 };
-pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
 pub use clearance::BearingContact;
+pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
 pub use element::{MeshContact, NonlinearElement};
 pub use homotopy::HomotopyOptions;
 pub use newton::{solve_point, NewtonOptions};

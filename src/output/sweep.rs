@@ -239,7 +239,11 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         let mut cols = Vec::new();
         for &i in &in_clearance {
             let b = &result.bearing_names[i];
-            for c in ["contact_fraction", "max_eccentricity_m", "max_radial_force_n"] {
+            for c in [
+                "contact_fraction",
+                "max_eccentricity_m",
+                "max_radial_force_n",
+            ] {
                 cols.push(format!("{b}_{c}"));
             }
         }
@@ -247,11 +251,13 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
             in_clearance
                 .iter()
                 .flat_map(|&i| {
-                    let c = v.bearings[i].clearance.unwrap_or(crate::sweep::ClearancePoint {
-                        contact_fraction: 0.0,
-                        max_eccentricity_m: 0.0,
-                        max_radial_force_n: 0.0,
-                    });
+                    let c = v.bearings[i]
+                        .clearance
+                        .unwrap_or(crate::sweep::ClearancePoint {
+                            contact_fraction: 0.0,
+                            max_eccentricity_m: 0.0,
+                            max_radial_force_n: 0.0,
+                        });
                     vec![
                         Cell::from(c.contact_fraction),
                         c.max_eccentricity_m.into(),

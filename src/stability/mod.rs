@@ -155,9 +155,17 @@ impl Floquet {
 /// Appends to `out` the phases (rad, in [0, 2 pi)) where the orbit (x, y) with two-sided
 /// series `orbit` crosses the circle r = `clearance` (m): the sign changes of r^2 - c^2 on
 /// `samples` uniform samples, each refined by bisection to round-off.
-fn contact_changes(orbit: &[Vec<Complex64>; 2], clearance: f64, samples: usize, out: &mut Vec<f64>) {
+fn contact_changes(
+    orbit: &[Vec<Complex64>; 2],
+    clearance: f64,
+    samples: usize,
+    out: &mut Vec<f64>,
+) {
     let f = |theta: f64| {
-        let (x, y) = (exact::value(&orbit[0], theta), exact::value(&orbit[1], theta));
+        let (x, y) = (
+            exact::value(&orbit[0], theta),
+            exact::value(&orbit[1], theta),
+        );
         x * x + y * y - clearance * clearance
     };
     let step = 2.0 * std::f64::consts::PI / samples as f64;
@@ -481,15 +489,17 @@ impl StabilityModel {
             for (bearing, orbit) in bearings.iter().zip(&orbits) {
                 // Values at the Gauss points, as for a varying mesh stiffness.
                 let at = |theta: f64| {
-                    let (x, y) = (exact::value(&orbit[0], theta), exact::value(&orbit[1], theta));
+                    let (x, y) = (
+                        exact::value(&orbit[0], theta),
+                        exact::value(&orbit[1], theta),
+                    );
                     let [a, b, d] = bearing.law.correction_stiffness_n_per_m(x, y);
                     [a - b, d - b, b]
                 };
                 let (k1, k2) = (at(mid - half_gauss), at(mid + half_gauss));
                 for i in 0..3 {
                     stiffness.push(0.5 * (k1[i] + k2[i]));
-                    stiffness_slope
-                        .push((k2[i] - k1[i]) / (2.0 * half_gauss) * fundamental_rad_s);
+                    stiffness_slope.push((k2[i] - k1[i]) / (2.0 * half_gauss) * fundamental_rad_s);
                     damping.push(0.0);
                 }
             }

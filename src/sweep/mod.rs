@@ -1367,20 +1367,16 @@ fn checked_values(values: PointValues, speed_rpm: f64) -> Result<PointValues, Sw
         [m.dslr_max, m.dslr_min, m.dte_peak_to_peak_m, m.dte_rms_m]
             .iter()
             .all(|v| v.is_finite())
+    }) && values.bearings.iter().all(|b| {
+        b.dynamic_force_n.is_finite()
+            && b.max_force_n.is_finite()
+            && b.clearance.is_none_or(|c| {
+                c.max_eccentricity_m.is_finite() && c.max_radial_force_n.is_finite()
+            })
     }) && values
-        .bearings
+        .probes
         .iter()
-        .all(|b| {
-            b.dynamic_force_n.is_finite()
-                && b.max_force_n.is_finite()
-                && b.clearance.is_none_or(|c| {
-                    c.max_eccentricity_m.is_finite() && c.max_radial_force_n.is_finite()
-                })
-        })
-        && values
-            .probes
-            .iter()
-            .all(|p| p.peak_to_peak.iter().all(|v| v.is_finite()));
+        .all(|p| p.peak_to_peak.iter().all(|v| v.is_finite()));
     if !finite {
         return Err(SweepError::NonFinite { speed_rpm });
     }
