@@ -40,6 +40,7 @@
 //! n = m (2H+1).
 
 pub mod branch;
+pub mod clearance;
 pub mod continuation;
 pub mod describing;
 pub mod element;
@@ -58,6 +59,7 @@ pub use branch::{
     follow_branch, follow_branch_with, solve_independent, solve_independent_at, BranchError,
     BranchOptions, BranchPoint, PointSolver, Predictor, StartGuess,
 };
+pub use clearance::BearingContact;
 pub use describing::{solve_point_describing, DescribingOptions, Relaxation};
 pub use element::{MeshContact, NonlinearElement};
 pub use homotopy::HomotopyOptions;
