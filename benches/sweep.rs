@@ -114,6 +114,33 @@ fn benches(c: &mut Criterion) {
         });
     }
     g.finish();
+
+    // Issue 11: one condensation of Kubo (10 harmonics) at a speed, alone and with its speed
+    // derivatives (what the continuation's tangent needs instead of a second condensation
+    // at speed + delta), observing the bearing dof.
+    let observed = model
+        .bearings
+        .iter()
+        .flat_map(|b| [b.dof_x, b.dof_y])
+        .collect();
+    let cond =
+        gearsim::condense::Condensation::new(&model, observed, 0).expect("condensation builds");
+    let mut g = c.benchmark_group("kubo_condensation");
+    g.bench_function("at_11000_rpm", |b| {
+        b.iter(|| cond.at(11_000.0).expect("condenses"))
+    });
+    g.bench_function("at_11000_rpm_and_at_delta_forward_difference", |b| {
+        b.iter(|| {
+            (
+                cond.at(11_000.0).expect("condenses"),
+                cond.at(11_000.0 + 0.015).expect("condenses"),
+            )
+        })
+    });
+    g.bench_function("at_with_slope_11000_rpm", |b| {
+        b.iter(|| cond.at_with_slope(11_000.0).expect("condenses"))
+    });
+    g.finish();
 }
 
 criterion_group!(sweeps, benches);

@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use gearsim::case::{self, Case};
-use gearsim::condense::{Condensation, SpeedPoint};
+use gearsim::condense::{Condensation, SpeedPoint, TAYLOR_ORDER};
 use gearsim::model::Model;
 use num_complex::Complex64;
 
@@ -245,4 +245,162 @@ fn fast_condensation_recovers_after_a_failed_harmonic() {
         "light_pair without y damping: {failures} of {} condensations fail on both paths",
         2 * speeds.len()
     );
+}
+
+/// Largest relative difference between the condensation's speed derivatives
+/// (`Condensation::at_with_slope`, orders 1..=TAYLOR_ORDER) and Richardson-extrapolated
+/// central differences at `speeds`, over every harmonic of the receptance and linear
+/// response: order 1 against the difference quotient of the reference path's values, each
+/// higher order against the quotient of the order below it at the neighbouring speeds (a
+/// first difference, well conditioned, instead of an n-th one). The problem given with the
+/// derivatives must be that of `Condensation::at` bit for bit.
+///
+/// Step 1e-4 of the speed: against a resonance of half-power width 2 zeta s (zeta >= 0.005 on
+/// the shipped cases, so >= 1e-2 s) the extrapolated difference is accurate to about
+/// (h / width)^4 ~ 1e-8, and its round-off is about 1e-16 width / h ~ 1e-14, both relative to
+/// the derivative's largest magnitude.
+fn check_slope(name: &str, model: &Model, speeds: &[f64]) -> f64 {
+    let observed: Vec<usize> = model
+        .bearings
+        .iter()
+        .flat_map(|b| [b.dof_x, b.dof_y])
+        .collect();
+    let cond = Condensation::new(model, observed, 0).expect("condensation builds");
+    let mut worst = 0.0_f64;
+    let mut largest = 0.0_f64;
+    for &speed in speeds {
+        let (point, slope) = match cond.at_with_slope(speed) {
+            Ok(found) => found,
+            Err(e) => {
+                assert!(cond.at(speed).is_err(), "{name} at {speed} rpm: {e}");
+                continue;
+            }
+        };
+        assert_eq!(
+            point.problem,
+            cond.at(speed).expect("same point").problem,
+            "{name} at {speed} rpm: the problem given with the slope is that of `at`"
+        );
+        assert_eq!(slope.receptance.len(), TAYLOR_ORDER);
+        let h = 1e-4 * speed;
+        let offsets = [h, -h, 0.5 * h, -0.5 * h];
+        let values: Vec<_> = offsets
+            .iter()
+            .map(|d| {
+                cond.at_reference(speed + d)
+                    .expect("neighbour condenses")
+                    .problem
+            })
+            .collect();
+        let slopes: Vec<_> = offsets
+            .iter()
+            .map(|d| {
+                cond.at_with_slope(speed + d)
+                    .expect("neighbour condenses")
+                    .1
+            })
+            .collect();
+        // (4 narrow - wide) / 3 of the central quotients of f at the four neighbours.
+        let richardson = |f: &dyn Fn(usize) -> Vec<Complex64>| -> Vec<Complex64> {
+            let (p1, m1, p2, m2) = (f(0), f(1), f(2), f(3));
+            (0..p1.len())
+                .map(|i| {
+                    let wide = (p1[i] - m1[i]) / (2.0 * h);
+                    let narrow = (p2[i] - m2[i]) / h;
+                    (4.0 * narrow - wide) / 3.0
+                })
+                .collect()
+        };
+        for k in 0..=point.problem.harmonics {
+            for order in 1..=TAYLOR_ORDER {
+                let (receptance, linear_response) = if order == 1 {
+                    (
+                        richardson(&|i| values[i].receptance[k].clone()),
+                        richardson(&|i| values[i].linear_response[k].clone()),
+                    )
+                } else {
+                    (
+                        richardson(&|i| slopes[i].receptance[order - 2][k].clone()),
+                        richardson(&|i| slopes[i].linear_response[order - 2][k].clone()),
+                    )
+                };
+                let d = relative_difference(&slope.receptance[order - 1][k], &receptance).max(
+                    relative_difference(&slope.linear_response[order - 1][k], &linear_response),
+                );
+                assert!(
+                    d <= SLOPE_TOLERANCE,
+                    "{name} at {speed} rpm, harmonic {k}: derivative of order {order} off by {d:e}"
+                );
+                worst = worst.max(d);
+            }
+            largest = slope.receptance[0][k]
+                .iter()
+                .chain(&slope.linear_response[0][k])
+                .map(|z| z.norm())
+                .fold(largest, f64::max);
+        }
+        let w_rate = (values[0].fundamental_rad_s - values[1].fundamental_rad_s) / (2.0 * h);
+        assert!((slope.fundamental_rad_s - w_rate).abs() <= 1e-9 * w_rate);
+    }
+    assert!(largest > 0.0, "{name}: the slope is not identically zero");
+    eprintln!(
+        "{name}: worst relative difference of the speed derivatives against the difference quotients {worst:e}"
+    );
+    worst
+}
+
+/// Bound on the derivatives against the extrapolated difference quotients (see
+/// `check_slope`).
+const SLOPE_TOLERANCE: f64 = 1e-6;
+
+#[test]
+fn speed_slope_matches_difference_quotient_on_shipped_cases() {
+    for name in [
+        "kubo",
+        "light_pair",
+        "lin",
+        "munro",
+        "three_branches",
+        "two_stage",
+        "idler",
+        "varying_stiffness",
+    ] {
+        let loaded = case::load(Path::new(&format!("cases/{name}.toml"))).expect("case loads");
+        let model = Model::from_case(&loaded).expect("model builds");
+        let speeds: Vec<f64> = speeds(loaded.case()).into_iter().step_by(4).collect();
+        let worst = check_slope(name, &model, &speeds);
+        assert!(worst <= SLOPE_TOLERANCE, "{name}: slope off by {worst:e}");
+    }
+}
+
+/// The slope with gyroscopic coupling (d Omega / d speed), non-proportional damping and an
+/// unbalance (whose force u W^2 changes with the speed): the variant of
+/// `fast_condensation_matches_reference_gyroscopic_non_proportional`.
+#[test]
+fn speed_slope_matches_difference_quotient_gyroscopic_unbalance() {
+    let loaded = case::load(Path::new("cases/kubo.toml"))
+        .expect("case loads")
+        .edit(|c| {
+            c.analysis.harmonics = 2;
+            for g in &mut c.gears {
+                g.polar_inertia_kg_m2 = Some(0.1);
+                g.diametral_inertia_kg_m2 = Some(0.05);
+                g.unbalance_kg_m = 1e-4;
+            }
+            for (i, b) in c.bearings.iter_mut().enumerate() {
+                b.kxx_n_per_m = 2e7 * (1.0 + i as f64);
+                b.kyy_n_per_m = 3e7;
+                b.kxy_n_per_m = 4e6;
+                b.kyx_n_per_m = -4e6;
+                b.cxx_n_s_per_m = 300.0;
+                b.cyy_n_s_per_m = 1200.0;
+                b.cxy_n_s_per_m = 150.0;
+                b.cyx_n_s_per_m = -80.0;
+            }
+        })
+        .expect("edited case is valid");
+    let model = Model::from_case(&loaded).expect("model builds");
+    let speeds: Vec<f64> = (0..25).map(|i| 100.0 + 2500.0 * i as f64).collect();
+    let worst = check_slope("gyroscopic kubo", &model, &speeds);
+    assert!(worst <= SLOPE_TOLERANCE, "slope off by {worst:e}");
 }
