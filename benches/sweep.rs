@@ -115,9 +115,9 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
 
-    // Issue 11: one condensation of Kubo (10 harmonics) at a speed, alone and with its speed
-    // derivatives (what the continuation's tangent needs instead of a second condensation
-    // at speed + delta), observing the bearing dof.
+    // Issue 11: one condensation of Kubo (10 harmonics) at a speed, observing the bearing
+    // dof: the unit of work the continuation asks for (and twice per linearisation, for the
+    // forward-difference speed derivative); docs/sweep.md, "Speed".
     let observed = model
         .bearings
         .iter()
@@ -129,16 +129,8 @@ fn benches(c: &mut Criterion) {
     g.bench_function("at_11000_rpm", |b| {
         b.iter(|| cond.at(11_000.0).expect("condenses"))
     });
-    g.bench_function("at_11000_rpm_and_at_delta_forward_difference", |b| {
-        b.iter(|| {
-            (
-                cond.at(11_000.0).expect("condenses"),
-                cond.at(11_000.0 + 0.015).expect("condenses"),
-            )
-        })
-    });
-    g.bench_function("at_with_slope_11000_rpm", |b| {
-        b.iter(|| cond.at_with_slope(11_000.0).expect("condenses"))
+    g.bench_function("at_reference_11000_rpm", |b| {
+        b.iter(|| cond.at_reference(11_000.0).expect("condenses"))
     });
     g.finish();
 }

@@ -37,7 +37,6 @@ use std::sync::Mutex;
 
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
-use crate::hb::continuation::ProblemSlope;
 use crate::hb::{HarmonicProblem, HbError, MeshContact, NonlinearElement};
 use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
@@ -79,9 +78,6 @@ pub const MAX_BALANCED_HARMONICS: usize = 200;
 struct BandEntry {
     /// Index into the storage of `BandedMatrix::zeros(n, bandwidth, bandwidth)`.
     index: usize,
-    /// Row and column in the group's order (for the products with the speed derivative).
-    row: usize,
-    col: usize,
     stiffness: f64,
     mass: f64,
     damping: f64,
@@ -172,8 +168,6 @@ fn shaft_bands(
                         if let Ok(index) = shape.storage_index(a, c) {
                             entries.push(BandEntry {
                                 index,
-                                row: a,
-                                col: c,
                                 stiffness: parts[0],
                                 mass: parts[1],
                                 damping: parts[2],
@@ -215,39 +209,13 @@ struct StructureResponse {
     xf_obs: Vec<Complex64>,
 }
 
-/// d w / d speed and d spin / d speed (rad/s per rpm) of one harmonic: the speed derivative
-/// of the condensation is asked for when these are given.
-#[derive(Debug, Clone, Copy)]
-struct SpeedRates {
-    w_per_rpm: f64,
-    spin_per_rpm: f64,
-}
-
 /// What one harmonic contributes to a [`SpeedPoint`].
 struct HarmonicData {
     receptance: Vec<Complex64>,
     linear_response: Vec<Complex64>,
     recovery: HarmonicRecovery,
     excitation: Vec<Complex64>,
-    /// Speed derivatives of the receptance and linear response, where asked for.
-    slope: Option<HarmonicSlope>,
 }
-
-/// Derivatives of orders 1..=[`TAYLOR_ORDER`] in speed (per rpm^n) of one harmonic's
-/// receptance (row-major m x m) and linear response.
-struct HarmonicSlope {
-    receptance: Vec<Vec<Complex64>>,
-    linear_response: Vec<Vec<Complex64>>,
-}
-
-/// Highest order of the speed derivatives of [`Condensation::at_with_slope`]. The
-/// continuation extrapolates the problem by its difference step delta = 1e-6 of the speed
-/// scale along them in place of building a second problem there; the extrapolation's error
-/// (delta / width)^(order + 1) / (order + 1)! against the narrowest resonance it sees
-/// (width ~ 2 rpm, a high harmonic passing a low mode, against delta ~ 0.015 rpm on Kubo:
-/// 1e-11 at order 4) keeps R_lambda at the forward difference's own round-off, ~1e-10, and
-/// with it the traced points where they were.
-pub const TAYLOR_ORDER: usize = 4;
 
 /// Per-task buffers of the harmonic solves: the m x m LU of the Woodbury step, and per shaft
 /// and group the band storage (given back zeroed by each factorisation) and right-hand sides.
@@ -255,9 +223,6 @@ struct HarmonicWorkspace {
     lu: DenseLu<Complex64>,
     matrices: Vec<Vec<BandedMatrix>>,
     rhs: Vec<Vec<Vec<Complex64>>>,
-    /// Per shaft and group: the right-hand sides and then the solutions X^(n) of the speed
-    /// derivatives, orders 1..=TAYLOR_ORDER one after the other (each order x (m + 1)).
-    derivative_rhs: Vec<Vec<Vec<Complex64>>>,
 }
 
 /// A [`HarmonicWorkspace`] lent by [`Condensation`]'s pool, returned to it on drop.
@@ -273,7 +238,6 @@ impl Drop for PooledWorkspace<'_> {
             lu: DenseLu::new(0),
             matrices: Vec::new(),
             rhs: Vec::new(),
-            derivative_rhs: Vec::new(),
         };
         let ws = std::mem::replace(&mut self.ws, empty);
         self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
@@ -668,19 +632,17 @@ impl<'m> Condensation<'m> {
     /// non-linear coordinate to make a problem of.
     pub fn recovery_at(&self, speed_rpm: f64) -> Result<Vec<HarmonicRecovery>, ModelError> {
         let mut recovery = vec![self.recovery0.clone()];
-        for data in self.harmonic_data(speed_rpm, BlockPath::Groups, false) {
+        for data in self.harmonic_data(speed_rpm, BlockPath::Groups) {
             recovery.push(data?.recovery);
         }
         Ok(recovery)
     }
 
     /// The data of harmonics 1..=K at one driver speed, in harmonic order.
-    /// With `slope`, each also carries its derivative in speed (group path only).
     fn harmonic_data(
         &self,
         speed_rpm: f64,
         path: BlockPath,
-        slope: bool,
     ) -> Vec<Result<HarmonicData, ModelError>> {
         // The harmonics are independent: in parallel, one workspace per rayon task (the
         // arclength continuation asks for one speed at a time, so this is where a second
@@ -690,70 +652,24 @@ impl<'m> Condensation<'m> {
             .into_par_iter()
             .map_init(
                 || self.pooled_workspace(),
-                |ws, k| self.harmonic(k, speed_rpm, path, slope, &mut ws.ws),
+                |ws, k| self.harmonic(k, speed_rpm, path, &mut ws.ws),
             )
             .collect()
     }
 
     fn at_with(&self, speed_rpm: f64, path: BlockPath) -> Result<SpeedPoint, ModelError> {
-        self.point_at(speed_rpm, path, false)
-            .map(|(point, _)| point)
-    }
-
-    /// The condensed problem at one driver speed (rpm) with its derivatives in speed up to
-    /// [`TAYLOR_ORDER`], for the tangent of the arclength continuation. With w = a s and
-    /// Omega = b s proportional to the speed s, D = K + i H + i w (C + Omega G) - w^2 M is
-    /// quadratic in s: D' = -2 a w M + i a (C + 2 Omega G), D'' = -2 a^2 M + 2 i a b G, and
-    /// the unbalance forces B = u Omega^2 have B' = 2 u b Omega, B'' = 2 u b^2. From
-    /// X = D^-1 B, with the factors of D already at hand (one more solve per order and
-    /// group, no second factorisation), Leibniz's rule gives
-    ///     X^(n) = D^-1 (B^(n) - n D' X^(n-1) - n (n - 1) / 2 D'' X^(n-2)),
-    /// alpha_s^(n) = W^T X_W^(n), and from A alpha = alpha_s and A p_lin = W^T X_F + e
-    /// (A = I + alpha_s kappa, kappa = k + i w c linear in s):
-    ///     alpha^(n) = A^-1 (alpha_s^(n) - sum_{j=1..n} C(n, j) A^(j) alpha^(n-j)),
-    /// the same for p_lin, with A^(j) = alpha_s^(j) kappa + j alpha_s^(j-1) kappa'.
-    /// The problem is the one of [`Condensation::at`] to the last bit; the slope is per rpm
-    /// (harmonic 0, the static problem, does not depend on the speed).
-    pub fn at_with_slope(&self, speed_rpm: f64) -> Result<(SpeedPoint, ProblemSlope), ModelError> {
-        let (point, slope) = self.point_at(speed_rpm, BlockPath::Groups, true)?;
-        // Asked for, so present.
-        let slope =
-            slope.ok_or_else(|| ModelError::numerics("speed derivative", "not computed"))?;
-        Ok((point, slope))
-    }
-
-    fn point_at(
-        &self,
-        speed_rpm: f64,
-        path: BlockPath,
-        with_slope: bool,
-    ) -> Result<(SpeedPoint, Option<ProblemSlope>), ModelError> {
         let m = self.model.meshes.len();
         let w0 = self.fundamental_rad_s(speed_rpm);
         let mut receptance = vec![self.alpha0.clone()];
         let mut linear_response = vec![self.plin0.clone()];
         let mut recovery = vec![self.recovery0.clone()];
         let mut excitation = vec![vec![cz(0.0); m]];
-        // Harmonic 0 is the static problem: independent of speed.
-        let mut slope = with_slope.then(|| ProblemSlope {
-            receptance: vec![vec![vec![cz(0.0); m * m]]; TAYLOR_ORDER],
-            linear_response: vec![vec![vec![cz(0.0); m]]; TAYLOR_ORDER],
-            fundamental_rad_s: self.fundamental_rad_s(1.0),
-        });
-        for data in self.harmonic_data(speed_rpm, path, with_slope) {
+        for data in self.harmonic_data(speed_rpm, path) {
             let data = data?;
             receptance.push(data.receptance);
             linear_response.push(data.linear_response);
             recovery.push(data.recovery);
             excitation.push(data.excitation);
-            if let (Some(s), Some(ds)) = (slope.as_mut(), data.slope) {
-                for (to, from) in s.receptance.iter_mut().zip(ds.receptance) {
-                    to.push(from);
-                }
-                for (to, from) in s.linear_response.iter_mut().zip(ds.linear_response) {
-                    to.push(from);
-                }
-            }
         }
         let mut problem = HarmonicProblem::new(
             self.harmonics,
@@ -774,24 +690,13 @@ impl<'m> Condensation<'m> {
                 .with_time_samples(self.time_samples)
                 .map_err(|e| ModelError::input("analysis.time_samples", e.to_string()))?;
         }
-        if let Some(s) = &slope {
-            if s.receptance.iter().any(|d| d.len() != self.harmonics + 1) {
-                return Err(ModelError::numerics(
-                    "speed derivative",
-                    "missing for some harmonics",
-                ));
-            }
-        }
-        Ok((
-            SpeedPoint {
-                speed_rpm,
-                problem,
-                recovery,
-                excitation,
-                mesh_orders: self.mesh_order.clone(),
-            },
-            slope,
-        ))
+        Ok(SpeedPoint {
+            speed_rpm,
+            problem,
+            recovery,
+            excitation,
+            mesh_orders: self.mesh_order.clone(),
+        })
     }
 
     /// A workspace from the pool (a new one if every pooled one is in use); it goes back to
@@ -814,17 +719,6 @@ impl<'m> Condensation<'m> {
     /// Buffers of one harmonic's solves, reused over the harmonics one task computes.
     fn workspace(&self) -> HarmonicWorkspace {
         let m = self.model.meshes.len();
-        let columns = |orders: usize| -> Vec<Vec<Vec<Complex64>>> {
-            self.bands
-                .iter()
-                .map(|sb| {
-                    sb.groups
-                        .iter()
-                        .map(|g| vec![cz(0.0); orders * g.order * (m + 1)])
-                        .collect()
-                })
-                .collect()
-        };
         HarmonicWorkspace {
             lu: DenseLu::new(m),
             matrices: self
@@ -837,8 +731,16 @@ impl<'m> Condensation<'m> {
                         .collect()
                 })
                 .collect(),
-            rhs: columns(1),
-            derivative_rhs: columns(TAYLOR_ORDER),
+            rhs: self
+                .bands
+                .iter()
+                .map(|sb| {
+                    sb.groups
+                        .iter()
+                        .map(|g| vec![cz(0.0); g.order * (m + 1)])
+                        .collect()
+                })
+                .collect(),
         }
     }
 
@@ -849,7 +751,6 @@ impl<'m> Condensation<'m> {
         k: usize,
         speed_rpm: f64,
         path: BlockPath,
-        with_slope: bool,
         ws: &mut HarmonicWorkspace,
     ) -> Result<HarmonicData, ModelError> {
         let model = self.model;
@@ -874,23 +775,16 @@ impl<'m> Condensation<'m> {
                 }
             }
         }
-        // Rates per rpm of the harmonic's frequency and of the driver spin (both are
-        // proportional to the speed).
-        let rates = with_slope.then(|| SpeedRates {
-            w_per_rpm: k as f64 * self.fundamental_rad_s(1.0),
-            spin_per_rpm: Model::reference_speed_rad_s(1.0),
-        });
-        let (
-            StructureResponse {
-                alpha_s,
-                p_free,
-                xw_obs,
-                xf_obs,
-            },
-            structure_slope,
-        ) = match path {
-            BlockPath::Groups => self.structure_groups(w, spin, order, rates, ws)?,
-            BlockPath::WholeBlock => (self.structure_whole_block(w, spin, order)?, None),
+        let StructureResponse {
+            alpha_s,
+            p_free,
+            xw_obs,
+            xf_obs,
+        } = match path {
+            BlockPath::Groups => {
+                self.structure_groups(w, spin, order, &mut ws.matrices, &mut ws.rhs)?
+            }
+            BlockPath::WholeBlock => self.structure_whole_block(w, spin, order)?,
         };
         let kappa: Vec<Complex64> = model
             .meshes
@@ -923,58 +817,6 @@ impl<'m> Condensation<'m> {
         let kd: Vec<Complex64> = kappa.iter().zip(&drive).map(|(a, b)| a * b).collect();
         let corr = matmul(&xw_tilde, &kd, n_obs, m, 1);
         let x_lin: Vec<Complex64> = xf_obs.iter().zip(&corr).map(|(a, b)| a - b).collect();
-        let slope = match (rates, structure_slope) {
-            (Some(rates), Some(ds)) => {
-                let kappa_rate: Vec<Complex64> = model
-                    .meshes
-                    .iter()
-                    .map(|mesh| Complex64::new(0.0, rates.w_per_rpm * mesh.damping_n_s_per_m))
-                    .collect();
-                // alpha_s^(j), j = 0..=N, and A^(j), j = 1..=N (index j - 1).
-                let alpha_s_n: Vec<&[Complex64]> = std::iter::once(alpha_s.as_slice())
-                    .chain(ds.iter().map(|d| d.alpha_s.as_slice()))
-                    .collect();
-                let a_n: Vec<Vec<Complex64>> = (1..=TAYLOR_ORDER)
-                    .map(|j| {
-                        let mut a = vec![cz(0.0); m * m];
-                        for r in 0..m {
-                            for c in 0..m {
-                                let rc = r * m + c;
-                                a[rc] = alpha_s_n[j][rc] * kappa[c]
-                                    + j as f64 * alpha_s_n[j - 1][rc] * kappa_rate[c];
-                            }
-                        }
-                        a
-                    })
-                    .collect();
-                // x^(n) = A^-1 (y^(n) - sum_j C(n, j) A^(j) x^(n-j)) for (x, y) = (alpha,
-                // alpha_s) with `cols` = m and (p_lin, W^T X_F + e) with `cols` = 1.
-                let derivatives = |x: &[Complex64], y: &[&[Complex64]], cols| {
-                    let mut xs: Vec<Vec<Complex64>> = vec![x.to_vec()];
-                    for n in 1..=TAYLOR_ORDER {
-                        let mut rhs = y[n - 1].to_vec();
-                        let mut binomial = 1.0;
-                        for j in 1..=n {
-                            binomial *= (n + 1 - j) as f64 / j as f64;
-                            let term = matmul(&a_n[j - 1], &xs[n - j], m, m, cols);
-                            for (v, t) in rhs.iter_mut().zip(term) {
-                                *v -= binomial * t;
-                            }
-                        }
-                        xs.push(matmul(&a_inv, &rhs, m, m, cols));
-                    }
-                    xs.remove(0);
-                    xs
-                };
-                let alpha_y: Vec<&[Complex64]> = ds.iter().map(|d| d.alpha_s.as_slice()).collect();
-                let plin_y: Vec<&[Complex64]> = ds.iter().map(|d| d.p_free.as_slice()).collect();
-                Some(HarmonicSlope {
-                    receptance: derivatives(&alpha, &alpha_y, m),
-                    linear_response: derivatives(&plin, &plin_y, 1),
-                })
-            }
-            _ => None,
-        };
         Ok(HarmonicData {
             receptance: alpha,
             linear_response: plin,
@@ -983,7 +825,6 @@ impl<'m> Condensation<'m> {
                 x_w: xw_tilde,
             },
             excitation: e,
-            slope,
         })
     }
 
@@ -1119,26 +960,19 @@ impl<'m> Condensation<'m> {
 
     /// The structure-only solves of one harmonic (frequency `w`, rad/s, driver spin `spin`,
     /// rad/s, excitation order `order`) through one band LU per independent group, with the
-    /// group's matrix combined from the stored parts into the workspace's band storage and
-    /// solved in its right-hand sides. Errors and singularity judgement are those of the
-    /// whole block: the smallest over the largest pivot of all its groups. With `rates`, also
-    /// the speed derivative of alpha_s and W^T D^-1 F (see [`Condensation::at_with_slope`]),
-    /// from the same factors.
+    /// group's matrix combined from the stored parts into `matrices` and solved in `rhs`.
+    /// Errors and singularity judgement are those of the whole block: the smallest over the
+    /// largest pivot of all its groups.
     fn structure_groups(
         &self,
         w: f64,
         spin: f64,
         order: Ratio,
-        rates: Option<SpeedRates>,
-        ws: &mut HarmonicWorkspace,
-    ) -> Result<(StructureResponse, Option<Vec<StructureResponse>>), ModelError> {
+        matrices: &mut [Vec<BandedMatrix>],
+        rhs: &mut [Vec<Vec<Complex64>>],
+    ) -> Result<StructureResponse, ModelError> {
         let m = self.model.meshes.len();
         let mut out = self.structure_zeros();
-        let mut slope_out = rates.map(|_| {
-            (0..TAYLOR_ORDER)
-                .map(|_| self.structure_zeros())
-                .collect::<Vec<_>>()
-        });
         for (si, shaft) in self.model.shafts.iter().enumerate() {
             let r = shaft.dofs.clone();
             let bands = &self.bands[si];
@@ -1146,7 +980,7 @@ impl<'m> Condensation<'m> {
                 continue;
             }
             let place = |i: usize| r.contains(&i).then(|| bands.place[i - r.start]).flatten();
-            let rhs = &mut ws.rhs[si];
+            let rhs = &mut rhs[si];
             for column in rhs.iter_mut() {
                 column.fill(cz(0.0));
             }
@@ -1160,8 +994,7 @@ impl<'m> Condensation<'m> {
             let mut factors = Vec::with_capacity(bands.groups.len());
             let (mut pivot_min, mut pivot_max) = (f64::INFINITY, 0.0_f64);
             for (g, group) in bands.groups.iter().enumerate() {
-                let mut d =
-                    std::mem::replace(&mut ws.matrices[si][g], BandedMatrix::zeros(0, 0, 0));
+                let mut d = std::mem::replace(&mut matrices[si][g], BandedMatrix::zeros(0, 0, 0));
                 if d.n() != group.order {
                     // The storage was not given back (an earlier solve in this workspace
                     // failed and returned early): start from fresh zeros.
@@ -1183,79 +1016,13 @@ impl<'m> Condensation<'m> {
                 factors.push(lu);
             }
             check_pivots(pivot_min / pivot_max, context)?;
-            let derivative_rhs = &mut ws.derivative_rhs[si];
-            if let Some(rates) = rates {
-                // B' and B'': only the unbalance forces u W^2 change with the speed.
-                for column in derivative_rhs.iter_mut() {
-                    column.fill(cz(0.0));
-                }
-                for f in &self.model.forces {
-                    if f.unbalance && f.frequency == order {
-                        if let Some((g, a)) = place(f.dof) {
-                            let ratio = self.model.shafts[f.shaft].speed_ratio;
-                            let (omega, rate) = (ratio * spin, ratio * rates.spin_per_rpm);
-                            let size = bands.groups[g].order * (m + 1);
-                            let at = m * bands.groups[g].order + a;
-                            derivative_rhs[g][at] += f.amplitude * (2.0 * omega * rate);
-                            if TAYLOR_ORDER >= 2 {
-                                derivative_rhs[g][size + at] += f.amplitude * (2.0 * rate * rate);
-                            }
-                        }
-                    }
-                }
-            }
             for (g, lu) in factors.into_iter().enumerate() {
-                let group = &bands.groups[g];
                 // A group without load has the zero response: no solve needed.
                 if rhs[g].iter().any(|z| *z != cz(0.0)) {
                     lu.solve_many_in_place(&mut rhs[g], m + 1)
                         .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
                 }
-                if let Some(rates) = rates {
-                    // X^(n) = D^-1 (B^(n) - n D' X^(n-1) - n (n - 1) / 2 D'' X^(n-2)).
-                    let n = group.order;
-                    let size = n * (m + 1);
-                    let a = rates.w_per_rpm;
-                    let b = shaft.speed_ratio * rates.spin_per_rpm;
-                    let x = &rhs[g];
-                    let z = &mut derivative_rhs[g];
-                    for order in 1..=TAYLOR_ORDER {
-                        let (done, rest) = z.split_at_mut((order - 1) * size);
-                        let current = &mut rest[..size];
-                        let previous = |back: usize| -> &[Complex64] {
-                            if back == order {
-                                x
-                            } else {
-                                &done[(order - 1 - back) * size..(order - back) * size]
-                            }
-                        };
-                        let (x1, x2) = (previous(1), (order >= 2).then(|| previous(2)));
-                        let (c1, c2) = (order as f64, (order * (order - 1) / 2) as f64);
-                        for e in &group.entries {
-                            let d1 = Complex64::new(
-                                -2.0 * a * w * e.mass,
-                                a * (e.damping + 2.0 * omega_s * e.gyroscopic),
-                            );
-                            for column in 0..=m {
-                                current[column * n + e.row] -= c1 * d1 * x1[column * n + e.col];
-                            }
-                            if let Some(x2) = x2 {
-                                let d2 = Complex64::new(
-                                    -2.0 * a * a * e.mass,
-                                    2.0 * a * b * e.gyroscopic,
-                                );
-                                for column in 0..=m {
-                                    current[column * n + e.row] -= c2 * d2 * x2[column * n + e.col];
-                                }
-                            }
-                        }
-                        if current.iter().any(|v| *v != cz(0.0)) {
-                            lu.solve_many_in_place(current, m + 1)
-                                .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
-                        }
-                    }
-                }
-                ws.matrices[si][g] = lu.into_matrix();
+                matrices[si][g] = lu.into_matrix();
             }
             let at = |i: usize, c: usize| {
                 place(i)
@@ -1263,20 +1030,7 @@ impl<'m> Condensation<'m> {
                     .unwrap_or_default()
             };
             self.gather_shaft(&r, at, &mut out);
-            if let Some(orders) = slope_out.as_mut() {
-                for (n, out) in orders.iter_mut().enumerate() {
-                    let at = |i: usize, c: usize| {
-                        place(i)
-                            .map(|(g, a)| {
-                                let size = bands.groups[g].order * (m + 1);
-                                derivative_rhs[g][n * size + c * bands.groups[g].order + a]
-                            })
-                            .unwrap_or_default()
-                    };
-                    self.gather_shaft(&r, at, out);
-                }
-            }
         }
-        Ok((out, slope_out))
+        Ok(out)
     }
 }

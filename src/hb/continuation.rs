@@ -24,18 +24,6 @@
 //!
 //! R_lambda is a forward difference with step 1e-6 lambda (the condensed receptances are
 //! smooth in speed; the chord is only used in the corrector's Jacobian and the tangent).
-//! Where the source of the problems also gives their derivatives in the parameter
-//! ([`Continuation::with_slopes`], [`ProblemSlope`]), the problem at lambda + delta is its
-//! Taylor extrapolation from lambda instead of a second problem built there (the
-//! condensation's derivatives cost one more solve per order with factors already at hand, a
-//! second problem a whole condensation). The difference quotient of R is then taken as
-//! before, so the elements' own dependence on the fundamental (the gap damper's velocity) is
-//! differentiated without being known here. An extrapolation, not the exact first
-//! derivative: to a high enough order it equals the built problem to round-off, so
-//! R_lambda, every step decision and the traced points stay those of the forward
-//! difference (the exact derivative differs from it by O(delta), which changes step sizes
-//! and so moves the traced points by up to 2e-3 of the speed on Kubo, though not the
-//! solutions at given speeds).
 //!
 //! Step control: a step is accepted when the corrector converges, the corrected point lies
 //! within half a step and within four times `predictor_error` of the prediction, and the
@@ -209,64 +197,13 @@ pub struct Trace {
     pub problems_built: usize,
 }
 
-/// Derivatives of a [`HarmonicProblem`] with respect to the parameter, field by field, of
-/// orders 1..=n; the non-linear elements do not depend on the parameter, and the fundamental
-/// is taken as linear in it (the speed).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ProblemSlope {
-    /// `receptance[n - 1][k]`: d^n alpha_k / d lambda^n (m/N per parameter unit^n),
-    /// row-major m x m, harmonics 0..=H.
-    pub receptance: Vec<Vec<Vec<num_complex::Complex64>>>,
-    /// `linear_response[n - 1][k]`: d^n q_lin_k / d lambda^n (m per parameter unit^n).
-    pub linear_response: Vec<Vec<Vec<num_complex::Complex64>>>,
-    /// d w / d lambda (rad/s per parameter unit).
-    pub fundamental_rad_s: f64,
-}
-
-impl ProblemSlope {
-    /// The Taylor extrapolation of `problem` by `delta` parameter units, to the highest
-    /// order held.
-    pub fn advance(&self, problem: &HarmonicProblem, delta: f64) -> HarmonicProblem {
-        let mut ahead = problem.clone();
-        let mut factor = 1.0;
-        for (n, (receptance, linear_response)) in self
-            .receptance
-            .iter()
-            .zip(&self.linear_response)
-            .enumerate()
-        {
-            // delta^n / n!
-            factor *= delta / (n + 1) as f64;
-            let series = [
-                (&mut ahead.receptance, receptance),
-                (&mut ahead.linear_response, linear_response),
-            ];
-            for (values, derivative) in series {
-                for (a, d) in values.iter_mut().zip(derivative) {
-                    for (v, dv) in a.iter_mut().zip(d) {
-                        *v += dv * factor;
-                    }
-                }
-            }
-        }
-        ahead.fundamental_rad_s += self.fundamental_rad_s * delta;
-        ahead
-    }
-}
-
-/// A source of problems with their slopes at a parameter (see [`Continuation::with_slopes`]).
-pub type SlopeSource<'a, E> =
-    &'a (dyn Fn(f64) -> Result<(HarmonicProblem, ProblemSlope), E> + Sync);
-
 /// The continuation of one family of problems (see the module doc).
 pub struct Continuation<'a, E> {
     problem_at: &'a (dyn Fn(f64) -> Result<HarmonicProblem, E> + Sync),
-    slope_at: Option<SlopeSource<'a, E>>,
     scales: Scales,
     opts: ContinuationOptions,
     ws: Option<Workspace>,
-    /// Recent problems, with their slope where it was built.
-    cache: Vec<(f64, HarmonicProblem, Option<ProblemSlope>)>,
+    cache: Vec<(f64, HarmonicProblem)>,
     built: usize,
 }
 
@@ -309,21 +246,12 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         }
         Ok(Self {
             problem_at,
-            slope_at: None,
             scales,
             opts,
             ws: None,
             cache: Vec::new(),
             built: 0,
         })
-    }
-
-    /// The same continuation with R_lambda from the problems' slopes given by `slope_at`
-    /// (which must build the problem of `problem_at` and its derivative in the parameter),
-    /// instead of a second problem per linearisation (see the module doc).
-    pub fn with_slopes(mut self, slope_at: SlopeSource<'a, E>) -> Self {
-        self.slope_at = Some(slope_at);
-        self
     }
 
     /// Options in use.
@@ -339,41 +267,17 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
     /// The problem at `parameter` (a few recent ones are cached: the corrector and the
     /// tangent revisit them).
     pub fn problem(&mut self, parameter: f64) -> Result<HarmonicProblem, ContinuationError<E>> {
-        if let Some((_, p, _)) = self.cache.iter().find(|(q, _, _)| *q == parameter) {
+        if let Some((_, p)) = self.cache.iter().find(|(q, _)| *q == parameter) {
             return Ok(p.clone());
         }
         let p = (self.problem_at)(parameter)
             .map_err(|source| ContinuationError::Problem { parameter, source })?;
-        self.remember(parameter, p.clone(), None);
-        Ok(p)
-    }
-
-    /// The problem at `parameter` with its slope where a slope source is set (else `None`),
-    /// from the cache where it holds both.
-    fn problem_and_slope(
-        &mut self,
-        parameter: f64,
-    ) -> Result<(HarmonicProblem, Option<ProblemSlope>), ContinuationError<E>> {
-        let Some(slope_at) = self.slope_at else {
-            return Ok((self.problem(parameter)?, None));
-        };
-        if let Some((_, p, Some(s))) = self.cache.iter().find(|(q, _, _)| *q == parameter) {
-            return Ok((p.clone(), Some(s.clone())));
-        }
-        let (p, s) = slope_at(parameter)
-            .map_err(|source| ContinuationError::Problem { parameter, source })?;
-        self.cache.retain(|(q, _, _)| *q != parameter);
-        self.remember(parameter, p.clone(), Some(s.clone()));
-        Ok((p, Some(s)))
-    }
-
-    /// Counts a newly built problem and keeps it among the four most recent.
-    fn remember(&mut self, parameter: f64, p: HarmonicProblem, slope: Option<ProblemSlope>) {
         self.built += 1;
         if self.cache.len() >= 4 {
             self.cache.remove(0);
         }
-        self.cache.push((parameter, p, slope));
+        self.cache.push((parameter, p.clone()));
+        Ok(p)
     }
 
     fn workspace(&mut self, p: &HarmonicProblem) -> Workspace {
@@ -388,24 +292,20 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
     }
 
     /// R (m) and J at (x, parameter), and R_lambda (m per parameter unit) by a forward
-    /// difference (to the problem built at parameter + delta, or extrapolated there along its
-    /// slope).
+    /// difference.
     fn linearise(
         &mut self,
         parameter: f64,
         x: &[f64],
     ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, f64), ContinuationError<E>> {
-        let (p, slope) = self.problem_and_slope(parameter)?;
+        let p = self.problem(parameter)?;
         let n = x.len();
         let mut ws = self.workspace(&p);
         let mut r = vec![0.0; n];
         let mut jac = vec![0.0; n * n];
         let res = p.residual(x, &mut r, Some(&mut jac), &mut ws);
         let delta = Self::difference_step(parameter, self.scales.parameter);
-        let p2 = match slope {
-            Some(s) => s.advance(&p, delta),
-            None => self.problem(parameter + delta)?,
-        };
+        let p2 = self.problem(parameter + delta)?;
         let mut r2 = vec![0.0; n];
         let res2 = p2.residual(x, &mut r2, None, &mut ws);
         self.ws = Some(ws);
@@ -534,10 +434,8 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         };
 
         if fixed == n {
-            // A converged point gets its tangent at this parameter next: build the slope with
-            // the problem (from the same factors) where there is a source.
-            let p = match self.problem_and_slope(parameter) {
-                Ok((p, _)) => p,
+            let p = match self.problem(parameter) {
+                Ok(p) => p,
                 Err(ContinuationError::Problem { .. }) => return Ok(None),
                 Err(e) => return Err(e),
             };

@@ -24,7 +24,7 @@ use super::SweepError;
 use crate::condense::Condensation;
 use crate::error::ModelError;
 use crate::hb::continuation::{
-    Continuation, ContinuationOptions, ContinuationPoint, ProblemSlope, Scales, TraceEnd,
+    Continuation, ContinuationOptions, ContinuationPoint, Scales, TraceEnd,
 };
 use crate::hb::{self, fourier, ContactRegime, HarmonicProblem, NonlinearElement, Workspace};
 use crate::linalg::DenseLu;
@@ -75,16 +75,6 @@ impl<'m> Family<'m> {
     /// The condensed problem at a driver speed (rpm).
     pub fn problem(&self, speed_rpm: f64) -> Result<HarmonicProblem, ModelError> {
         self.cond.at(speed_rpm).map(|p| p.problem)
-    }
-
-    /// The condensed problem at a driver speed (rpm) and its derivative in speed (per rpm).
-    pub fn problem_with_slope(
-        &self,
-        speed_rpm: f64,
-    ) -> Result<(HarmonicProblem, ProblemSlope), ModelError> {
-        self.cond
-            .at_with_slope(speed_rpm)
-            .map(|(p, slope)| (p.problem, slope))
     }
 
     /// Fundamental (rad/s) of this family at a driver speed (rpm).
@@ -386,13 +376,11 @@ impl<'a, 'm> Tracer<'a, 'm> {
     ) -> Result<Curve, SweepError> {
         let fam = &self.families[fi];
         let problem_at = |s: f64| fam.problem(s);
-        let slope_at = |s: f64| fam.problem_with_slope(s);
         let mut cont = Continuation::new(
             &problem_at,
             self.settings.scales,
             self.settings.continuation,
-        )?
-        .with_slopes(&slope_at);
+        )?;
         let start = match tangent {
             Some(t) => cont.start_along(speed_rpm, coeffs, t),
             None => cont.start(speed_rpm, coeffs, direction, None),
