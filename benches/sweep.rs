@@ -114,6 +114,25 @@ fn benches(c: &mut Criterion) {
         });
     }
     g.finish();
+
+    // Issue 11: one condensation of Kubo (10 harmonics) at a speed, observing the bearing
+    // dof: the unit of work the continuation asks for (and twice per linearisation, for the
+    // forward-difference speed derivative); docs/sweep.md, "Speed".
+    let observed = model
+        .bearings
+        .iter()
+        .flat_map(|b| [b.dof_x, b.dof_y])
+        .collect();
+    let cond =
+        gearsim::condense::Condensation::new(&model, observed, 0).expect("condensation builds");
+    let mut g = c.benchmark_group("kubo_condensation");
+    g.bench_function("at_11000_rpm", |b| {
+        b.iter(|| cond.at(11_000.0).expect("condenses"))
+    });
+    g.bench_function("at_reference_11000_rpm", |b| {
+        b.iter(|| cond.at_reference(11_000.0).expect("condenses"))
+    });
+    g.finish();
 }
 
 criterion_group!(sweeps, benches);
