@@ -33,6 +33,7 @@ fn mathieu(zeta: f64) -> StabilityModel {
         damping: one(2.0 * zeta),
         gyroscopic: one(0.0),
         mesh_coupling: vec![vec![1.0]],
+        clearance_coupling: Vec::new(),
         force_vectors: Vec::new(),
         static_force: vec![0.0],
         mass_basis: one(1.0),
