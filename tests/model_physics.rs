@@ -1216,8 +1216,10 @@ fn shipped_cases_load_and_their_gear_pair_mode_is_near_the_two_dof_value() {
         let z = model.meshes[0].driver_teeth as f64;
         let n1 = 60.0 * mode.frequency_hz / z;
         let a = &loaded.case().analysis;
+        // cases/clearance.toml stops below its main resonance on purpose: above about
+        // 8 200 rpm its journal rattles in the clearance (docs/bearings.md).
         assert!(
-            a.speed_start_rpm < n1 && n1 < a.speed_stop_rpm,
+            name == "clearance.toml" || (a.speed_start_rpm < n1 && n1 < a.speed_stop_rpm),
             "{name}: resonance {n1} rpm outside {}..{} rpm",
             a.speed_start_rpm,
             a.speed_stop_rpm
