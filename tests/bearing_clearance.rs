@@ -306,10 +306,10 @@ fn bad_clearance_input_is_named() {
         assert!(err.contains(field) && err.contains(words), "{line}: {err}");
     }
     let anisotropic = variant(&[("kyy_n_per_m = 2e9", "kyy_n_per_m = 3e9")]);
-    let err = case::parse(&anisotropic, Path::new("clearance.toml"))
-        .err()
-        .expect("an anisotropic bearing in clearance is refused")
-        .to_string();
+    let err = match case::parse(&anisotropic, Path::new("clearance.toml")) {
+        Ok(_) => panic!("an anisotropic bearing in clearance is refused"),
+        Err(e) => e.to_string(),
+    };
     assert!(
         err.contains("radial_clearance_m") && err.contains("kyy_n_per_m"),
         "{err}"
