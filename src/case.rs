@@ -336,24 +336,9 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
-/// Hand of a helical gear's teeth: a right-hand helix winds like a right-hand screw thread
-/// (the tooth advances in the sense of rotation about +z as z grows).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Hand {
-    Left,
-    Right,
-}
-
-impl Hand {
-    /// +1 for a right hand, -1 for a left hand.
-    pub fn sign(self) -> f64 {
-        match self {
-            Hand::Right => 1.0,
-            Hand::Left => -1.0,
-        }
-    }
-}
+/// Hand of a helical gear's teeth (one type for the case's gears and their load-distribution
+/// tables: `crate::ldp::Hand`).
+pub use crate::ldp::Hand;
 
 /// `"left"`, `"right"` or `"no hand"` (a spur gear), for messages.
 fn hand_name(hand: Option<Hand>) -> &'static str {
@@ -1446,11 +1431,40 @@ impl Case {
         Ok(())
     }
 
-    /// The helices of mesh `m`'s driver `d` and driven gear `g` mesh: equal helix angles, opposite
+    /// The helices of mesh `m` (index `i`), its driver `d` and driven gear `g`, mesh, and its
+    /// load-distribution table (if any) has the same helices: equal helix angles, opposite
     /// hands on an external mesh and the same hand on an internal one (the tooth lines must
     /// coincide at the contact), and equal base helix angles (equal transverse pressure angles).
-    fn check_helix_pair(&self, m: &Mesh, d: usize, g: usize) -> Result<(), FieldError> {
+    fn check_helix_pair(&self, i: usize, m: &Mesh, d: usize, g: usize) -> Result<(), FieldError> {
         let (gd, gg) = (&self.gears[d], &self.gears[g]);
+        // The mesh's load-distribution table describes the same two gears: its STE and
+        // stiffness (ste.kind = "ldp") must come from the same helix.
+        if let Some(ldp) = &m.ldp {
+            for (member, input, gear) in [("pinion", &ldp.pinion, gd), ("gear", &ldp.gear, gg)] {
+                let field = |f: &str| format!("meshes[{i}].ldp.{member}.{f}");
+                if input.helix_angle_deg != gear.helix_angle_deg {
+                    return Err(FieldError::new(
+                        field("helix_angle_deg"),
+                        format!(
+                            "mesh \"{}\": the load-distribution {member} has a helix angle of {} deg but gear \"{}\" has {} deg: the table must describe the mesh's gears",
+                            m.name, input.helix_angle_deg, gear.name, gear.helix_angle_deg
+                        ),
+                    ));
+                }
+                if gear.is_helical() && input.hand != gear.hand {
+                    return Err(FieldError::new(
+                        field("hand"),
+                        format!(
+                            "mesh \"{}\": the load-distribution {member} has {} but gear \"{}\" has {}",
+                            m.name,
+                            hand_name(input.hand),
+                            gear.name,
+                            hand_name(gear.hand)
+                        ),
+                    ));
+                }
+            }
+        }
         if !gd.is_helical() && !gg.is_helical() {
             return Ok(());
         }
@@ -1806,7 +1820,7 @@ impl Case {
                     ),
                 ));
             }
-            self.check_helix_pair(m, d, g)?;
+            self.check_helix_pair(i, m, d, g)?;
             // Where the mean stiffness k_h comes from when the field does not give it.
             let mean_from = match (&m.mesh_stiffness_variation, &m.ste) {
                 (MeshStiffnessVariation::Ldp, SteSource::Ldp) => {

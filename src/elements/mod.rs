@@ -7,7 +7,7 @@
 //! axial-load geometric stiffness).
 
 pub mod beam;
-pub(crate) mod bearing;
+pub mod bearing;
 pub mod disk;
 pub(crate) mod gear;
 pub(crate) mod segment;

@@ -63,6 +63,16 @@ pub enum Hand {
     Right,
 }
 
+impl Hand {
+    /// +1 for a right hand, -1 for a left hand.
+    pub fn sign(self) -> f64 {
+        match self {
+            Hand::Right => 1.0,
+            Hand::Left => -1.0,
+        }
+    }
+}
+
 /// Complete input of a load-distribution (LDP) analysis of one external spur or helical gear
 /// pair.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]

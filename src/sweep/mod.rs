@@ -1425,7 +1425,7 @@ fn checked_values(values: PointValues, speed_rpm: f64) -> Result<PointValues, Sw
     }) && values.bearings.iter().all(|b| {
         b.dynamic_force_n.is_finite()
             && b.max_force_n.is_finite()
-            && b.clearance.is_none_or(|c| {
+            && b.clearance.map_or(true, |c| {
                 c.max_eccentricity_m.is_finite() && c.max_radial_force_n.is_finite()
             })
     }) && values

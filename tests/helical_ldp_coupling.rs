@@ -1,0 +1,114 @@
+//! A helical pair whose STE and stiffness come from its load-distribution table
+//! (`ste.kind = "ldp"`, cases/helical_ste.toml): the dynamic model gets the helical coupling
+//! of its gears and the excitation of the helical load distribution, and a table that
+//! describes other helices than the gears' is refused.
+
+use std::path::Path;
+
+use gearsim::case::{self, Hand};
+use gearsim::model::{ldp_excitation, Model};
+
+fn shipped() -> gearsim::LoadedCase {
+    case::load(Path::new("cases/helical_ste.toml")).unwrap()
+}
+
+#[test]
+fn the_sweep_model_takes_the_helical_load_distribution() {
+    let loaded = shipped();
+    let model = Model::from_case(&loaded).unwrap();
+    let mesh = &model.meshes[0];
+    let c = loaded.case();
+    // The base helix angle of the gears (tan beta_b = tan beta d_b / d), independent of the
+    // model's own formula.
+    let g = &c.gears[0];
+    let tan_beta_b = 15f64.to_radians().tan() * g.base_diameter_m.unwrap() / g.pitch_diameter_m;
+    assert!(
+        (mesh.base_helix_angle_rad - tan_beta_b.atan()).abs() < 1e-12,
+        "{} vs {}",
+        mesh.base_helix_angle_rad,
+        tan_beta_b.atan()
+    );
+    // Axial dofs (uz, index 2 of the 6 per node) are in the coupling with +-tan(beta_b).
+    let axial: Vec<f64> = mesh
+        .coupling
+        .iter()
+        .filter(|(dof, _)| dof % 6 == 2)
+        .map(|&(_, w)| w)
+        .collect();
+    assert_eq!(axial.len(), 2, "{:?}", mesh.coupling);
+    for w in &axial {
+        assert!((w.abs() - tan_beta_b).abs() < 1e-12, "{w} vs {tan_beta_b}");
+    }
+    assert!(axial[0] * axial[1] < 0.0);
+    // The mean stiffness and STE are those of the helical load distribution at the mesh's
+    // static load (the ldp analysis run alone here).
+    let m = &c.meshes[0];
+    let (k_mean, ste) = ldp_excitation(
+        m.ldp.as_ref().unwrap(),
+        m.static_load_n,
+        c.analysis.harmonics,
+    )
+    .unwrap();
+    assert_eq!(mesh.stiffness_n_per_m, k_mean);
+    assert_eq!(mesh.ste_harmonics_m.len(), ste.len());
+    for (a, b) in mesh.ste_harmonics_m.iter().zip(&ste) {
+        assert!((a - b).norm() <= 1e-15 + 1e-12 * b.norm(), "{a} vs {b}");
+    }
+    // The helical pair's first STE harmonic is below the same pair cut straight (overlap
+    // ratio 0.82): the reason to take the helical load distribution.
+    let spur = m.ldp.clone().map(|mut l| {
+        for member in [&mut l.pinion, &mut l.gear] {
+            member.helix_angle_deg = 0.0;
+            member.hand = None;
+        }
+        l
+    });
+    let (_, spur_ste) = ldp_excitation(&spur.unwrap(), m.static_load_n, 3).unwrap();
+    assert!(ste[0].norm() < spur_ste[0].norm());
+}
+
+#[test]
+fn a_table_with_other_helices_than_the_gears_is_refused() {
+    let text = std::fs::read_to_string("cases/helical_ste.toml").unwrap();
+    // `from` replaced by `to` at its first occurrence after the section `header`.
+    let edit = |text: &str, header: &str, from: &str, to: &str| -> String {
+        let at = text.find(header).unwrap();
+        let (head, tail) = text.split_at(at);
+        format!("{head}{}", tail.replacen(from, to, 1))
+    };
+    let pinion = "\n[meshes.ldp.pinion]\n";
+    // Both angles changed: the table is a valid pair, of another helix than the gears'.
+    let angle = edit(
+        &edit(
+            &text,
+            pinion,
+            "helix_angle_deg = 15.0",
+            "helix_angle_deg = 12.0",
+        ),
+        "\n[meshes.ldp.gear]\n",
+        "helix_angle_deg = 15.0",
+        "helix_angle_deg = 12.0",
+    );
+    // Both hands swapped: the table is a valid pair, of other hands than the gears'.
+    let hands = edit(
+        &edit(&text, pinion, "hand = \"right\"", "hand = \"left\""),
+        "\n[meshes.ldp.gear]\n",
+        "hand = \"left\"",
+        "hand = \"right\"",
+    );
+    for (changed, field) in [
+        (angle, "meshes[0].ldp.pinion.helix_angle_deg"),
+        (hands, "meshes[0].ldp.pinion.hand"),
+    ] {
+        let err = match case::parse(&changed, Path::new("helical_ste.toml")) {
+            Ok(_) => panic!("a table with other helices than the gears' was accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains(field), "{err}");
+    }
+    // The shipped table agrees with the gears.
+    let c = shipped();
+    let ldp = c.case().meshes[0].ldp.as_ref().unwrap();
+    assert_eq!(ldp.pinion.hand, Some(Hand::Right));
+    assert_eq!(c.case().gears[0].hand, Some(Hand::Right));
+}
