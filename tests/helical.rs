@@ -174,8 +174,14 @@ fn static_axial_bearing_forces_carry_w_tan_beta_b_and_balance_the_tilting_moment
         assert!((pinion.static_axial_force_n - axial).abs() < 1e-6 * axial);
         assert!((gear.static_axial_force_n + axial).abs() < 1e-6 * axial);
         assert!(pinion.axial_force_amplitude_n > 0.0);
-        let other = v.bearings[index("pinion_right")].axial.unwrap();
-        assert!(other.static_axial_force_n.abs() < 1e-9);
+        // The locating bearings carry the whole thrust: the axial forces of all bearings add
+        // up to zero (the mesh's pair of axial forces cancels), whatever kzz the others have.
+        let total: f64 = v
+            .bearings
+            .iter()
+            .map(|b| b.axial.unwrap().static_axial_force_n)
+            .sum();
+        assert!(total.abs() < 3e-6 * axial, "net axial force {total} N");
     }
 }
 
@@ -383,6 +389,9 @@ fn lumped_frequencies_hz(pinion_right_hand: bool) -> Vec<f64> {
     f
 }
 
+// Frequencies cannot tell the hand: flipping it mirrors the model in z. The sign of the helical
+// terms is checked by the static axial forces (pinion thrust along +z) and the kinematics unit
+// test, not here.
 #[test]
 fn modes_of_a_lumped_helical_pair_match_an_independent_assembly() {
     for (pinion, gear, right) in [("right", "left", true), ("left", "right", false)] {

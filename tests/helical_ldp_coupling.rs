@@ -40,8 +40,10 @@ fn the_sweep_model_takes_the_helical_load_distribution() {
         assert!((w.abs() - tan_beta_b).abs() < 1e-12, "{w} vs {tan_beta_b}");
     }
     assert!(axial[0] * axial[1] < 0.0);
-    // The mean stiffness and STE are those of the helical load distribution at the mesh's
-    // static load (the ldp analysis run alone here).
+    // Wiring: the mean stiffness and STE are those of the helical load distribution at the
+    // mesh's static load (the analysis run alone here; its helical values themselves are
+    // checked independently in tests/ldp_helical.rs: ISO 6336-1 c_gamma, the sinc law of the
+    // stiffness harmonic, minima of the STE at integer overlap ratio).
     let m = &c.meshes[0];
     let (k_mean, ste) = ldp_excitation(
         m.ldp.as_ref().unwrap(),

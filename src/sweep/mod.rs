@@ -1428,6 +1428,17 @@ fn checked_values(values: PointValues, speed_rpm: f64) -> Result<PointValues, Sw
             && b.clearance.map_or(true, |c| {
                 c.max_eccentricity_m.is_finite() && c.max_radial_force_n.is_finite()
             })
+            && b.axial.map_or(true, |a| {
+                [
+                    a.static_axial_force_n,
+                    a.axial_force_amplitude_n,
+                    a.static_moment_x_n_m,
+                    a.static_moment_y_n_m,
+                    a.dynamic_moment_n_m,
+                ]
+                .iter()
+                .all(|v| v.is_finite())
+            })
     }) && values
         .probes
         .iter()
