@@ -52,6 +52,18 @@ fn zero_helix_angle_is_the_spur_pair_and_a_tiny_one_tends_to_it() {
     zero.extra_pinion = format!("{}\nhelix_angle_deg = 0.0", spur.extra_pinion);
     zero.extra_gear = "helix_angle_deg = 0.0".into();
     assert_eq!(run(&zero).load_cases, base.load_cases);
+    // Hands on a spur pair (a study varying beta from 0 writes them once) change nothing,
+    // whichever way round and even if equal.
+    for (hp, hg) in [("right", "left"), ("left", "right"), ("left", "left")] {
+        let mut handed = PairToml::kubo(&loads);
+        handed.extra_pinion = format!(
+            "{}
+hand = \"{hp}\"",
+            spur.extra_pinion
+        );
+        handed.extra_gear = format!("hand = \"{hg}\"");
+        assert_eq!(run(&handed).load_cases, base.load_cases, "{hp}/{hg}");
+    }
     assert_eq!(base.geometry.overlap_ratio, 0.0);
     assert_eq!(
         base.geometry.total_contact_ratio,
@@ -389,7 +401,7 @@ fn shipped_helical_case_runs_with_ste_ldp() {
 
 #[test]
 fn bad_helical_input_is_rejected_with_the_field_named() {
-    let cases: [(&str, &str, &str); 6] = [
+    let cases: [(&str, &str, &str); 5] = [
         (
             "helix_angle_deg = 50.0\nhand = \"right\"",
             "helix_angle_deg = 50.0\nhand = \"left\"",
@@ -415,7 +427,6 @@ fn bad_helical_input_is_rejected_with_the_field_named() {
             "helix_angle_deg = 14.0\nhand = \"left\"",
             "gear.helix_angle_deg",
         ),
-        ("hand = \"right\"", "", "pinion.hand"),
     ];
     for (pinion, gear, field) in cases {
         let mut t = PairToml::kubo(&[1000.0]);

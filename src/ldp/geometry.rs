@@ -542,7 +542,8 @@ impl GearPairGeometry {
             normal_pressure_angle_rad: alpha_n,
             helix_angle_rad: beta,
             base_helix_angle_rad: beta_b,
-            pinion_hand: original_p.hand,
+            // The hand means nothing without a helix (a spur pair is the same either way).
+            pinion_hand: original_p.hand.filter(|_| original_p.helix_angle_deg > 0.0),
             standard_centre_distance_m: standard_a,
             zero_backlash_centre_distance_m: zero_backlash_a,
             operating_centre_distance_m: a_w,
@@ -604,12 +605,8 @@ fn check_helix(p: &GearInput, g: &GearInput) -> Result<(), LdpError> {
                 ),
                 ))
             }
-            (false, Some(_)) => {
-                return Err(LdpError::input(
-                    format!("{name}.hand"),
-                    "is only for a helical gear (helix_angle_deg is 0)",
-                ))
-            }
+            // A hand on a spur member is ignored (as on a case's gears), so that a study can
+            // vary the helix angle from 0 with the hands written once.
             _ => {}
         }
     }
@@ -622,7 +619,7 @@ fn check_helix(p: &GearInput, g: &GearInput) -> Result<(), LdpError> {
             ),
         ));
     }
-    if p.hand.is_some() && p.hand == g.hand {
+    if p.helix_angle_deg > 0.0 && p.hand == g.hand {
         return Err(LdpError::input(
             "gear.hand",
             "must be opposite to pinion.hand in an external pair (one left, one right)",

@@ -123,7 +123,7 @@ pub struct GearInput {
     /// An external pair has equal helix angles of opposite hands. Default 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub helix_angle_deg: f64,
-    /// Hand of the helix: "left" or "right". Required when `helix_angle_deg` > 0, not allowed
+    /// Hand of the helix: "left" or "right". Required when `helix_angle_deg` > 0, ignored
     /// for a spur gear. Default: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hand: Option<Hand>,
