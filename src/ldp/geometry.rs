@@ -596,18 +596,15 @@ fn check_helix(p: &GearInput, g: &GearInput) -> Result<(), LdpError> {
                 format!("must be within [0, 45) deg (got {b}); the hand gives the direction"),
             ));
         }
-        match (b > 0.0, m.hand) {
-            (true, None) => {
-                return Err(LdpError::input(
-                    format!("{name}.hand"),
-                    format!(
+        // A hand on a spur member is ignored (as on a case's gears), so that a study can
+        // vary the helix angle from 0 with the hands written once.
+        if b > 0.0 && m.hand.is_none() {
+            return Err(LdpError::input(
+                format!("{name}.hand"),
+                format!(
                     "is required for a helical gear (helix_angle_deg = {b}): \"left\" or \"right\""
                 ),
-                ))
-            }
-            // A hand on a spur member is ignored (as on a case's gears), so that a study can
-            // vary the helix angle from 0 with the hands written once.
-            _ => {}
+            ));
         }
     }
     if p.helix_angle_deg != g.helix_angle_deg {
