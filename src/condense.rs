@@ -33,7 +33,7 @@
 use faer::Mat;
 use num_complex::Complex64;
 use rayon::prelude::*;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 use crate::banded::{BandedLu, BandedMatrix};
 use crate::error::ModelError;
@@ -41,6 +41,7 @@ use crate::hb::{BearingContact, HarmonicProblem, HbError, MeshContact, Nonlinear
 use crate::linalg::DenseLu;
 use crate::modal::StaticSolver;
 use crate::model::Model;
+use crate::pole_residue::{GroupEntry, PoleResidue};
 use crate::ratio::Ratio;
 
 /// Responses at the observed dof for one harmonic: x = x_lin - x_w G (x_w row-major obs x m).
@@ -78,6 +79,9 @@ pub const MAX_BALANCED_HARMONICS: usize = 200;
 struct BandEntry {
     /// Index into the storage of `BandedMatrix::zeros(n, bandwidth, bandwidth)`.
     index: usize,
+    /// Row and column in the group's order.
+    row: usize,
+    col: usize,
     stiffness: f64,
     mass: f64,
     damping: f64,
@@ -95,6 +99,20 @@ struct BandGroup {
     bandwidth: usize,
     /// The entries that any of K, M, C, G, H has non-zero, built once per sweep.
     entries: Vec<BandEntry>,
+    /// Positions in the group of the dof whose response is read (the coupling dof of every
+    /// condensed coordinate, the observed dof): the rows a pole-residue form computes.
+    rows: Vec<usize>,
+    /// The positions of the coupling dof alone (what the problem without recovery reads).
+    coupling_rows: Vec<usize>,
+    /// Whether a pole-residue form of the group is tried (it would cost less per harmonic
+    /// than the band LU: see `forms_pay`).
+    use_forms: bool,
+    /// Whether the spin enters the group (gyroscopic entries on a spinning shaft): then the
+    /// spin over the frequency, hence the form, differs per harmonic.
+    per_harmonic: bool,
+    /// The pole-residue forms, built on first use: per harmonic (index k - 1) or one for all;
+    /// `None` where the form failed its check (the band LU is used).
+    forms: Vec<OnceLock<Option<PoleResidue>>>,
 }
 
 /// The groups of one shaft block and where each kept dof sits in them.
@@ -168,6 +186,8 @@ fn shaft_bands(
                         if let Ok(index) = shape.storage_index(a, c) {
                             entries.push(BandEntry {
                                 index,
+                                row: a,
+                                col: c,
                                 stiffness: parts[0],
                                 mass: parts[1],
                                 damping: parts[2],
@@ -182,10 +202,27 @@ fn shaft_bands(
                 order: list.len(),
                 bandwidth,
                 entries,
+                rows: Vec::new(),
+                coupling_rows: Vec::new(),
+                use_forms: false,
+                per_harmonic: false,
+                forms: Vec::new(),
             }
         })
         .collect();
     ShaftBands { groups, place }
+}
+
+/// Whether a pole-residue form of `group` costs less per harmonic than its band LU, with
+/// `loads` force dof on the shaft and `columns` right-hand sides (complex multiply-adds: the
+/// LU about n (b + 1) (2 b + 1) plus n (3 b + 1) per solve; the form 2n per input and per
+/// row read, per column, plus a division per pole).
+fn forms_pay(group: &BandGroup, loads: usize, columns: usize) -> bool {
+    let (n, b) = (group.order, group.bandwidth);
+    let band = n * (b + 1) * (2 * b + 1) + n * (3 * b + 1) * columns;
+    let inputs = group.rows.len() + loads;
+    let form = 2 * n * (inputs + group.rows.len()) * columns + 8 * n;
+    !group.rows.is_empty() && form < band
 }
 
 /// Which factorisation [`Condensation`] uses for the shaft blocks.
@@ -223,6 +260,8 @@ struct HarmonicWorkspace {
     lu: DenseLu<Complex64>,
     matrices: Vec<Vec<BandedMatrix>>,
     rhs: Vec<Vec<Vec<Complex64>>>,
+    /// Modal coordinates of the pole-residue solves.
+    modal: Vec<f64>,
 }
 
 /// A [`HarmonicWorkspace`] lent by [`Condensation`]'s pool, returned to it on drop.
@@ -238,6 +277,7 @@ impl Drop for PooledWorkspace<'_> {
             lu: DenseLu::new(0),
             matrices: Vec::new(),
             rhs: Vec::new(),
+            modal: Vec::new(),
         };
         let ws = std::mem::replace(&mut self.ws, empty);
         self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
@@ -603,7 +643,40 @@ impl<'m> Condensation<'m> {
                     }
                 }
             }
-            bands.push(shaft_bands(b, &k, nonzero));
+            let mut shaft_band = shaft_bands(b, &k, nonzero);
+            let coupled = coordinates
+                .iter()
+                .flat_map(|c| c.coupling.iter().map(|&(i, _)| i));
+            for (i, is_coupling) in coupled
+                .map(|i| (i, true))
+                .chain(observed.iter().map(|&i| (i, false)))
+            {
+                if sh.dofs.contains(&i) {
+                    if let Some((g, a)) = shaft_band.place[i - sh.dofs.start] {
+                        shaft_band.groups[g].rows.push(a);
+                        if is_coupling {
+                            shaft_band.groups[g].coupling_rows.push(a);
+                        }
+                    }
+                }
+            }
+            let loads = model
+                .forces
+                .iter()
+                .filter(|f| sh.dofs.contains(&f.dof))
+                .count();
+            for group in &mut shaft_band.groups {
+                group.rows.sort_unstable();
+                group.rows.dedup();
+                group.coupling_rows.sort_unstable();
+                group.coupling_rows.dedup();
+                group.use_forms = forms_pay(group, loads, m + 1);
+                group.per_harmonic =
+                    sh.speed_ratio != 0.0 && group.entries.iter().any(|e| e.gyroscopic != 0.0);
+                let count = if group.per_harmonic { harmonics } else { 1 };
+                group.forms = (0..count).map(|_| OnceLock::new()).collect();
+            }
+            bands.push(shaft_band);
             kept.push(k);
             position.push(pos);
             bandwidth.push(w);
@@ -630,6 +703,52 @@ impl<'m> Condensation<'m> {
             recovery0,
             time_samples,
         })
+    }
+
+    /// The pole-residue form of group `g` of shaft `si` at harmonic `k`, built on first use
+    /// (`None`: the group keeps its band LU).
+    fn form(&self, si: usize, g: usize, k: usize) -> Option<&PoleResidue> {
+        let group = &self.bands[si].groups[g];
+        if !group.use_forms {
+            return None;
+        }
+        let slot = if group.per_harmonic { k - 1 } else { 0 };
+        group.forms[slot]
+            .get_or_init(|| {
+                // Spin over the harmonic's frequency: Omega_s / w = ratio / (k fundamental).
+                let beta = if group.per_harmonic {
+                    self.model.shafts[si].speed_ratio / (k as f64 * self.fundamental.value())
+                } else {
+                    0.0
+                };
+                let entries: Vec<GroupEntry> = group
+                    .entries
+                    .iter()
+                    .map(|e| GroupEntry {
+                        row: e.row,
+                        col: e.col,
+                        stiffness: e.stiffness,
+                        mass: e.mass,
+                        damping: e.damping,
+                        gyroscopic: e.gyroscopic,
+                        hysteretic: e.hysteretic,
+                    })
+                    .collect();
+                PoleResidue::new(group.order, &entries, beta)
+            })
+            .as_ref()
+    }
+
+    /// How many groups use a pole-residue form at harmonic `k` (1-based), per shaft (for
+    /// diagnostics, benchmarks and tests).
+    pub fn pole_residue_groups(&self, k: usize) -> Vec<usize> {
+        (0..self.bands.len())
+            .map(|si| {
+                (0..self.bands[si].groups.len())
+                    .filter(|&g| self.form(si, g, k).is_some())
+                    .count()
+            })
+            .collect()
     }
 
     /// Number of harmonics of the fundamental that are balanced.
@@ -677,14 +796,22 @@ impl<'m> Condensation<'m> {
     /// Condensed problem and recovery data at one driver speed (rpm): one band LU per
     /// independent group of each shaft block, assembled from the parts stored once per sweep.
     pub fn at(&self, speed_rpm: f64) -> Result<SpeedPoint, ModelError> {
-        self.at_with(speed_rpm, BlockPath::Groups)
+        self.at_with(speed_rpm, BlockPath::Groups, true)
+    }
+
+    /// The condensed problem alone at one driver speed (rpm): what [`Condensation::at`]
+    /// gives as its `problem`, bit for bit, without solving for the observed dof (the
+    /// continuation's predictors, correctors and derivatives need no recovery).
+    pub fn problem_at(&self, speed_rpm: f64) -> Result<HarmonicProblem, ModelError> {
+        self.at_with(speed_rpm, BlockPath::Groups, false)
+            .map(|p| p.problem)
     }
 
     /// The same as [`Condensation::at`] through one band LU per whole shaft block assembled
     /// from the dense matrices at every speed and harmonic (the path before issue 11): the
     /// reference of the tests of the faster path, slower but otherwise interchangeable.
     pub fn at_reference(&self, speed_rpm: f64) -> Result<SpeedPoint, ModelError> {
-        self.at_with(speed_rpm, BlockPath::WholeBlock)
+        self.at_with(speed_rpm, BlockPath::WholeBlock, true)
     }
 
     /// The responses of the observed dof at one driver speed (rpm), per harmonic 0..=K,
@@ -693,7 +820,7 @@ impl<'m> Condensation<'m> {
     /// non-linear coordinate to make a problem of.
     pub fn recovery_at(&self, speed_rpm: f64) -> Result<Vec<HarmonicRecovery>, ModelError> {
         let mut recovery = vec![self.recovery0.clone()];
-        for data in self.harmonic_data(speed_rpm, BlockPath::Groups) {
+        for data in self.harmonic_data(speed_rpm, BlockPath::Groups, true) {
             recovery.push(data?.recovery);
         }
         Ok(recovery)
@@ -704,6 +831,7 @@ impl<'m> Condensation<'m> {
         &self,
         speed_rpm: f64,
         path: BlockPath,
+        recover: bool,
     ) -> Vec<Result<HarmonicData, ModelError>> {
         // The harmonics are independent: in parallel, one workspace per rayon task (the
         // arclength continuation asks for one speed at a time, so this is where a second
@@ -713,19 +841,26 @@ impl<'m> Condensation<'m> {
             .into_par_iter()
             .map_init(
                 || self.pooled_workspace(),
-                |ws, k| self.harmonic(k, speed_rpm, path, &mut ws.ws),
+                |ws, k| self.harmonic(k, speed_rpm, path, recover, &mut ws.ws),
             )
             .collect()
     }
 
-    fn at_with(&self, speed_rpm: f64, path: BlockPath) -> Result<SpeedPoint, ModelError> {
+    /// The speed point through `path`; without `recover` only the problem (the recovery
+    /// data are left empty and the observed dof are not solved for where that saves work).
+    fn at_with(
+        &self,
+        speed_rpm: f64,
+        path: BlockPath,
+        recover: bool,
+    ) -> Result<SpeedPoint, ModelError> {
         let m = self.coordinates.len();
         let w0 = self.fundamental_rad_s(speed_rpm);
         let mut receptance = vec![self.alpha0.clone()];
         let mut linear_response = vec![self.plin0.clone()];
         let mut recovery = vec![self.recovery0.clone()];
         let mut excitation = vec![vec![cz(0.0); m]];
-        for data in self.harmonic_data(speed_rpm, path) {
+        for data in self.harmonic_data(speed_rpm, path, recover) {
             let data = data?;
             receptance.push(data.receptance);
             linear_response.push(data.linear_response);
@@ -816,6 +951,7 @@ impl<'m> Condensation<'m> {
                         .collect()
                 })
                 .collect(),
+            modal: Vec::new(),
         }
     }
 
@@ -826,6 +962,7 @@ impl<'m> Condensation<'m> {
         k: usize,
         speed_rpm: f64,
         path: BlockPath,
+        recover: bool,
         ws: &mut HarmonicWorkspace,
     ) -> Result<HarmonicData, ModelError> {
         let model = self.model;
@@ -856,9 +993,7 @@ impl<'m> Condensation<'m> {
             xw_obs,
             xf_obs,
         } = match path {
-            BlockPath::Groups => {
-                self.structure_groups(w, spin, order, &mut ws.matrices, &mut ws.rhs)?
-            }
+            BlockPath::Groups => self.structure_groups(k, w, spin, order, recover, ws)?,
             BlockPath::WholeBlock => self.structure_whole_block(w, spin, order)?,
         };
         let kappa: Vec<Complex64> = self
@@ -884,10 +1019,21 @@ impl<'m> Condensation<'m> {
             )
         };
         let a_inv = invert_small(&mut ws.lu, &a_mat).ok_or_else(singular)?;
-        let c_inv = invert_small(&mut ws.lu, &c_mat).ok_or_else(singular)?;
         let alpha = matmul(&a_inv, &alpha_s, m, m, m);
         let drive: Vec<Complex64> = p_free.iter().zip(&e).map(|(a, b)| a + b).collect();
         let plin = matmul(&a_inv, &drive, m, m, 1);
+        if !recover {
+            return Ok(HarmonicData {
+                receptance: alpha,
+                linear_response: plin,
+                recovery: HarmonicRecovery {
+                    x_lin: Vec::new(),
+                    x_w: Vec::new(),
+                },
+                excitation: e,
+            });
+        }
+        let c_inv = invert_small(&mut ws.lu, &c_mat).ok_or_else(singular)?;
         let xw_tilde = matmul(&xw_obs, &c_inv, n_obs, m, m);
         let kd: Vec<Complex64> = kappa.iter().zip(&drive).map(|(a, b)| a * b).collect();
         let corr = matmul(&xw_tilde, &kd, n_obs, m, 1);
@@ -950,6 +1096,7 @@ impl<'m> Condensation<'m> {
         &self,
         r: &std::ops::Range<usize>,
         at: impl Fn(usize, usize) -> Complex64,
+        recover: bool,
         out: &mut StructureResponse,
     ) {
         let m = self.coordinates.len();
@@ -962,6 +1109,9 @@ impl<'m> Condensation<'m> {
                     out.p_free[a] += at(i, m) * c;
                 }
             }
+        }
+        if !recover {
+            return;
         }
         for (o, &i) in self.observed.iter().enumerate() {
             if r.contains(&i) {
@@ -1028,26 +1178,34 @@ impl<'m> Condensation<'m> {
             lu.solve_many_in_place(&mut rhs, m + 1)
                 .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
             let at = |i: usize, c: usize| place(i).map(|a| rhs[c * ns + a]).unwrap_or_default();
-            self.gather_shaft(&r, at, &mut out);
+            self.gather_shaft(&r, at, true, &mut out);
         }
         Ok(out)
     }
 
-    /// The structure-only solves of one harmonic (frequency `w`, rad/s, driver spin `spin`,
-    /// rad/s, excitation order `order`) through one band LU per independent group, with the
-    /// group's matrix combined from the stored parts into `matrices` and solved in `rhs`.
-    /// Errors and singularity judgement are those of the whole block: the smallest over the
-    /// largest pivot of all its groups.
+    /// The structure-only solves of harmonic `k` (frequency `w`, rad/s, driver spin `spin`,
+    /// rad/s, excitation order `order`) per independent group: through the group's
+    /// pole-residue form where it has one, else one band LU with the group's matrix combined
+    /// from the stored parts into the workspace's band storage, solved in its right-hand
+    /// sides. Errors and singularity judgement are those of the whole block: the smallest
+    /// over the largest pivot of its band groups, and no form evaluated at a pole.
     fn structure_groups(
         &self,
+        k: usize,
         w: f64,
         spin: f64,
         order: Ratio,
-        matrices: &mut [Vec<BandedMatrix>],
-        rhs: &mut [Vec<Vec<Complex64>>],
+        recover: bool,
+        ws: &mut HarmonicWorkspace,
     ) -> Result<StructureResponse, ModelError> {
         let m = self.coordinates.len();
         let mut out = self.structure_zeros();
+        let HarmonicWorkspace {
+            matrices,
+            rhs,
+            modal,
+            ..
+        } = ws;
         for (si, shaft) in self.model.shafts.iter().enumerate() {
             let r = shaft.dofs.clone();
             let bands = &self.bands[si];
@@ -1069,6 +1227,24 @@ impl<'m> Condensation<'m> {
             let mut factors = Vec::with_capacity(bands.groups.len());
             let (mut pivot_min, mut pivot_max) = (f64::INFINITY, 0.0_f64);
             for (g, group) in bands.groups.iter().enumerate() {
+                if let Some(form) = self.form(si, g, k) {
+                    // A pole within round-off of w: the matrix is singular, as the band
+                    // path's pivot test would find.
+                    if form.nearest_pole_distance(w) < 1e-14 {
+                        check_pivots(0.0, context)?;
+                    }
+                    let loaded = rhs[g].iter().any(|z| *z != cz(0.0));
+                    let rows = if recover {
+                        &group.rows
+                    } else {
+                        &group.coupling_rows
+                    };
+                    if loaded && !form.solve_in_place(w, &mut rhs[g], m + 1, rows, modal) {
+                        check_pivots(0.0, context)?;
+                    }
+                    factors.push(None);
+                    continue;
+                }
                 let mut d = std::mem::replace(&mut matrices[si][g], BandedMatrix::zeros(0, 0, 0));
                 if d.n() != group.order {
                     // The storage was not given back (an earlier solve in this workspace
@@ -1088,10 +1264,13 @@ impl<'m> Condensation<'m> {
                 let (lo, hi) = lu.pivot_extremes();
                 pivot_min = pivot_min.min(lo);
                 pivot_max = pivot_max.max(hi);
-                factors.push(lu);
+                factors.push(Some(lu));
             }
-            check_pivots(pivot_min / pivot_max, context)?;
+            if pivot_max > 0.0 {
+                check_pivots(pivot_min / pivot_max, context)?;
+            }
             for (g, lu) in factors.into_iter().enumerate() {
+                let Some(lu) = lu else { continue };
                 // A group without load has the zero response: no solve needed.
                 if rhs[g].iter().any(|z| *z != cz(0.0)) {
                     lu.solve_many_in_place(&mut rhs[g], m + 1)
@@ -1104,7 +1283,7 @@ impl<'m> Condensation<'m> {
                     .map(|(g, a)| rhs[g][c * bands.groups[g].order + a])
                     .unwrap_or_default()
             };
-            self.gather_shaft(&r, at, &mut out);
+            self.gather_shaft(&r, at, recover, &mut out);
         }
         Ok(out)
     }

@@ -75,6 +75,7 @@ pub mod banded;
 // Condensation onto the mesh coordinates (tests/condense_paths.rs compares its paths).
 #[doc(hidden)]
 pub mod condense;
+pub mod pole_residue;
 // Dense eigen-solvers (tests/model_physics.rs uses the generalized symmetric one).
 #[doc(hidden)]
 pub mod linalg;

@@ -5,13 +5,16 @@
 //! and cross-coupled bearing damping and a soft, strongly coupled rotor. Both solve the same
 //! equations; the fast path performs the same floating-point operations in the same order
 //! (docs/sweep.md, "Speed"), so the bound 1e-9 relative to the largest magnitude of each
-//! quantity (the issue's bound on results) has orders of magnitude to spare.
+//! quantity (the issue's bound on results) has orders of magnitude to spare. Where a group
+//! is on its pole-residue form (src/pole_residue.rs) the fast path is a different, equally
+//! exact expansion: there the bound is what is tested.
 
 use std::path::Path;
 
 use gearsim::case::{self, Case};
 use gearsim::condense::{Condensation, SpeedPoint};
 use gearsim::model::Model;
+use gearsim::sweep::observed_dofs;
 use num_complex::Complex64;
 
 /// The bound of issue 11 on any change of results.
@@ -78,51 +81,84 @@ fn speeds(case: &Case) -> Vec<f64> {
     (0..97).map(|i| lo + (hi - lo) * i as f64 / 96.0).collect()
 }
 
-/// Compares both paths on `model` at `speeds`, observing every dof; returns the worst.
-fn check_model(name: &str, model: &Model, speeds: &[f64]) -> f64 {
-    let observed: Vec<usize> = (0..model.dof_count()).collect();
-    let cond = Condensation::new(model, observed, 0).expect("condensation builds");
-    eprintln!(
-        "{name}: groups (order, half-bandwidth) per shaft {:?}",
-        cond.block_groups()
-    );
+/// Compares both paths on `model` at `speeds`, observing every dof and then the dof a sweep
+/// observes (with few observed dof the FE shafts' bending groups take their pole-residue
+/// forms, docs/sweep.md "Speed"); also checks that the problem alone (`problem_at`, what the
+/// continuation asks for) is `at`'s problem bit for bit. Returns the worst difference and the
+/// number of groups on pole-residue forms at harmonic 1 with the sweep's observed dof.
+fn check_model(name: &str, model: &Model, speeds: &[f64]) -> (f64, usize) {
     let mut worst = 0.0_f64;
-    for &speed in speeds {
-        let (fast, reference) = (cond.at(speed), cond.at_reference(speed));
-        match (fast, reference) {
-            (Ok(fast), Ok(reference)) => {
-                let (d, what) = compare(&fast, &reference);
-                assert!(
-                    d <= TOLERANCE,
-                    "{name} at {speed} rpm: {what} differs by {d:e} relative"
-                );
-                worst = worst.max(d);
+    let mut forms = 0;
+    let every: Vec<usize> = (0..model.dof_count()).collect();
+    for (set, observed) in [("every dof", every), ("sweep's dof", observed_dofs(model))] {
+        let cond = Condensation::new(model, observed, 0).expect("condensation builds");
+        let on_forms: usize = cond.pole_residue_groups(1).iter().sum();
+        eprintln!(
+            "{name}, {set}: groups (order, half-bandwidth) per shaft {:?}, {on_forms} on pole-residue forms",
+            cond.block_groups()
+        );
+        forms = on_forms;
+        let mut worst_set = 0.0_f64;
+        let mut worst_what = String::new();
+        for &speed in speeds {
+            let (fast, reference) = (cond.at(speed), cond.at_reference(speed));
+            match (fast, reference) {
+                (Ok(fast), Ok(reference)) => {
+                    let (d, what) = compare(&fast, &reference);
+                    assert!(
+                        d <= TOLERANCE,
+                        "{name} ({set}) at {speed} rpm: {what} differs by {d:e} relative"
+                    );
+                    if d > worst_set {
+                        worst_set = d;
+                        worst_what = format!("{what} at {speed:.0} rpm");
+                    }
+                    let alone = cond.problem_at(speed).expect("the problem alone");
+                    assert_eq!(alone.receptance, fast.problem.receptance, "{name} {speed}");
+                    assert_eq!(
+                        alone.linear_response, fast.problem.linear_response,
+                        "{name} {speed}"
+                    );
+                }
+                (Err(a), Err(b)) => assert_eq!(
+                    a.to_string().split(':').next(),
+                    b.to_string().split(':').next(),
+                    "{name} ({set}) at {speed} rpm: both paths fail, in the same place"
+                ),
+                (a, b) => panic!(
+                    "{name} ({set}) at {speed} rpm: one path fails: fast {:?}, reference {:?}",
+                    a.err(),
+                    b.err()
+                ),
             }
-            (Err(a), Err(b)) => assert_eq!(
-                a.to_string().split(':').next(),
-                b.to_string().split(':').next(),
-                "{name} at {speed} rpm: both paths fail, in the same place"
-            ),
-            (a, b) => panic!(
-                "{name} at {speed} rpm: one path fails: fast {:?}, reference {:?}",
-                a.err(),
-                b.err()
-            ),
         }
+        eprintln!(
+            "{name}, {set}: worst relative difference fast vs reference {worst_set:e} ({worst_what})"
+        );
+        worst = worst.max(worst_set);
     }
-    eprintln!("{name}: worst relative difference fast vs reference {worst:e}");
-    worst
+    (worst, forms)
+}
+
+/// Checks shipped case `name`; `fe_shafts`: its shafts are FE beams whose bending groups must
+/// be on pole-residue forms with the sweep's observed dof (so that the forms are what is
+/// tested, not only the band path).
+fn shipped_with(name: &str, fe_shafts: bool) {
+    let loaded = case::load(Path::new(&format!("cases/{name}.toml"))).expect("case loads");
+    let model = Model::from_case(&loaded).expect("model builds");
+    let (_, forms) = check_model(name, &model, &speeds(loaded.case()));
+    if fe_shafts {
+        assert!(forms > 0, "{name}: no group on a pole-residue form");
+    }
 }
 
 fn shipped(name: &str) {
-    let loaded = case::load(Path::new(&format!("cases/{name}.toml"))).expect("case loads");
-    let model = Model::from_case(&loaded).expect("model builds");
-    check_model(name, &model, &speeds(loaded.case()));
+    shipped_with(name, false);
 }
 
 #[test]
 fn fast_condensation_matches_reference_kubo() {
-    shipped("kubo");
+    shipped_with("kubo", true);
 }
 
 #[test]
@@ -132,12 +168,12 @@ fn fast_condensation_matches_reference_light_pair() {
 
 #[test]
 fn fast_condensation_matches_reference_lin() {
-    shipped("lin");
+    shipped_with("lin", true);
 }
 
 #[test]
 fn fast_condensation_matches_reference_munro() {
-    shipped("munro");
+    shipped_with("munro", true);
 }
 
 #[test]
@@ -147,7 +183,7 @@ fn fast_condensation_matches_reference_three_branches() {
 
 #[test]
 fn fast_condensation_matches_reference_two_stage() {
-    shipped("two_stage");
+    shipped_with("two_stage", true);
 }
 
 #[test]
@@ -191,7 +227,11 @@ fn fast_condensation_matches_reference_gyroscopic_non_proportional() {
         .expect("edited case is valid");
     let model = Model::from_case(&loaded).expect("model builds");
     let speeds: Vec<f64> = (0..121).map(|i| 100.0 + 500.0 * i as f64).collect();
-    check_model("gyroscopic kubo", &model, &speeds);
+    let (_, forms) = check_model("gyroscopic kubo", &model, &speeds);
+    assert!(
+        forms > 0,
+        "gyroscopic kubo: no group on a pole-residue form"
+    );
 }
 
 /// A light pair whose second bearing has no damping in y: mutation #1516 of the seeded tier
@@ -245,4 +285,90 @@ fn fast_condensation_recovers_after_a_failed_harmonic() {
         "light_pair without y damping: {failures} of {} condensations fail on both paths",
         2 * speeds.len()
     );
+}
+
+/// The recovered linear response x_lin of the sweep's observed dof against a direct dense
+/// solve of the whole coupled linear system (D + sum_j kappa_j w_j w_j^T) x = F - sum_j
+/// kappa_j e_j w_j, which has no Woodbury step and so none of its cancellation: both paths'
+/// differences from it, at every harmonic of 97 speeds. Where the mesh makes x_lin a small
+/// difference of large terms (bearing responses near a resonance) both paths lose digits to
+/// round-off; the pole-residue forms must lose no more than a few times what the band LU
+/// loses, and both stay within the issue's 1e-9.
+fn check_against_direct_solve(name: &str, model: &Model, speeds: &[f64]) {
+    use faer::{c64, Mat};
+    let observed = observed_dofs(model);
+    let cond = Condensation::new(model, observed.clone(), 0).expect("condensation builds");
+    assert!(model.bearings.iter().all(|b| b.clearance.is_none()));
+    let n = model.dof_count();
+    let (mut worst_fast, mut worst_reference) = (0.0_f64, 0.0_f64);
+    for &speed in speeds {
+        let (Ok(fast), Ok(reference)) = (cond.at(speed), cond.at_reference(speed)) else {
+            continue;
+        };
+        let spin = Model::reference_speed_rad_s(speed);
+        for k in 1..=cond.harmonics() {
+            let w = k as f64 * cond.fundamental_rad_s(speed);
+            let order = k as f64 * cond.fundamental().value();
+            let mut d = Mat::<c64>::zeros(n, n);
+            let mut rhs = Mat::<c64>::zeros(n, 1);
+            for shaft in &model.shafts {
+                let b = &shaft.block;
+                let omega = shaft.speed_ratio * spin;
+                let r = shaft.dofs.clone();
+                for i in 0..r.len() {
+                    for j in 0..r.len() {
+                        d[(r.start + i, r.start + j)] = c64::new(
+                            b.stiffness[(i, j)] - w * w * b.mass[(i, j)],
+                            b.hysteretic[(i, j)]
+                                + w * (b.damping[(i, j)] + omega * b.gyroscopic[(i, j)]),
+                        );
+                    }
+                }
+            }
+            for (j, mesh) in model.meshes.iter().enumerate() {
+                let kappa = c64::new(mesh.stiffness_n_per_m, w * mesh.damping_n_s_per_m);
+                let e = fast.excitation[k][j];
+                for &(a, ca) in &mesh.coupling {
+                    rhs[(a, 0)] -= kappa * e * ca;
+                    for &(b, cb) in &mesh.coupling {
+                        d[(a, b)] += kappa * ca * cb;
+                    }
+                }
+            }
+            for f in &model.forces {
+                if (f.frequency.value() - order).abs() <= 1e-12 * order {
+                    let scale = if f.unbalance {
+                        let ws = model.shafts[f.shaft].speed_ratio * spin;
+                        ws * ws
+                    } else {
+                        1.0
+                    };
+                    rhs[(f.dof, 0)] += f.amplitude * scale;
+                }
+            }
+            use faer::linalg::solvers::Solve;
+            d.partial_piv_lu().solve_in_place(rhs.as_mut());
+            let direct: Vec<Complex64> = observed.iter().map(|&i| rhs[(i, 0)]).collect();
+            worst_fast = worst_fast.max(relative_difference(&fast.recovery[k].x_lin, &direct));
+            worst_reference =
+                worst_reference.max(relative_difference(&reference.recovery[k].x_lin, &direct));
+        }
+    }
+    eprintln!(
+        "{name}: x_lin against the direct coupled solve: fast {worst_fast:e}, band reference {worst_reference:e}"
+    );
+    assert!(worst_fast <= TOLERANCE && worst_reference <= TOLERANCE);
+    assert!(
+        worst_fast <= 10.0 * worst_reference.max(1e-13),
+        "{name}: the fast path loses more than 10x the band LU's digits"
+    );
+}
+
+#[test]
+fn recovered_response_matches_a_direct_coupled_solve() {
+    for name in ["kubo", "munro", "lin"] {
+        let loaded = case::load(Path::new(&format!("cases/{name}.toml"))).expect("case loads");
+        let model = Model::from_case(&loaded).expect("model builds");
+        check_against_direct_solve(name, &model, &speeds(loaded.case()));
+    }
 }

@@ -108,9 +108,21 @@ impl FourierWorkspace {
     /// Plans forward and inverse complex FFTs of length `samples` for harmonics 0..`harmonics`.
     /// The caller guarantees `samples > 2 * harmonics` (checked where the problem is validated).
     pub fn new(harmonics: usize, samples: usize) -> Self {
-        let mut planner = FftPlanner::<f64>::new();
-        let forward = planner.plan_fft_forward(samples);
-        let inverse = planner.plan_fft_inverse(samples);
+        // Planning (twiddle tables, butterflies) costs more than many transforms of the
+        // sizes used here, and a sweep makes thousands of workspaces: each thread keeps one
+        // planner, which hands out the plans it made before (the same plan, so the same
+        // numbers).
+        thread_local! {
+            static PLANNER: std::cell::RefCell<FftPlanner<f64>> =
+                std::cell::RefCell::new(FftPlanner::new());
+        }
+        let (forward, inverse) = PLANNER.with(|planner| {
+            let mut planner = planner.borrow_mut();
+            (
+                planner.plan_fft_forward(samples),
+                planner.plan_fft_inverse(samples),
+            )
+        });
         let scratch_len = forward
             .get_inplace_scratch_len()
             .max(inverse.get_inplace_scratch_len());

@@ -74,7 +74,7 @@ impl<'m> Family<'m> {
 
     /// The condensed problem at a driver speed (rpm).
     pub fn problem(&self, speed_rpm: f64) -> Result<HarmonicProblem, ModelError> {
-        self.cond.at(speed_rpm).map(|p| p.problem)
+        self.cond.problem_at(speed_rpm)
     }
 
     /// Fundamental (rad/s) of this family at a driver speed (rpm).

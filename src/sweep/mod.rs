@@ -824,7 +824,7 @@ impl From<ContinuationError<ModelError>> for SweepError {
 /// The dof whose responses a sweep recovers: bearing nodes' ux, uy (pairs in bearing order),
 /// then every probe's directions (probe order), then, with a helical mesh, the bearing nodes'
 /// uz, rx, ry (triples in bearing order).
-fn observed_dofs(model: &Model) -> Vec<usize> {
+pub fn observed_dofs(model: &Model) -> Vec<usize> {
     let axial = if model.has_helical_mesh() {
         model.bearings.as_slice()
     } else {
