@@ -292,6 +292,8 @@ fn mesh_elements(model: &Model, mesh_order: &[u64], harmonics: usize) -> Vec<Non
             let mut stiffness_variation_n_per_m = Vec::new();
             if mesh.has_varying_stiffness() {
                 let mut c = vec![0.0; 2 * harmonics + 1];
+                // Harmonics of the record frequency (mesh frequency / N), as the STE.
+                let order = order / mesh.record_mesh_cycles.max(1);
                 for (i, k) in mesh.stiffness_variation_n_per_m.iter().enumerate() {
                     let at = (i + 1) * order as usize;
                     if at <= harmonics {
@@ -454,6 +456,10 @@ impl<'m> Condensation<'m> {
         let mut freqs = base.clone();
         for m in &model.meshes {
             freqs.extend(m.eccentricities.iter().map(|e| e.frequency));
+            // A hunting-cycle STE (tooth spacing errors) repeats at mesh frequency / N.
+            if m.record_mesh_cycles > 1 {
+                freqs.push(m.record_frequency());
+            }
         }
         freqs.extend(model.forces.iter().map(|f| f.frequency));
         let common = freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b));
@@ -839,6 +845,8 @@ impl<'m> Condensation<'m> {
         let mut e = vec![cz(0.0); m];
         for (j, mesh) in model.meshes.iter().enumerate() {
             let mo = self.mesh_order[j] as usize;
+            // The STE's harmonics are of the record frequency (mesh frequency / N).
+            let mo = mo / mesh.record_mesh_cycles.max(1) as usize;
             if k % mo == 0 {
                 if let Some(ste) = mesh.ste_harmonics_m.get(k / mo - 1) {
                     e[j] -= ste;

@@ -104,7 +104,8 @@ fn reference(
         let order = fundamental.times(Ratio::new(k as u64, 1));
         let mut e = vec![c(0.0); m];
         for (j, mesh) in model.meshes.iter().enumerate() {
-            if let Some(h) = order.divide_exact(mesh.mesh_frequency) {
+            // STE harmonics are of the record frequency (the hunting frequency with spacing errors).
+            if let Some(h) = order.divide_exact(mesh.record_frequency()) {
                 if h >= 1 && (h as usize) <= mesh.ste_harmonics_m.len() {
                     e[j] -= mesh.ste_harmonics_m[h as usize - 1];
                 }
@@ -213,7 +214,11 @@ impl Worst {
 
 fn check_case(text: &str, speeds_rpm: &[f64], output_samples: usize) {
     let loaded = case::parse(text, Path::new("linear_kubo.toml")).unwrap();
-    let model = Model::from_case(&loaded).unwrap();
+    check_loaded(&loaded, speeds_rpm, output_samples);
+}
+
+fn check_loaded(loaded: &case::LoadedCase, speeds_rpm: &[f64], output_samples: usize) {
+    let model = Model::from_case(loaded).unwrap();
     assert!(model.meshes.iter().all(|m| m.half_backlash_m == 0.0));
     let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
     opts.speeds_rpm = speeds_rpm.to_vec();
@@ -227,6 +232,7 @@ fn check_case(text: &str, speeds_rpm: &[f64], output_samples: usize) {
         let mut freqs: Vec<Ratio> = model.meshes.iter().map(|m| m.mesh_frequency).collect();
         for m in &model.meshes {
             freqs.extend(m.eccentricities.iter().map(|e| e.frequency));
+            freqs.push(m.record_frequency());
         }
         freqs.extend(model.forces.iter().map(|f| f.frequency));
         freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b))
@@ -354,4 +360,39 @@ fn linear_mesh_with_shaft_order_excitations_is_the_superposition() {
         &[3000.0, 11500.0, 12000.0],
         2048,
     );
+}
+
+/// Tooth spacing errors (issue 15): the LDP's STE repeats over the tooth-hunting cycle,
+/// lcm(25, 25) = 25 mesh cycles = one revolution, and the sweep balances 8 mesh harmonics as
+/// 200 harmonics of the hunting frequency. The reference reads the model's hunting-cycle STE
+/// at its own frequencies (h / 25 of the mesh frequency) and solves the full model per harmonic.
+#[test]
+fn linear_mesh_with_a_hunting_cycle_ste_is_the_superposition() {
+    let loaded = case::parse(&linear_kubo(), Path::new("linear_kubo.toml"))
+        .unwrap()
+        .edit(|c| {
+            let m = &mut c.meshes[0];
+            m.ste = case::SteSource::Ldp;
+            m.mesh_stiffness_n_per_m = None;
+            let ldp = m.ldp.as_mut().expect("kubo.toml has an LDP table");
+            ldp.analysis.positions_per_mesh_cycle = 32;
+            // One pinion tooth 6 um behind, one 3 um ahead: a once-per-revolution excitation.
+            let mut spacing = vec![0.0; 25];
+            spacing[3] = 6.0e-6;
+            spacing[11] = -3.0e-6;
+            ldp.pinion.spacing_errors_m = Some(spacing);
+            c.analysis.harmonics = 8;
+        })
+        .unwrap();
+    let model = Model::from_case(&loaded).unwrap();
+    let mesh = &model.meshes[0];
+    assert_eq!(mesh.record_mesh_cycles, 25);
+    assert_eq!(mesh.ste_harmonics_m.len(), 200);
+    // The spacing errors put content between the mesh harmonics (the first shaft order).
+    assert!(
+        mesh.ste_harmonics_m[0].norm() > 1e-7,
+        "{}",
+        mesh.ste_harmonics_m[0]
+    );
+    check_loaded(&loaded, &[3000.0, 11000.0, 12000.0], 2048);
 }

@@ -77,11 +77,16 @@ pub struct MeshModel {
     pub mesh_phase: f64,
     /// Where `mesh_phase` came from (the case, the layout, or undetermined: 0).
     pub mesh_phase_source: phasing::PhaseSource,
-    /// STE harmonics E_1..E_H at multiples of the mesh frequency (m), delayed by `mesh_phase`.
+    /// Mesh cycles over which the STE and the stiffness variation repeat: 1, or lcm(z1, z2)
+    /// (the tooth-hunting cycle) when the load-distribution analysis has tooth spacing
+    /// errors. Their harmonics are at multiples of `mesh_frequency / record_mesh_cycles`.
+    pub record_mesh_cycles: u64,
+    /// STE harmonics E_1..E_H at multiples of the record frequency (the mesh frequency, or the
+    /// hunting frequency: see `record_mesh_cycles`) (m), delayed by `mesh_phase`.
     #[serde(skip)]
     pub ste_harmonics_m: Vec<Complex64>,
     /// Harmonics K_1..K_H of the time-varying part of the mesh stiffness, k(theta) - k_h, at
-    /// multiples of the mesh frequency in the STE's phase (N/m), delayed by `mesh_phase` like
+    /// multiples of the record frequency (as the STE) in the STE's phase (N/m), delayed by `mesh_phase` like
     /// the STE; empty: constant stiffness.
     /// With a varying stiffness `ste_harmonics_m` holds the unloaded TE (see [`excitation`]).
     #[serde(skip)]
@@ -105,6 +110,13 @@ impl MeshModel {
     /// DTE = w.x for a (complex) response vector.
     pub fn dte(&self, x: &[Complex64]) -> Complex64 {
         self.coupling.iter().map(|&(i, c)| x[i] * c).sum()
+    }
+
+    /// The frequency of the STE's first harmonic (the mesh frequency over the record's mesh
+    /// cycles), as a multiple of the reference shaft speed.
+    pub fn record_frequency(&self) -> Ratio {
+        self.mesh_frequency
+            .times(Ratio::new(1, self.record_mesh_cycles.max(1)))
     }
 
     /// Whether the mesh stiffness varies over the mesh cycle.

@@ -782,7 +782,12 @@ fn mesh_models(
         let k = excitation.mean_stiffness_n_per_m;
         // The one place where the phasing enters: HB and time integration both read these.
         let (mesh_phase, mesh_phase_source) = phases[mi];
-        let delay = |x: &[Complex64]| crate::mesh::phasing::delay(x, mesh_phase);
+        // The phase is in mesh cycles; harmonic h of a hunting-cycle record is h / N of the
+        // mesh frequency, so its delay is mesh_phase / N record cycles.
+        let record_mesh_cycles = excitation.record_mesh_cycles;
+        let delay = |x: &[Complex64]| {
+            crate::mesh::phasing::delay(x, mesh_phase / record_mesh_cycles as f64)
+        };
         meshes.push(MeshModel {
             name: m.name.clone(),
             driver: m.driver.clone(),
@@ -806,6 +811,7 @@ fn mesh_models(
             mesh_frequency: kinematics::mesh_frequency(&driver),
             mesh_phase,
             mesh_phase_source,
+            record_mesh_cycles,
             ste_harmonics_m: delay(&excitation.ste_harmonics_m),
             stiffness_variation_n_per_m: delay(&excitation.stiffness_variation_n_per_m),
             eccentricities: kinematics::eccentricity_excitations(&driver, &driven),

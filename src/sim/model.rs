@@ -126,7 +126,8 @@ struct TimeMesh {
     minv_w: Vec<f64>,
     /// Law, mesh damping and the damping switched off inside the backlash.
     force: MeshForce,
-    /// Mesh frequency (rad/s) at this speed.
+    /// Frequency of the STE's first harmonic (rad/s) at this speed: the mesh frequency, or
+    /// the hunting frequency of a hunting-cycle record.
     mesh_rad_s: f64,
     /// STE harmonics E_1..E_H (m).
     ste_m: Vec<Complex64>,
@@ -270,6 +271,7 @@ fn fundamental_ratio(model: &Model) -> Ratio {
     let mut freqs: Vec<Ratio> = model.meshes.iter().map(|m| m.mesh_frequency).collect();
     for m in &model.meshes {
         freqs.extend(m.eccentricities.iter().map(|e| e.frequency));
+        freqs.push(m.record_frequency());
     }
     freqs.extend(model.forces.iter().map(|f| f.frequency));
     freqs[1..].iter().fold(freqs[0], |a, &b| a.gcd(b))
@@ -571,7 +573,8 @@ impl GearedSystem {
                     .collect(),
                 minv_w: minv_vec(w),
                 force: m.force(),
-                mesh_rad_s: m.mesh_frequency.value() * spin,
+                // The STE's first harmonic: the mesh frequency, or the hunting frequency.
+                mesh_rad_s: m.record_frequency().value() * spin,
                 ste_m: m.ste_harmonics_m.clone(),
                 stiffness_variation_n_per_m: if m.has_varying_stiffness() {
                     m.stiffness_variation_n_per_m.clone()
@@ -1112,7 +1115,7 @@ impl GearedSystem {
         let top = model
             .meshes
             .iter()
-            .map(|m| m.mesh_frequency.value() * spin * m.ste_harmonics_m.len().max(1) as f64)
+            .map(|m| m.record_frequency().value() * spin * m.ste_harmonics_m.len().max(1) as f64)
             .fold(w, f64::max);
         let mut atol = vec![0.0; 2 * n];
         for i in 0..n {

@@ -81,7 +81,11 @@ impl TruncationOptions {
             .meshes
             .iter()
             .map(|m| {
-                let h = model.mesh_harmonics.max(m.ste_harmonics_m.len()).max(1);
+                let record = m.record_mesh_cycles.max(1) as usize;
+                let h = model
+                    .mesh_harmonics
+                    .max(m.ste_harmonics_m.len() / record)
+                    .max(1);
                 m.mesh_frequency.value() * spin * h as f64
             })
             .fold(0.0, f64::max);
