@@ -383,6 +383,7 @@ fn draws_follow_their_distributions() {
             fields: vec!["a".into()],
             distribution: montecarlo::Distribution::Uniform { min: 2.0, max: 5.0 },
             origin: "test".into(),
+            per_tooth: None,
         },
         montecarlo::Parameter {
             label: "t".into(),
@@ -395,6 +396,7 @@ fn draws_follow_their_distributions() {
                 max: 12.0,
             },
             origin: "test".into(),
+            per_tooth: None,
         },
     ];
     let n = 4000;
@@ -551,12 +553,12 @@ fn bad_monte_carlo_input_names_file_and_field() {
     assert!(m.contains("unknown field `sample`"), "misspelt key: {m}");
     let m = bad("[monte_carlo]\nsamples = 2\nseed = 1\n");
     assert!(m.contains("at least one"), "{m}");
-    // Spacing errors are not taken by the sweep's mesh-periodic excitation: refused.
+    // Spacing errors are drawn per tooth for the whole member, not one tooth of it.
     let m = bad(&scatter(
         "field = \"meshes[0].ldp.pinion.spacing_errors_m[0]\"\ndistribution = \"uniform\"\nmin = 0.0\nmax = 1e-6",
     ));
     assert!(
-        m.contains("monte_carlo.scatter[0].field") && m.contains("hunting"),
+        m.contains("monte_carlo.scatter[0].field") && m.contains("one value drawn per tooth"),
         "{m}"
     );
     let m = bad(&format!(
@@ -629,4 +631,98 @@ fn percentile_intervals_cover_ninety_five_per_cent() {
     // Too few samples to bound P5 from below: the end is left empty.
     assert!(montecarlo::percentile_interval_ranks(72, 0.05).0 < 1);
     assert!(montecarlo::percentile_interval_ranks(74, 0.05).0 >= 1);
+}
+
+/// Tooth spacing errors drawn per tooth from ISO 1328-1 f_pT (cases/studies/spacing_kubo.toml):
+/// the per-tooth values recomputed in the test from the sample seed (ChaCha8, Normal with
+/// sigma = f_pT / (3 sqrt 2), the slopes drawn first), every single pitch deviation within
+/// f_pT, written into the sample's case, the same bits from two runs and from a sample rerun
+/// alone.
+#[test]
+fn spacing_errors_are_drawn_per_tooth_and_reproducible() {
+    use rand_chacha::rand_core::SeedableRng;
+    use rand_distr::Distribution as _;
+    let path = studies_dir().join("spacing_kubo.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("samples = 8\n", "samples = 3\n")
+        .replace("speed_start_rpm = 9000.0", "speed_start_rpm = 10000.0")
+        .replace("speed_stop_rpm = 11500.0", "speed_stop_rpm = 11000.0");
+    let a = study::parse(&text, &path).unwrap();
+    let plan = a.monte_carlo.as_ref().unwrap();
+    // Per member: profile slope, helix slope, spacing errors.
+    assert_eq!(plan.parameters.len(), 6);
+    // As the code forms them: the rounded tolerance in um times 1e-6.
+    let f_pt = 9.5 * 1e-6;
+    for s in &plan.samples {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(s.seed);
+        for (k, p) in plan.parameters.iter().enumerate() {
+            if k % 3 < 2 {
+                // A slope: N(0, T/3) cut at +-T (redrawn until inside).
+                let t = if k % 3 == 0 { 8.0 * 1e-6 } else { 8.5 * 1e-6 };
+                let d = rand_distr::Normal::new(0.0, t / 3.0).unwrap();
+                let v = loop {
+                    let v: f64 = d.sample(&mut rng);
+                    if v.abs() <= t {
+                        break v;
+                    }
+                };
+                assert_eq!(v, s.values[k], "sample {} parameter {k}", s.number);
+                continue;
+            }
+            assert_eq!(
+                p.fields[0],
+                format!(
+                    "{}.spacing_errors_m",
+                    if k < 3 {
+                        "meshes[0].ldp.pinion"
+                    } else {
+                        "meshes[0].ldp.gear"
+                    }
+                )
+            );
+            let d = rand_distr::Normal::new(0.0, f_pt / (3.0 * std::f64::consts::SQRT_2)).unwrap();
+            let gear = loop {
+                let e: Vec<f64> = (0..25).map(|_| d.sample(&mut rng)).collect();
+                let worst = (0..25)
+                    .map(|i| (e[i] - e[(i + 24) % 25]).abs())
+                    .fold(0.0, f64::max);
+                if worst <= f_pt {
+                    break e;
+                }
+            };
+            assert_eq!(gear, s.tooth_values[k], "sample {} parameter {k}", s.number);
+            let worst = (0..25)
+                .map(|i| (gear[i] - gear[(i + 24) % 25]).abs())
+                .fold(0.0, f64::max);
+            assert_eq!(worst, s.values[k]);
+            // The drawn errors are in the sample's case.
+            let v = a.variants.iter().find(|v| v.label == s.label).unwrap();
+            let member = if k < 3 {
+                &v.case.case().meshes[0].ldp.as_ref().unwrap().pinion
+            } else {
+                &v.case.case().meshes[0].ldp.as_ref().unwrap().gear
+            };
+            assert_eq!(member.spacing_errors_m.as_ref(), Some(&gear));
+        }
+    }
+    let b = study::parse(&text, &path).unwrap();
+    assert_eq!(a.monte_carlo, b.monte_carlo);
+    let (ra, rb) = (run(&a), run(&b));
+    for s in &plan.samples {
+        assert_eq!(fingerprint(&ra, &s.label), fingerprint(&rb, &s.label));
+    }
+    let one = montecarlo::only_sample(&a, 2).unwrap();
+    assert_eq!(
+        fingerprint(&run(&one), "sample=2"),
+        fingerprint(&ra, "sample=2")
+    );
+    // The spacing errors reach the dynamics: another seed, another max DSLR.
+    let m: Vec<f64> = ra
+        .variants
+        .iter()
+        .map(|v| v.summary.meshes[0].max_dslr)
+        .collect();
+    println!("spacing_kubo, 3 samples at 10 000-11 000 rpm: max DSLR {m:?}");
+    assert!(m[0] != m[1] && m[1] != m[2]);
 }

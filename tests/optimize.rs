@@ -368,3 +368,66 @@ fn shipped_file_runs_end_to_end_through_the_binary() {
     assert!(svg.contains("dynamic optimum") && svg.contains("static optimum"));
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The relief kind as a categorical choice (`[[optimize.choices]]`) on the shipped tip-relief
+/// problem: both kinds optimised, the best the lower of the two optima that two single-kind
+/// optimisations (the shipped file and the same with `kind = "parabolic"`) find on their own;
+/// every value's optima in optimum.csv and summary.md.
+#[test]
+fn relief_kind_choice_reports_the_better_of_the_two_single_kind_optima() {
+    // The shipped problem (linear kind in [set]) and the same file with the parabolic kind.
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/optimize/tip_relief.toml");
+    let linear = std::fs::read_to_string(&shipped).unwrap();
+    let parabolic = linear.replace("kind = \"linear\"", "kind = \"parabolic\"");
+    assert_eq!(
+        parabolic.matches("kind = \"parabolic\"").count(),
+        2,
+        "both members' relief kind"
+    );
+    let choice = format!(
+        "{linear}\n[[optimize.choices]]\nname = \"relief_kind\"\nfields = [\"meshes[0].ldp.pinion.tip_relief.kind\", \"meshes[0].ldp.gear.tip_relief.kind\"]\nchoices = [\"linear\", \"parabolic\"]\n"
+    );
+    let run = |text: &str| optimize::run(&optimize::parse(text, &shipped).unwrap()).unwrap();
+    let (rl, rp, rc) = (run(&linear), run(&parabolic), run(&choice));
+    let c = rc.choice.as_ref().expect("a choice result");
+    println!(
+        "linear: {:.4} um, max DSLR {:.6}; parabolic: {:.4} um, max DSLR {:.6}; best {}",
+        rl.dynamic.x[0], rl.dynamic.objective, rp.dynamic.x[0], rp.dynamic.objective, c.best
+    );
+    assert_eq!(c.outcomes.len(), 2);
+    for (o, single) in c.outcomes.iter().zip([&rl, &rp]) {
+        assert_eq!(o.dynamic.x, single.dynamic.x, "{}", o.value);
+        assert_eq!(o.dynamic.objective, single.dynamic.objective, "{}", o.value);
+        assert_eq!(o.static_optimum.x, single.static_optimum.x, "{}", o.value);
+    }
+    let best = if rl.dynamic.objective <= rp.dynamic.objective {
+        ("linear", &rl)
+    } else {
+        ("parabolic", &rp)
+    };
+    assert_eq!(c.best, best.0);
+    assert_eq!(rc.dynamic.objective, best.1.dynamic.objective);
+    assert_eq!(rc.dynamic.x, best.1.dynamic.x);
+    // The outputs: both values' optima, the best marked.
+    let dir = std::env::temp_dir().join(format!("gearsim_opt_kind_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    gearsim::output::optimize::write_optimize(&dir, &rc).unwrap();
+    let csv = std::fs::read_to_string(dir.join("optimum.csv")).unwrap();
+    assert!(csv.starts_with("optimum,relief_kind,relief_um,"), "{csv}");
+    assert!(csv.contains(&format!("dynamic,{},", best.0)), "{csv}");
+    assert_eq!(csv.matches(",yes").count(), 1, "{csv}");
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    assert!(
+        md.contains("Choice relief_kind") && md.contains("parabolic"),
+        "{md}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    // Bad choices name the field.
+    let bad = choice.replace("\"parabolic\"]", "\"cubic\"]");
+    let e = optimize::parse(&bad, &shipped).unwrap_err().to_string();
+    assert!(
+        e.contains("optimize.choices[0].choices[1]") && e.contains("cubic"),
+        "{e}"
+    );
+}

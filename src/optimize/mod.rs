@@ -221,6 +221,56 @@ pub struct OptimizeSpec {
     /// Default 0.05.
     #[serde(default = "default_sensitivity_step")]
     pub sensitivity_step: f64,
+    /// A categorical design choice (`[[optimize.choices]]`, at most one): the numeric
+    /// variables are optimised for each of its values and the best value is reported.
+    #[serde(default)]
+    pub choices: Vec<ChoiceSpec>,
+}
+
+/// `[[optimize.choices]]`: a string field (e.g. the relief kind) that takes each of a list of
+/// values in turn.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChoiceSpec {
+    /// Name in tables (`relief_kind`).
+    pub name: String,
+    /// The case field it is written into ...
+    #[serde(default)]
+    pub field: Option<String>,
+    /// ... or several fields that take the same value.
+    #[serde(default)]
+    pub fields: Option<Vec<String>>,
+    /// The values, e.g. `["linear", "parabolic"]` (at least one, each once).
+    pub choices: Vec<String>,
+}
+
+/// A checked categorical choice.
+#[derive(Debug, Clone)]
+pub struct Choice {
+    pub name: String,
+    /// Case fields that take the value (tied).
+    pub fields: Vec<String>,
+    pub values: Vec<String>,
+}
+
+/// The optimum of one value of the categorical choice.
+#[derive(Debug, Clone)]
+pub struct ChoiceOutcome {
+    pub value: String,
+    /// Optimum of the dynamic objective with this value.
+    pub dynamic: Optimum,
+    /// Optimum of the static objective with this value.
+    pub static_optimum: Optimum,
+}
+
+/// Every value's optimum of a categorical choice and the best of them.
+#[derive(Debug, Clone)]
+pub struct ChoiceResult {
+    pub name: String,
+    /// The value with the lowest dynamic optimum (the first on a tie).
+    pub best: String,
+    /// In the order of the file.
+    pub outcomes: Vec<ChoiceOutcome>,
 }
 
 fn default_load_field() -> String {
@@ -309,6 +359,8 @@ pub struct Optimization {
     pub spec: OptimizeSpec,
     /// The checked design variables.
     pub variables: Vec<Variable>,
+    /// The categorical choice, if any.
+    pub choice: Option<Choice>,
     /// The mesh whose quantities count (index, name).
     pub mesh: usize,
     pub mesh_name: String,
@@ -552,6 +604,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Optimization, OptimizeError> {
         file: file.clone(),
         spec: o.clone(),
         variables,
+        choice: None,
         mesh: 0,
         mesh_name: String::new(),
         design_load_n,
@@ -559,6 +612,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Optimization, OptimizeError> {
         base_path,
         base,
     };
+    opt.choice = choice(o, &opt, &invalid)?;
     // Each field on its own at the start values, so that a bad path or value is blamed on the
     // variable and the field that carry it.
     let start: Vec<f64> = opt.variables.iter().map(|v| v.start).collect();
@@ -642,6 +696,67 @@ pub fn parse(text: &str, path: &Path) -> Result<Optimization, OptimizeError> {
         opt.title
     };
     Ok(opt)
+}
+
+/// The checked `[[optimize.choices]]` of `o` (every value written into the base on its own
+/// must give a valid case).
+fn choice(
+    o: &OptimizeSpec,
+    opt: &Optimization,
+    invalid: &impl Fn(&str, String) -> OptimizeError,
+) -> Result<Option<Choice>, OptimizeError> {
+    let Some(c) = o.choices.first() else {
+        return Ok(None);
+    };
+    if o.choices.len() > 1 {
+        return Err(invalid(
+            "optimize.choices",
+            format!(
+                "one categorical choice is supported, got {}: run one file per combination of the others",
+                o.choices.len()
+            ),
+        ));
+    }
+    let f = |k: &str| format!("optimize.choices[0].{k}");
+    if c.name.trim().is_empty() || opt.variables.iter().any(|v| v.name == c.name) {
+        return Err(invalid(
+            &f("name"),
+            format!("\"{}\" is empty or the name of a variable", c.name),
+        ));
+    }
+    let fields = match (&c.field, &c.fields) {
+        (Some(one), None) => vec![one.clone()],
+        (None, Some(many)) if !many.is_empty() => many.clone(),
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                &f("fields"),
+                "give field or fields, not both".into(),
+            ))
+        }
+        _ => return Err(invalid(&f("field"), "is required (or fields)".into())),
+    };
+    if c.choices.is_empty() {
+        return Err(invalid(
+            &f("choices"),
+            "is empty: give at least one value".into(),
+        ));
+    }
+    for (k, value) in c.choices.iter().enumerate() {
+        let at = format!("{}[{k}]", f("choices"));
+        if c.choices[..k].contains(value) {
+            return Err(invalid(&at, format!("\"{value}\" is given twice")));
+        }
+        let one = opt
+            .with_choice(&fields, value)
+            .map_err(|m| invalid(&at, format!("\"{value}\": {m}")))?;
+        one.case_from_tree(one.base.clone())
+            .map_err(|m| invalid(&at, format!("\"{value}\": {m}")))?;
+    }
+    Ok(Some(Choice {
+        name: c.name.clone(),
+        fields,
+        values: c.choices.clone(),
+    }))
 }
 
 /// Where an evaluation comes from.
@@ -785,8 +900,11 @@ pub struct OptimizeResult {
     pub static_optimum: Optimum,
     pub sensitivity: Vec<Sensitivity>,
     pub scans: Vec<Scan>,
-    /// Every evaluation, in order.
+    /// Every evaluation, in order (of the best choice's optimisation, with a choice).
     pub history: Vec<Evaluation>,
+    /// With `[[optimize.choices]]`: every value's optima; the rest of the result is the best
+    /// value's optimisation.
+    pub choice: Option<ChoiceResult>,
 }
 
 /// Key of the cache: the exact variable values, and whether the dynamics were run.
@@ -800,6 +918,17 @@ struct Cache {
 }
 
 impl Optimization {
+    /// This optimisation with `value` written into `fields` of the base and no choice left.
+    fn with_choice(&self, fields: &[String], value: &str) -> Result<Optimization, String> {
+        let mut one = self.clone();
+        for field in fields {
+            set_path(&mut one.base, field, toml::Value::String(value.to_string()))
+                .map_err(|m| format!("{field}: {m}"))?;
+        }
+        one.choice = None;
+        Ok(one)
+    }
+
     /// The base tree with the variables at `x` written into their fields.
     fn tree_at(&self, x: &[f64]) -> Result<toml::Value, String> {
         let mut tree = self.base.clone();
@@ -1272,6 +1401,53 @@ fn slope(x0: f64, f0: f64, x1: f64, f1: f64) -> f64 {
 /// println!("optimum {:?}: objective {}", r.dynamic.x, r.dynamic.objective);
 /// ```
 pub fn run(opt: &Optimization) -> Result<OptimizeResult, OptimizeError> {
+    let Some(choice) = &opt.choice else {
+        return run_numeric(opt);
+    };
+    // Each value on its own: the numeric optimisation of the case with that value.
+    let mut results = Vec::new();
+    for value in &choice.values {
+        let one =
+            opt.with_choice(&choice.fields, value)
+                .map_err(|message| OptimizeError::Invalid {
+                    file: opt.file.clone(),
+                    field: "optimize.choices[0]".into(),
+                    message,
+                })?;
+        results.push(run_numeric(&one)?);
+    }
+    let outcomes: Vec<ChoiceOutcome> = choice
+        .values
+        .iter()
+        .zip(&results)
+        .map(|(value, r)| ChoiceOutcome {
+            value: value.clone(),
+            dynamic: r.dynamic.clone(),
+            static_optimum: r.static_optimum.clone(),
+        })
+        .collect();
+    // The lowest dynamic optimum; a NaN objective (no converged point) is never the best.
+    let key = |r: &OptimizeResult| {
+        if r.dynamic.objective.is_nan() {
+            f64::INFINITY
+        } else {
+            r.dynamic.objective
+        }
+    };
+    let best = (0..results.len())
+        .min_by(|&a, &b| key(&results[a]).total_cmp(&key(&results[b])))
+        .unwrap_or(0);
+    let mut r = results.swap_remove(best);
+    r.choice = Some(ChoiceResult {
+        name: choice.name.clone(),
+        best: choice.values[best].clone(),
+        outcomes,
+    });
+    Ok(r)
+}
+
+/// The optimisation of the numeric variables (no categorical choice).
+fn run_numeric(opt: &Optimization) -> Result<OptimizeResult, OptimizeError> {
     let runner = Runner {
         opt,
         cache: Mutex::new(Cache::default()),
@@ -1369,5 +1545,6 @@ pub fn run(opt: &Optimization) -> Result<OptimizeResult, OptimizeError> {
         sensitivity,
         scans,
         history,
+        choice: None,
     })
 }

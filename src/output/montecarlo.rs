@@ -243,8 +243,7 @@ pub fn write_monte_carlo(
                 num(g.single_pitch_m),
                 num(g.profile_slope_m),
                 num(g.helix_slope_m),
-                // Spacing errors do not enter the sweep's mesh-periodic excitation.
-                "no".into(),
+                if g.single_pitch_drawn { "yes" } else { "no" }.into(),
             ])?;
         }
         let p = dir.join("tolerances.csv");

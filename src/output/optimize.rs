@@ -42,8 +42,12 @@ pub fn write_optimize(dir: &Path, r: &OptimizeResult) -> Result<Vec<PathBuf>, Ou
     let dyn_col = r.objective.column();
     let static_col = format!("static_objective_{}_m", r.static_objective.name());
 
-    // The two optima.
+    // The two optima (with a categorical choice: the two of every value, its column first
+    // and `best` last).
     let mut columns = vec!["optimum".to_string()];
+    if let Some(c) = &r.choice {
+        columns.push(c.name.clone());
+    }
     columns.extend(r.variables.iter().map(|v| v.name.clone()));
     columns.extend([
         dyn_col.to_string(),
@@ -53,9 +57,31 @@ pub fn write_optimize(dir: &Path, r: &OptimizeResult) -> Result<Vec<PathBuf>, Ou
         "evaluations".into(),
         "termination".into(),
     ]);
+    if r.choice.is_some() {
+        columns.push("best".into());
+    }
+    let rows: Vec<(&str, Option<&str>, &Optimum)> = match &r.choice {
+        None => optimum_rows(r)
+            .into_iter()
+            .map(|(name, o)| (name, None, o))
+            .collect(),
+        Some(c) => c
+            .outcomes
+            .iter()
+            .flat_map(|o| {
+                [
+                    ("dynamic", Some(o.value.as_str()), &o.dynamic),
+                    ("static", Some(o.value.as_str()), &o.static_optimum),
+                ]
+            })
+            .collect(),
+    };
     let mut t = Table::new(columns)?;
-    for (name, o) in optimum_rows(r) {
+    for (name, value, o) in rows {
         let mut row: Vec<Cell> = vec![name.into()];
+        if let Some(v) = value {
+            row.push(v.into());
+        }
         row.extend(o.x.iter().map(|&x| Cell::Num(x)));
         row.extend([
             num_or_empty(o.objective),
@@ -65,6 +91,16 @@ pub fn write_optimize(dir: &Path, r: &OptimizeResult) -> Result<Vec<PathBuf>, Ou
             o.evaluations.into(),
             o.termination.clone().into(),
         ]);
+        if let (Some(v), Some(c)) = (value, &r.choice) {
+            row.push(
+                if name == "dynamic" && v == c.best {
+                    "yes"
+                } else {
+                    "no"
+                }
+                .into(),
+            );
+        }
         t.push_row(row)?;
     }
     let p = dir.join("optimum.csv");
@@ -306,6 +342,39 @@ pub fn write_optimize(dir: &Path, r: &OptimizeResult) -> Result<Vec<PathBuf>, Ou
             md_number(s.slope_above),
             s.static_derivative * UM_PER_M
         ));
+    }
+    if let Some(c) = &r.choice {
+        md.push_str(&format!(
+            "\nChoice {}: the numeric variables optimised for each value; best: {} (the tables above, history, sensitivity and trade-off are its optimisation).\n\n| {} |",
+            c.name, c.best, c.name
+        ));
+        for v in &r.variables {
+            md.push_str(&format!(" {} (dynamic) |", v.name));
+        }
+        md.push_str(&format!(" {dyn_col} | static optimum |"));
+        for v in &r.variables {
+            md.push_str(&format!(" {} (static) |", v.name));
+        }
+        md.push_str(&format!(" {dyn_col} at the static optimum | best |\n|---|"));
+        for _ in 0..2 * r.variables.len() + 3 {
+            md.push_str("---|");
+        }
+        md.push('\n');
+        for o in &c.outcomes {
+            md.push_str(&format!("| {} |", o.value));
+            for x in &o.dynamic.x {
+                md.push_str(&format!(" {x:.4} |"));
+            }
+            md.push_str(&format!(" {} | |", md_number(o.dynamic.objective)));
+            for x in &o.static_optimum.x {
+                md.push_str(&format!(" {x:.4} |"));
+            }
+            md.push_str(&format!(
+                " {} | {} |\n",
+                md_number(o.static_optimum.objective),
+                if o.value == c.best { "yes" } else { "" }
+            ));
+        }
     }
     let p = dir.join("summary.md");
     super::write_text_file(&p, &md)?;

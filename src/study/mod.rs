@@ -1031,7 +1031,9 @@ fn ldp_curves(loaded: &LoadedCase, j: usize) -> Result<Option<LdpCurves>, String
     }
     let mut input = crate::model::resolved_ldp_input(loaded, j).map_err(|e| e.to_string())?;
     input.analysis.loads_n = vec![mesh.static_load_n];
-    input.analysis.harmonics = input.analysis.harmonics.max(case.analysis.harmonics);
+    // Harmonics of the record: N per mesh harmonic over a hunting cycle of N mesh cycles.
+    input.analysis.harmonics = input.analysis.harmonics.max(case.analysis.harmonics)
+        * crate::mesh::excitation::hunting_mesh_cycles(&input) as usize;
     let result: LdpResult = crate::ldp::analyze(&input).map_err(|e| e.to_string())?;
     let lc = &result.load_cases[0];
     let first_cycle: Vec<&PositionResult> =
@@ -1056,6 +1058,8 @@ fn ldp_curves(loaded: &LoadedCase, j: usize) -> Result<Option<LdpCurves>, String
             .harmonics
             .amplitudes_m
             .iter()
+            // Mesh harmonics: every N-th harmonic of a hunting-cycle record of N mesh cycles.
+            .step_by(result.record_mesh_cycles.max(1))
             .skip(1)
             .take(case.analysis.harmonics)
             .copied()
@@ -1257,7 +1261,13 @@ pub fn run_variant(
         .max_by(|a, b| a.energy.mesh.total_cmp(&b.energy.mesh))
     {
         summary.mesh_mode_hz = m.frequency_hz;
-        summary.mesh_mode_resonance_rpm = 60.0 * m.frequency_hz / sweep.fundamental_per_driver_rev;
+        // One mesh: the speed whose mesh frequency is the mode's (the sweep's fundamental is
+        // lower with a hunting-cycle STE or shaft-order excitations).
+        let per_rev = match model.meshes.as_slice() {
+            [one] => one.mesh_frequency.value(),
+            _ => sweep.fundamental_per_driver_rev,
+        };
+        summary.mesh_mode_resonance_rpm = 60.0 * m.frequency_hz / per_rev;
     }
     // The gear-pair mode locates the main resonance of a single mesh; with several
     // meshes it is one system mode, not each mesh's, and the global peak is taken.

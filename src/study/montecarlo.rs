@@ -15,9 +15,11 @@
 //!
 //! The ISO 1328-1:2013 accuracy-grade shortcut ([`iso1328_tolerances`]) turns a member's grade,
 //! module, reference diameter and face width into the profile slope and helix slope tolerances
-//! f_HalphaT, f_HbetaT (and the single pitch tolerance f_pT, reported but not drawn: the dynamic
-//! model needs mesh-periodic STE, and tooth spacing errors make it a hunting-cycle STE), then
-//! into normal distributions with sigma = T / 3 truncated at +-T about the nominal value.
+//! f_HalphaT, f_HbetaT and the single pitch tolerance f_pT, then into normal distributions with
+//! sigma = T / 3 truncated at +-T about the nominal value. With `single_pitch = true` it also
+//! draws the member's tooth spacing errors (one value per tooth, see [`PerTooth`]), which make
+//! the STE repeat over the tooth-hunting cycle: the sweep balances them as harmonics of the
+//! hunting frequency (src/mesh/excitation.rs, docs/montecarlo.md "Spacing errors").
 
 use rand_chacha::rand_core::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -100,6 +102,9 @@ pub struct Iso1328Spec {
     pub member: String,
     /// Flank tolerance class A, 1 (finest) ..= 11.
     pub accuracy_grade: u32,
+    /// Also draw the member's tooth spacing errors from f_pT (default false).
+    #[serde(default)]
+    pub single_pitch: bool,
 }
 
 /// A resolved distribution (values in the field's SI unit).
@@ -150,6 +155,29 @@ pub struct Parameter {
     pub distribution: Distribution,
     /// Where it was given: `monte_carlo.scatter[i]` or `monte_carlo.iso1328[i]`.
     pub origin: String,
+    /// A per-tooth parameter (tooth spacing errors, an array field): None for one value.
+    pub per_tooth: Option<PerTooth>,
+}
+
+/// A parameter drawn once per tooth: each tooth's spacing error e_i (the position deviation of
+/// its working flank, `spacing_errors_m`) independently from the parameter's distribution.
+/// The parameter's value (its samples.csv column) is the drawn gear's largest single pitch
+/// deviation max_i |e_i - e_(i-1)| (cyclic, m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerTooth {
+    /// Number of teeth (values drawn).
+    pub teeth: usize,
+    /// A drawn gear whose largest single pitch deviation exceeds this (m) is redrawn whole
+    /// (rejected at inspection); infinite: no limit.
+    pub single_pitch_limit_m: f64,
+}
+
+/// Largest single pitch deviation max_i |e_i - e_(i-1)| (cyclic) of per-tooth spacing errors
+/// `e` (m).
+pub fn largest_single_pitch_deviation(e: &[f64]) -> f64 {
+    (0..e.len())
+        .map(|i| (e[i] - e[(i + e.len() - 1) % e.len()]).abs())
+        .fold(0.0, f64::max)
 }
 
 /// One sample: its number (1-based), seed, variant label and drawn values (one per parameter).
@@ -159,6 +187,8 @@ pub struct Sample {
     pub seed: u64,
     pub label: String,
     pub values: Vec<f64>,
+    /// Per parameter: the per-tooth values of a [`PerTooth`] parameter (m), else empty.
+    pub tooth_values: Vec<Vec<f64>>,
 }
 
 /// ISO 1328-1:2013 flank tolerances of one member (m), rounded as the standard rounds them.
@@ -170,8 +200,10 @@ pub struct Iso1328Tolerances {
     pub normal_module_m: f64,
     pub reference_diameter_m: f64,
     pub face_width_m: f64,
-    /// f_pT (eq. 5), not drawn (see the module docs).
+    /// f_pT (eq. 5): drawn as the member's `spacing_errors_m` when `single_pitch_drawn`.
     pub single_pitch_m: f64,
+    /// Whether the spacing errors were drawn (`single_pitch = true`).
+    pub single_pitch_drawn: bool,
     /// f_HalphaT (eq. 7): drawn as the member's `profile_slope_deviation_m`.
     pub profile_slope_m: f64,
     /// f_HbetaT (eq. 10): drawn as the member's `lead.slope_m`.
@@ -201,12 +233,47 @@ pub fn sample_seed(master_seed: u64, number: usize) -> u64 {
 /// `seed_from_u64(seed)`. Err(k): parameter k found no value (a truncated normal none inside
 /// its bounds in [`MAX_REJECTIONS`] draws).
 pub fn draw_values(parameters: &[Parameter], seed: u64) -> Result<Vec<f64>, usize> {
+    draw_sample(parameters, seed).map(|(values, _)| values)
+}
+
+/// [`draw_values`] with the per-tooth values: per parameter in order, a scalar one draws one
+/// value, a [`PerTooth`] one `teeth` values (tooth 0 first; the whole gear again while its
+/// largest single pitch deviation exceeds the limit, at most [`MAX_REJECTIONS`] times) and
+/// reports that deviation as its value. Returns (values, per-tooth values per parameter).
+#[allow(clippy::type_complexity)]
+pub fn draw_sample(
+    parameters: &[Parameter],
+    seed: u64,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), usize> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    parameters
-        .iter()
-        .enumerate()
-        .map(|(k, p)| p.distribution.draw(&mut rng).ok_or(k))
-        .collect()
+    let mut values = Vec::with_capacity(parameters.len());
+    let mut teeth = Vec::with_capacity(parameters.len());
+    for (k, p) in parameters.iter().enumerate() {
+        match p.per_tooth {
+            None => {
+                values.push(p.distribution.draw(&mut rng).ok_or(k)?);
+                teeth.push(Vec::new());
+            }
+            Some(t) => {
+                let gear = (0..MAX_REJECTIONS)
+                    .map(|_| {
+                        (0..t.teeth)
+                            .map(|_| p.distribution.draw(&mut rng))
+                            .collect::<Option<Vec<f64>>>()
+                    })
+                    .find(|g| {
+                        g.as_ref().is_none_or(|e| {
+                            largest_single_pitch_deviation(e) <= t.single_pitch_limit_m
+                        })
+                    })
+                    .flatten()
+                    .ok_or(k)?;
+                values.push(largest_single_pitch_deviation(&gear));
+                teeth.push(gear);
+            }
+        }
+    }
+    Ok((values, teeth))
 }
 
 /// ISO 1328-1:2013 rounding of a tolerance (um): above 10 um to the integer, from 5 to 10 um
@@ -313,6 +380,32 @@ pub(super) fn build(
         for p in &fields {
             parse_path(p).map_err(|m| invalid(at("field"), m))?;
         }
+        // An array of one value per tooth: the member's tooth count from the base case.
+        let per_tooth = match fields[0].strip_suffix(".spacing_errors_m") {
+            Some(member) => {
+                let teeth = nominal(&format!("{member}.teeth")).ok_or_else(|| {
+                    invalid(
+                        at("field"),
+                        format!("\"{}\": the base case has no tooth count at \"{member}.teeth\" for the per-tooth spacing errors", fields[0]),
+                    )
+                })?;
+                if let Some(other) = fields.iter().find(|f| {
+                    f.strip_suffix(".spacing_errors_m")
+                        .and_then(|m| nominal(&format!("{m}.teeth")))
+                        != Some(teeth)
+                }) {
+                    return Err(invalid(
+                        at("fields"),
+                        format!("\"{other}\" is not the spacing errors of a member with the {teeth} teeth of \"{}\"", fields[0]),
+                    ));
+                }
+                Some(PerTooth {
+                    teeth: teeth as usize,
+                    single_pitch_limit_m: f64::INFINITY,
+                })
+            }
+            None => None,
+        };
         let finite = |k: &str, v: Option<f64>| match v {
             Some(x) if !x.is_finite() => Err(invalid(at(k), format!("must be finite, got {x}"))),
             _ => Ok(v),
@@ -345,6 +438,8 @@ pub(super) fn build(
                 };
                 let mean = match finite("mean", s.mean)? {
                     Some(m) => m,
+                    // Spacing errors: about the nominal (error-free) flank position.
+                    None if per_tooth.is_some() => 0.0,
                     None => nominal(&fields[0]).ok_or_else(|| {
                         invalid(
                             at("mean"),
@@ -408,6 +503,7 @@ pub(super) fn build(
             fields,
             distribution,
             origin: format!("monte_carlo.scatter[{i}]"),
+            per_tooth,
         });
     }
     let mut tolerances = Vec::new();
@@ -476,6 +572,35 @@ pub(super) fn build(
                     max: nominal_value + t,
                 },
                 origin: format!("monte_carlo.iso1328[{i}]"),
+                per_tooth: None,
+            });
+        }
+        if g.single_pitch {
+            // Our choice (the standard is silent): each tooth's flank position e_i normal
+            // about its nominal 0 with sigma = f_pT / (3 sqrt 2), so that the single pitch
+            // deviation f_pi = e_i - e_(i-1) has sigma = f_pT / 3 as the slopes have T / 3;
+            // a gear with any |f_pi| > f_pT is rejected at inspection (redrawn whole).
+            let t = f_p * 1e-6;
+            if gear.spacing_errors_m.is_some() {
+                return Err(invalid(
+                    at("single_pitch"),
+                    format!("the base case already gives {}.spacing_errors_m: remove them or set single_pitch = false", g.member),
+                ));
+            }
+            parameters.push(Parameter {
+                label: format!("{}.single_pitch_deviation_m", g.member),
+                fields: vec![format!("{}.spacing_errors_m", g.member)],
+                distribution: Distribution::Normal {
+                    mean: 0.0,
+                    standard_deviation: t / (3.0 * std::f64::consts::SQRT_2),
+                    min: f64::NEG_INFINITY,
+                    max: f64::INFINITY,
+                },
+                origin: format!("monte_carlo.iso1328[{i}]"),
+                per_tooth: Some(PerTooth {
+                    teeth: gear.teeth as usize,
+                    single_pitch_limit_m: t,
+                }),
             });
         }
         tolerances.push(Iso1328Tolerances {
@@ -485,6 +610,7 @@ pub(super) fn build(
             reference_diameter_m: d * 1e-3,
             face_width_m: gear.face_width_m,
             single_pitch_m: f_p * 1e-6,
+            single_pitch_drawn: g.single_pitch,
             profile_slope_m: f_ha * 1e-6,
             helix_slope_m: f_hb * 1e-6,
         });
@@ -504,10 +630,10 @@ pub(super) fn build(
                 return Err(invalid(field(), format!("\"{f}\" is scattered twice")));
             }
             seen.push(f);
-            if f.contains("spacing_errors_m") {
+            if f.contains("spacing_errors_m[") {
                 return Err(invalid(
                     field(),
-                    format!("\"{f}\": tooth spacing errors make the STE periodic over the hunting cycle, which the sweep's mesh-periodic excitation does not take (src/mesh/excitation.rs); they cannot be scattered in a sweep study"),
+                    format!("\"{f}\": scatter the member's whole spacing_errors_m (one value drawn per tooth), not one tooth of it"),
                 ));
             }
         }
@@ -535,19 +661,27 @@ pub(super) fn build(
     for number in 1..=mc.samples {
         let seed = sample_seed(mc.seed, number);
         let label = format!("sample={number}");
-        let values = draw_values(&parameters, seed).map_err(|k| {
+        let (values, tooth_values) = draw_sample(&parameters, seed).map_err(|k| {
             invalid(
                 format!("{}.min", parameters[k].origin),
                 format!("sample {number}: no value drawn inside min, max in {MAX_REJECTIONS} draws of the normal distribution: widen the bounds"),
             )
         })?;
-        let variant = sample_variant(&parameters, &values, number, &label, base, base_path, file)?;
+        let variant = sample_variant(
+            &parameters,
+            (&values, &tooth_values),
+            number,
+            &label,
+            base,
+            (base_path, file),
+        )?;
         variants.push(variant);
         samples.push(Sample {
             number,
             seed,
             label,
             values,
+            tooth_values,
         });
     }
     let mut names = vec!["sample".to_string()];
@@ -584,12 +718,11 @@ pub(super) fn build(
 /// The variant of one sample: the base with the drawn values written in, validated.
 fn sample_variant(
     parameters: &[Parameter],
-    values: &[f64],
+    (values, tooth_values): (&[f64], &[Vec<f64>]),
     number: usize,
     label: &str,
     base: &toml::Value,
-    base_path: &Path,
-    file: &Path,
+    (base_path, file): (&Path, &Path),
 ) -> Result<Variant, StudyError> {
     // The entries to blame for a failing field: those whose field the error names (or a
     // prefix of it, or whose last key a serde "unknown field" names); else every entry.
@@ -639,9 +772,13 @@ fn sample_variant(
         message: format!("sample {number}: {message}"),
     };
     let mut tree = base.clone();
-    for (p, &x) in parameters.iter().zip(values) {
+    for ((p, &x), teeth) in parameters.iter().zip(values).zip(tooth_values) {
+        let value = match p.per_tooth {
+            None => toml::Value::Float(x),
+            Some(_) => toml::Value::Array(teeth.iter().map(|&e| toml::Value::Float(e)).collect()),
+        };
         for f in &p.fields {
-            set_path(&mut tree, f, toml::Value::Float(x))
+            set_path(&mut tree, f, value.clone())
                 .map_err(|m| err(format!("{}.field", p.origin), format!("\"{f}\": {m}")))?;
         }
     }
