@@ -7,7 +7,8 @@
 //!   speed, with real spacing errors.
 //! * Too many harmonics for the hunting cycle: an error naming the spacing field and how many
 //!   mesh harmonics fit.
-//! (The superposition check of a linear mesh is in tests/hb_superposition.rs.)
+//!
+//! The superposition check of a linear mesh is in tests/hb_superposition.rs.
 //!
 //! `cargo test --release --test hunting_cycle -- --nocapture` prints the numbers.
 

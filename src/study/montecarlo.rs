@@ -262,7 +262,7 @@ pub fn draw_sample(
                             .collect::<Option<Vec<f64>>>()
                     })
                     .find(|g| {
-                        g.as_ref().is_none_or(|e| {
+                        g.as_ref().map_or(true, |e| {
                             largest_single_pitch_deviation(e) <= t.single_pitch_limit_m
                         })
                     })
