@@ -11,7 +11,9 @@ mod td_common;
 
 use gearsim::case::{self, LoadedCase};
 use gearsim::model::Model;
-use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, SteadyResponse};
+use gearsim::sim::analysis::{
+    steady_response, ContactPropagation, Periodicity, SimOptions, SteadyResponse,
+};
 use gearsim::sim::model::Hysteresis;
 use gearsim::sim::truncation::{Truncation, TruncationOptions, DEFAULT_CUTOFF_FACTOR};
 use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
@@ -265,4 +267,64 @@ fn linear_truncated_steady_state_equals_the_superposition() {
         let mean = t.summary.meshes[0].mean_force_n;
         assert!((mean - w).abs() < 1e-4 * w, "mean force {mean} vs W {w}");
     }
+}
+
+fn exact(opts: &SimOptions) -> SimOptions {
+    SimOptions {
+        contact_propagation: ContactPropagation::Exact,
+        ..opts.clone()
+    }
+}
+
+/// The closed-form contact propagation (src/sim/exact.rs) of the truncation with every reached
+/// mode, on Kubo with the loss factor per mode, started on the HB orbit: against today's
+/// integrator of the FULL model (the 1e-4 on DSLR) and against the integrated
+/// truncation (the same equations: what the closed form itself adds), at 6 000 and 10 000 rpm
+/// (in contact throughout: no integrator step at all) and 12 000 rpm (tooth separation: the
+/// integrator inside the backlash).
+#[test]
+fn exact_contact_propagation_matches_the_full_integrator_on_kubo() {
+    let (_, model) = kubo(|_| {});
+    let opts = SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        samples_per_period: 2048,
+        ..SimOptions::default()
+    };
+    let accurate = truncation(&model, 12000.0, Some(0.0));
+    let mut separated = false;
+    for speed in [6000.0, 10000.0, 12000.0] {
+        let full = steady_response(&model, speed, &opts, None).unwrap();
+        let t_opts = with_truncation(&opts, &accurate);
+        let integrated = steady_response(&model, speed, &t_opts, None).unwrap();
+        let closed = steady_response(&model, speed, &exact(&t_opts), None).unwrap();
+        let (f, a, e) = (
+            &full.summary.meshes[0],
+            &integrated.summary.meshes[0],
+            &closed.summary.meshes[0],
+        );
+        println!(
+            "{speed} rpm: dslr_max full {:.7} integrated {:.7} exact {:.7} (vs full {:.1e}, vs integrated {:.1e}); dslr_min full {:.7} integrated {:.7} exact {:.7} (vs full {:.1e}, vs integrated {:.1e}); steps/period full {:.0} exact {:.1}, transient {} / {} / {}",
+            f.dslr_max,
+            a.dslr_max,
+            e.dslr_max,
+            (e.dslr_max - f.dslr_max).abs(),
+            (e.dslr_max - a.dslr_max).abs(),
+            f.dslr_min,
+            a.dslr_min,
+            e.dslr_min,
+            (e.dslr_min - f.dslr_min).abs(),
+            (e.dslr_min - a.dslr_min).abs(),
+            steps_per_period(&full),
+            steps_per_period(&closed),
+            full.summary.transient_periods,
+            integrated.summary.transient_periods,
+            closed.summary.transient_periods,
+        );
+        assert_eq!(closed.summary.periodicity, Periodicity::Period1);
+        // The bound against the full model.
+        assert!((e.dslr_max - f.dslr_max).abs() < 1e-4, "{speed} rpm max");
+        assert!((e.dslr_min - f.dslr_min).abs() < 1e-4, "{speed} rpm min");
+        separated |= f.dslr_min < 0.0;
+    }
+    assert!(separated, "no speed with tooth separation");
 }

@@ -45,6 +45,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
 
+use super::exact::{ContactPropagator, Phase};
 use super::model::{GearedSystem, Hysteresis, SimError, TimeModelOptions};
 use super::ode::{Dopri5, OdeSystem, Sample, SampleKind, Stats, Tolerances};
 use crate::error::ModelError;
@@ -129,6 +130,20 @@ pub struct SimOptions {
     /// Integrate this modal truncation with residual flexibility instead of the full model
     /// (default None: the full model; see [`crate::sim::truncation`]).
     pub truncation: Option<std::sync::Arc<crate::sim::truncation::Truncation>>,
+    /// How a modal truncation is advanced while every mesh is in contact (ignored without
+    /// `truncation`). Default [`ContactPropagation::Integrated`].
+    pub contact_propagation: ContactPropagation,
+}
+
+/// How the time domain advances a modal truncation (src/sim/exact.rs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ContactPropagation {
+    /// The Dormand-Prince integrator throughout (the reference).
+    #[default]
+    Integrated,
+    /// The closed-form solution while every mesh is in contact, the integrator inside the
+    /// backlash only (falls back to the integrator for a time-varying mesh stiffness).
+    Exact,
 }
 
 impl Default for SimOptions {
@@ -146,6 +161,7 @@ impl Default for SimOptions {
             start: Start::HarmonicBalance,
             reduced: None,
             truncation: None,
+            contact_propagation: ContactPropagation::default(),
         }
     }
 }
@@ -360,14 +376,92 @@ fn add_stats(a: &mut Stats, b: &Stats) {
 struct Runner<'a> {
     sys: &'a GearedSystem,
     tol: Tolerances,
+    /// The state at the start of the next period; stale while `phase` holds it.
     y: Vec<f64>,
     h_next: Option<f64>,
     spp: usize,
     stats: Stats,
     f_buf: Vec<f64>,
+    /// The closed-form contact propagation of a truncated model, when used.
+    exact: Option<ContactPropagator>,
+    phase: Option<Phase>,
+}
+
+/// Notes one sample of a period: extremes of F from every sample, per-period maximum, Poincaré
+/// values and recording from the uniform outputs (`dte` evaluated only when recorded).
+#[allow(clippy::too_many_arguments)]
+fn note_sample(
+    r: &mut PeriodRecord,
+    rec: Option<&mut Recording>,
+    first_output: &mut bool,
+    t: f64,
+    output: bool,
+    (p, dp, f): (&[f64], &[f64], &[f64]),
+    dte: impl FnOnce() -> Vec<f64>,
+) {
+    for ((hi, lo), &fj) in r.max_f.iter_mut().zip(&mut r.min_f).zip(f) {
+        *hi = hi.max(fj);
+        *lo = lo.min(fj);
+    }
+    if !output {
+        return;
+    }
+    for (hi, &fj) in r.max_uniform.iter_mut().zip(f) {
+        *hi = hi.max(fj);
+    }
+    if *first_output {
+        *first_output = false;
+        for j in 0..f.len() {
+            r.poincare[j] = (f[j], p[j], dp[j]);
+        }
+    }
+    if let Some(rec) = rec {
+        rec.time_s.push(t);
+        let dte = dte();
+        for j in 0..f.len() {
+            rec.p[j].push(p[j]);
+            rec.dp[j].push(dp[j]);
+            rec.f[j].push(f[j]);
+            rec.dte[j].push(dte[j]);
+        }
+    }
 }
 
 impl<'a> Runner<'a> {
+    /// A runner of `sys` from state `y` (at t = 0), with the closed-form contact
+    /// propagation when `opts` asks for it and the model allows it.
+    fn new(
+        sys: &'a GearedSystem,
+        model: &Model,
+        opts: &SimOptions,
+        y: Vec<f64>,
+        h_next: Option<f64>,
+    ) -> Result<Self, SimError> {
+        let exact = if opts.contact_propagation == ContactPropagation::Exact {
+            ContactPropagator::new(sys)?
+        } else {
+            None
+        };
+        Ok(Runner {
+            sys,
+            tol: sys.tolerances(model, opts.relative_tolerance),
+            y,
+            h_next,
+            spp: opts.samples_per_period,
+            stats: Stats::default(),
+            f_buf: vec![0.0; sys.mesh_count()],
+            exact,
+            phase: None,
+        })
+    }
+
+    /// Brings `y` up to date (the closed-form phase holds the state between periods).
+    fn sync(&mut self) {
+        if let (Some(e), Some(ph)) = (&self.exact, &self.phase) {
+            self.y = e.state_of(ph);
+        }
+    }
+
     /// Integrate period k (from k T to (k+1) T); `rec` collects the uniform samples if given.
     fn period(
         &mut self,
@@ -380,49 +474,66 @@ impl<'a> Runner<'a> {
         let t0 = k as f64 * period;
         let t1 = (k + 1) as f64 * period;
         let spp = self.spp;
-        let outputs: Vec<f64> = (0..spp)
-            .map(|i| t0 + i as f64 * period / spp as f64)
-            .collect();
-        let mut tol = self.tol.clone();
-        tol.initial_step_s = self.h_next;
-        let mut solver = Dopri5::new(sys.dimension(), tol);
         let mut r = PeriodRecord {
             max_f: vec![f64::NEG_INFINITY; m],
             min_f: vec![f64::INFINITY; m],
             max_uniform: vec![f64::NEG_INFINITY; m],
             poincare: vec![(0.0, 0.0, 0.0); m],
         };
+        let mut first_output = true;
+        let ode_error = |source| SimError::Ode {
+            speed_rpm: sys.speed_rpm(),
+            source,
+        };
+        if let Some(exact) = &self.exact {
+            let phase = match self.phase.take() {
+                Some(ph) => ph,
+                None => exact.phase_of(sys, t0, &self.y),
+            };
+            let phase = exact
+                .period(
+                    sys,
+                    &self.tol,
+                    phase,
+                    (t0, t1),
+                    spp,
+                    &mut self.h_next,
+                    &mut self.stats,
+                    &mut |t, kind, p, dp, f| {
+                        note_sample(
+                            &mut r,
+                            rec.as_deref_mut(),
+                            &mut first_output,
+                            t,
+                            kind == SampleKind::Output,
+                            (p, dp, f),
+                            || (0..m).map(|j| p[j] - sys.excitation(j, t).0).collect(),
+                        )
+                    },
+                )
+                .map_err(ode_error)?;
+            self.phase = Some(phase);
+            return Ok(r);
+        }
+        let outputs: Vec<f64> = (0..spp)
+            .map(|i| t0 + i as f64 * period / spp as f64)
+            .collect();
+        let mut tol = self.tol.clone();
+        tol.initial_step_s = self.h_next;
+        let mut solver = Dopri5::new(sys.dimension(), tol);
         let y0 = std::mem::take(&mut self.y);
         let f_buf = &mut self.f_buf;
-        let mut first_output = true;
         let stats = solver
             .integrate(sys, t0, &y0, t1, &outputs, &mut |s: Sample<'_>| {
                 sys.mesh_force_into(s.y, s.t, f_buf);
-                for ((hi, lo), &f) in r.max_f.iter_mut().zip(&mut r.min_f).zip(f_buf.iter()) {
-                    *hi = hi.max(f);
-                    *lo = lo.min(f);
-                }
-                if let SampleKind::Output = s.kind {
-                    let p = sys.mesh_displacement(s.y, s.t);
-                    let dp = sys.mesh_velocity(s.y, s.t);
-                    for (hi, &f) in r.max_uniform.iter_mut().zip(f_buf.iter()) {
-                        *hi = hi.max(f);
-                    }
-                    if first_output {
-                        first_output = false;
-                        for j in 0..m {
-                            r.poincare[j] = (f_buf[j], p[j], dp[j]);
-                        }
-                    }
+                let output = matches!(s.kind, SampleKind::Output);
+                let (p, dp) = if output {
+                    (sys.mesh_displacement(s.y, s.t), sys.mesh_velocity(s.y, s.t))
+                } else {
+                    (Vec::new(), Vec::new())
+                };
+                if output {
                     if let Some(rec) = rec.as_deref_mut() {
-                        rec.time_s.push(s.t);
-                        let dte = sys.dte(s.y, s.t);
-                        for j in 0..m {
-                            rec.p[j].push(p[j]);
-                            rec.dp[j].push(dp[j]);
-                            rec.f[j].push(f_buf[j]);
-                            rec.dte[j].push(dte[j]);
-                        }
                         for (d, &i) in rec.probe_dofs.iter().enumerate() {
                             if let Some(x) = sys.displacement(s.y, i) {
                                 rec.probe[d].push(x);
@@ -430,11 +541,17 @@ impl<'a> Runner<'a> {
                         }
                     }
                 }
+                note_sample(
+                    &mut r,
+                    rec.as_deref_mut(),
+                    &mut first_output,
+                    s.t,
+                    output,
+                    (&p, &dp, f_buf),
+                    || sys.dte(s.y, s.t),
+                );
             })
-            .map_err(|source| SimError::Ode {
-                speed_rpm: sys.speed_rpm(),
-                source,
-            })?;
+            .map_err(ode_error)?;
         add_stats(&mut self.stats, &stats);
         let h = solver.suggested_step_s();
         self.h_next = if h.is_finite() && h > 0.0 {
@@ -552,16 +669,7 @@ fn run_point(
     let m = sys.mesh_count();
     let loads = sys.static_loads_n().to_vec();
     let stiff: Vec<f64> = model.meshes.iter().map(|x| x.stiffness_n_per_m).collect();
-    let tol = sys.tolerances(model, opts.relative_tolerance);
-    let mut run = Runner {
-        sys,
-        tol,
-        y: y0,
-        h_next: None,
-        spp: opts.samples_per_period,
-        stats: Stats::default(),
-        f_buf: vec![0.0; m],
-    };
+    let mut run = Runner::new(sys, model, opts, y0, None)?;
     // Transient.
     let mut hist_a: Vec<Vec<f64>> = vec![Vec::new(); m];
     let mut hist_p: Vec<Vec<f64>> = vec![Vec::new(); m];
@@ -577,6 +685,7 @@ fn run_point(
             hist_p[j].push(r.poincare[j].0);
         }
         if m == 0 {
+            run.sync();
             hist_x.push(coordinates(&run.y).to_vec());
         }
         k += 1;
@@ -657,6 +766,7 @@ fn run_point(
         let r = run.period(transient + i, Some(&mut rec))?;
         progress(transient + i + 1, transient + opts.periods_keep);
         if m == 0 {
+            run.sync();
             kept_x.push(coordinates(&run.y).to_vec());
         }
         for j in 0..m {
@@ -736,6 +846,7 @@ fn run_point(
     if !record {
         rec = Recording::default();
     }
+    run.sync();
     Ok((
         PointSummary {
             periodicity,
@@ -1122,15 +1233,7 @@ pub fn speed_ramp_observed(
     while t < duration_s {
         let speed = from_rpm + (to_rpm - from_rpm) * t / duration_s;
         let sys = GearedSystem::with_options(model, speed, &opts.model_options())?;
-        let mut run = Runner {
-            sys: &sys,
-            tol: sys.tolerances(model, opts.relative_tolerance),
-            y,
-            h_next,
-            spp: opts.samples_per_period,
-            stats: Stats::default(),
-            f_buf: vec![0.0; m],
-        };
+        let mut run = Runner::new(&sys, model, opts, y, h_next)?;
         let mut rec = Recording {
             p: vec![Vec::new(); m],
             dp: vec![Vec::new(); m],
@@ -1141,6 +1244,7 @@ pub fn speed_ramp_observed(
         let r = run.period(0, Some(&mut rec))?;
         add_stats(&mut out.stats, &run.stats);
         h_next = run.h_next;
+        run.sync();
         y = run.y;
         out.period_start_s.push(t);
         out.period_speed_rpm.push(speed);

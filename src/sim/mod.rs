@@ -1,4 +1,5 @@
 pub mod analysis;
+pub mod exact;
 pub mod model;
 pub mod ode;
 pub mod truncation;

@@ -119,21 +119,21 @@ impl TimeClearance {
 
 /// One mesh as the time-domain model needs it.
 #[derive(Debug, Clone)]
-struct TimeMesh {
+pub(super) struct TimeMesh {
     /// dp/dx as (dof, coefficient).
-    coupling: Vec<(usize, f64)>,
+    pub(super) coupling: Vec<(usize, f64)>,
     /// M^-1 w (length n).
-    minv_w: Vec<f64>,
+    pub(super) minv_w: Vec<f64>,
     /// Law, mesh damping and the damping switched off inside the backlash.
-    force: MeshForce,
+    pub(super) force: MeshForce,
     /// Mesh frequency (rad/s) at this speed.
-    mesh_rad_s: f64,
+    pub(super) mesh_rad_s: f64,
     /// STE harmonics E_1..E_H (m).
-    ste_m: Vec<Complex64>,
+    pub(super) ste_m: Vec<Complex64>,
     /// Harmonics K_1..K_H of k(t) - k_h at the mesh frequency (N/m); empty: constant.
-    stiffness_variation_n_per_m: Vec<Complex64>,
+    pub(super) stiffness_variation_n_per_m: Vec<Complex64>,
     /// Eccentricities: (frequency rad/s, complex amplitude m).
-    eccentricities: Vec<(f64, Complex64)>,
+    pub(super) eccentricities: Vec<(f64, Complex64)>,
 }
 
 /// A bearing in radial clearance as the time-domain model needs it: the journal's ux and uy
@@ -141,7 +141,7 @@ struct TimeMesh {
 /// F(u) - k u ([`RadialClearance`]) applied through M^-1. No event surfaces: g is continuous
 /// (only its slope jumps at |u| = c), and the step-size control resolves the kink.
 #[derive(Debug, Clone)]
-struct TimeClearance {
+pub(super) struct TimeClearance {
     /// ux and uy as (coordinate, coefficient) pairs.
     coupling: [Vec<(usize, f64)>; 2],
     /// M^-1 e_x and M^-1 e_y (length n).
@@ -151,40 +151,40 @@ struct TimeClearance {
 
 /// A periodic force, already turned into an acceleration pattern.
 #[derive(Debug, Clone)]
-struct TimeForce {
-    omega_rad_s: f64,
+pub(super) struct TimeForce {
+    pub(super) omega_rad_s: f64,
     /// Complex amplitude (N or N m; unbalance already times the shaft speed squared).
-    amplitude: Complex64,
+    pub(super) amplitude: Complex64,
     /// Column of M^-1 at the loaded dof.
-    minv_col: Vec<f64>,
+    pub(super) minv_col: Vec<f64>,
 }
 
 /// The geared system at one constant driver speed as an [`OdeSystem`] (state [x, v]).
 #[derive(Debug, Clone)]
 pub struct GearedSystem {
-    n: usize,
-    speed_rpm: f64,
+    pub(super) n: usize,
+    pub(super) speed_rpm: f64,
     /// Fundamental of the periodic response (rad/s): the common frequency of every excitation.
-    fundamental_rad_s: f64,
+    pub(super) fundamental_rad_s: f64,
     /// M^-1 (K + K_mesh), row-major n x n.
-    stiffness_acc: Vec<f64>,
+    pub(super) stiffness_acc: Vec<f64>,
     /// M^-1 (C + C_mesh + Omega G [+ H / w_mesh]), row-major n x n.
-    damping_acc: Vec<f64>,
+    pub(super) damping_acc: Vec<f64>,
     /// M^-1 f_static.
-    static_acc: Vec<f64>,
-    meshes: Vec<TimeMesh>,
+    pub(super) static_acc: Vec<f64>,
+    pub(super) meshes: Vec<TimeMesh>,
     /// Bearings in radial clearance.
-    clearances: Vec<TimeClearance>,
-    forces: Vec<TimeForce>,
+    pub(super) clearances: Vec<TimeClearance>,
+    pub(super) forces: Vec<TimeForce>,
     /// Event surfaces: (mesh, offset), g = p_mesh - offset.
-    events: Vec<(usize, f64)>,
+    pub(super) events: Vec<(usize, f64)>,
     /// Static loads W_j (N).
-    static_loads_n: Vec<f64>,
+    pub(super) static_loads_n: Vec<f64>,
     /// For a reduced model: the projection M V of full states onto its coordinates, and the
     /// absolute tolerance of a coordinate (per unit of the mesh deflection scale).
-    reduction: Option<Arc<ReducedModel>>,
+    pub(super) reduction: Option<Arc<ReducedModel>>,
     /// For a modal truncation: the residual flexibility at the meshes (see [`TimeResidual`]).
-    residual: Option<TimeResidual>,
+    pub(super) residual: Option<TimeResidual>,
 }
 
 /// Largest number of meshes of a truncated model: the algebraic mesh relation is solved on
@@ -194,14 +194,14 @@ pub const MAX_TRUNCATED_MESHES: usize = 8;
 /// The quasi-static part of a truncated model at the meshes (src/sim/truncation.rs):
 /// p_j = w_j.Phi q + e_j + static_p_j + sum_f force_p[f][j] s_f(t) - sum_k A_jk z_k.
 #[derive(Debug, Clone)]
-struct TimeResidual {
-    basis: Arc<Truncation>,
+pub(super) struct TimeResidual {
+    pub(super) basis: Arc<Truncation>,
     /// A_jk = w_j.R w_k (m/N), row-major m x m.
-    flexibility: Vec<f64>,
+    pub(super) flexibility: Vec<f64>,
     /// w_j.R f_static (m).
-    static_p: Vec<f64>,
+    pub(super) static_p: Vec<f64>,
     /// w_j.R u_f (m/N) per periodic force f (unit load), then per mesh j.
-    force_p: Vec<Vec<f64>>,
+    pub(super) force_p: Vec<Vec<f64>>,
 }
 
 /// Piece of the dead zone at p: 0 below -b, 1 inside the gap, 2 above b (b = 0: always 2,
@@ -754,7 +754,7 @@ impl GearedSystem {
     }
 
     /// Kinematic excitation e_j(t) = e_ecc - e_ste and its derivative (m, m/s) of mesh `j`.
-    fn excitation(&self, j: usize, t: f64) -> (f64, f64) {
+    pub(super) fn excitation(&self, j: usize, t: f64) -> (f64, f64) {
         let m = &self.meshes[j];
         let z = Complex64::from_polar(1.0, m.mesh_rad_s * t);
         let mut zh = z;
@@ -811,7 +811,7 @@ impl GearedSystem {
     /// src/sim/truncation.rs exactly (piece by piece of the dead zone) and adds to p' the
     /// rate of the residual part when `rate` is true; otherwise `dp` is the kept modes' part
     /// of p' (w.Phi q' + e'), the velocity the mesh damper acts on in that model.
-    fn mesh_states(&self, y: &[f64], t: f64, p: &mut [f64], dp: &mut [f64], rate: bool) {
+    pub(super) fn mesh_states(&self, y: &[f64], t: f64, p: &mut [f64], dp: &mut [f64], rate: bool) {
         let n = self.n;
         let m = self.meshes.len();
         let mut de_buf = [0.0; MAX_TRUNCATED_MESHES];

@@ -808,6 +808,27 @@ impl Dopri5 {
         outputs: &[f64],
         observer: &mut impl FnMut(Sample<'_>),
     ) -> Result<Stats, OdeError> {
+        self.integrate_until(sys, t0, y0, t_end, outputs, &mut |s: Sample<'_>| {
+            observer(s);
+            false
+        })
+        .map(|(stats, _)| stats)
+    }
+
+    /// [`Dopri5::integrate`] that stops at an event when the observer returns true for one
+    /// of the event samples of that instant: the state ([`Dopri5::state`]) is then the state
+    /// at the event, and the time returned is the event's (t_end when no stop was asked for).
+    /// The observer's answer for other samples is ignored. Used by the exact contact
+    /// propagation (src/sim/exact.rs), which integrates only the tooth-separation intervals.
+    pub fn integrate_until(
+        &mut self,
+        sys: &impl OdeSystem,
+        t0: f64,
+        y0: &[f64],
+        t_end: f64,
+        outputs: &[f64],
+        observer: &mut impl FnMut(Sample<'_>) -> bool,
+    ) -> Result<(Stats, f64), OdeError> {
         self.validate(sys, t0, y0, t_end, outputs)?;
         let ne = sys.event_count();
         let m = self.event_scan_points;
@@ -845,7 +866,7 @@ impl Dopri5 {
         }
         if t_end == t0 {
             self.h_next = self.tol.initial_step_s.unwrap_or(f64::NAN);
-            return Ok(stats);
+            return Ok((stats, t_end));
         }
 
         let mut h = match self.tol.initial_step_s {
@@ -1011,7 +1032,7 @@ impl Dopri5 {
                     Self::eval_events(sys, te, &self.y_dense, &mut self.g_tmp, &mut stats)?;
                     self.side[i_first] = -side_first;
                     stats.events += 1;
-                    observer(Sample {
+                    let mut stop = observer(Sample {
                         t: te,
                         y: &self.y_dense,
                         kind: SampleKind::Event(i_first),
@@ -1026,12 +1047,17 @@ impl Dopri5 {
                         } else if sj == -self.side[j] {
                             self.side[j] = sj;
                             stats.events += 1;
-                            observer(Sample {
+                            stop |= observer(Sample {
                                 t: te,
                                 y: &self.y_dense,
                                 kind: SampleKind::Event(j),
                             });
                         }
+                    }
+                    if stop {
+                        self.y.copy_from_slice(&self.y_dense);
+                        self.h_next = h_new.min(h);
+                        return Ok((stats, te));
                     }
                     if te == t {
                         stalled_events += 1;
@@ -1090,7 +1116,7 @@ impl Dopri5 {
             h = h_new;
         }
         self.h_next = h;
-        Ok(stats)
+        Ok((stats, t_end))
     }
 }
 
