@@ -1,7 +1,9 @@
 //! Benchmarks of the time-domain analyses (criterion), on the shipped Kubo case (84 dof, full
 //! model, loss factor made viscous at the mesh frequency): one steady-state point (full model,
-//! and the modal truncation with residual flexibility, accurate and fast selections) and a short
-//! stepped sweep (full and fast truncation), with the harmonic-balance sweep of the same speeds for the ratio. The
+//! and the modal truncation with residual flexibility: accurate and fast selections integrated,
+//! and every reached mode with the closed-form contact propagation) and a short stepped sweep
+//! (full, fast truncation, exact contact propagation), with the harmonic-balance sweep of the
+//! same speeds for the ratio. The
 //! transient length is fixed (min = max) so every iteration integrates the same number of
 //! periods; the cost per mesh period is the time divided by the count in the benchmark name.
 //! No timing assertions anywhere.
@@ -11,7 +13,9 @@ use std::path::Path;
 
 use gearsim::case;
 use gearsim::model::Model;
-use gearsim::sim::analysis::{steady_response, stepped_sweep, SimOptions, Start};
+use gearsim::sim::analysis::{
+    steady_response, stepped_sweep, ContactPropagation, SimOptions, Start,
+};
 use gearsim::sim::truncation::{Truncation, TruncationOptions, DEFAULT_CUTOFF_FACTOR};
 use gearsim::sweep::{self, Direction, SweepOptions};
 
@@ -43,9 +47,16 @@ fn benches(c: &mut Criterion) {
             .expect("truncates"),
         )
     };
-    for (name, kappa) in [("accurate", Some(0.0)), ("fast", None)] {
+    // "exact": every reached mode (as "accurate") with the closed-form contact propagation
+    // (src/sim/exact.rs), the integrator only inside the backlash.
+    for (name, kappa, propagation) in [
+        ("accurate", Some(0.0), ContactPropagation::Integrated),
+        ("fast", None, ContactPropagation::Integrated),
+        ("exact", Some(0.0), ContactPropagation::Exact),
+    ] {
         let t_opts = SimOptions {
             truncation: Some(truncation(kappa)),
+            contact_propagation: propagation,
             ..opts.clone()
         };
         g.bench_function(
@@ -75,6 +86,31 @@ fn benches(c: &mut Criterion) {
             stepped_sweep(&model, "kubo", &speeds, &[Direction::Up], &sweep_fast)
                 .expect("integrates")
         })
+    });
+    let sweep_exact = SimOptions {
+        truncation: Some(truncation(Some(0.0))),
+        contact_propagation: ContactPropagation::Exact,
+        ..sweep_opts.clone()
+    };
+    g.bench_function(
+        "stepped_sweep_up_5_speeds_45_periods_truncated_exact",
+        |b| {
+            b.iter(|| {
+                stepped_sweep(&model, "kubo", &speeds, &[Direction::Up], &sweep_exact)
+                    .expect("integrates")
+            })
+        },
+    );
+    // A long window (the use the closed form is for): 10 + 170 periods, exact only; with the
+    // 18-period run it gives the cost of one more period without the per-speed set-up.
+    let long_exact = SimOptions {
+        truncation: Some(truncation(Some(0.0))),
+        contact_propagation: ContactPropagation::Exact,
+        periods_keep: 170,
+        ..opts.clone()
+    };
+    g.bench_function("steady_state_10000rpm_180_periods_truncated_exact", |b| {
+        b.iter(|| steady_response(&model, 10000.0, &long_exact, None).expect("integrates"))
     });
     let mut hb = SweepOptions::from_analysis(&loaded.case().analysis);
     hb.speeds_rpm = speeds.clone();

@@ -138,6 +138,17 @@ fn truncation_matches_the_full_integrator_on_kubo() {
 /// started from the same perturbed HB state.
 #[test]
 fn truncation_matches_the_harmonic_balance_at_period_one_points() {
+    truncation_against_the_harmonic_balance(ContactPropagation::Integrated);
+}
+
+/// The same with the closed-form contact propagation: both stages separate at 6 000 rpm, so
+/// the hand-over to the integrator inside the backlash and back is exercised at two meshes.
+#[test]
+fn exact_contact_propagation_matches_the_harmonic_balance_at_period_one_points() {
+    truncation_against_the_harmonic_balance(ContactPropagation::Exact);
+}
+
+fn truncation_against_the_harmonic_balance(propagation: ContactPropagation) {
     let loaded = case::load(Path::new("cases/two_stage.toml"))
         .expect("shipped case")
         .edit(|c| c.materials[0].loss_factor = 0.0)
@@ -161,6 +172,7 @@ fn truncation_matches_the_harmonic_balance_at_period_one_points() {
     // 1e-4 in dslr_min only because their step ends fall elsewhere near a sharp extreme.
     let opts = SimOptions {
         samples_per_period: 4096,
+        contact_propagation: propagation,
         ..with_truncation(&td_common::hb_check_options(), &tr)
     };
     let mut separated = false;
@@ -179,6 +191,12 @@ fn truncation_matches_the_harmonic_balance_at_period_one_points() {
             Some(y0),
         )
         .unwrap();
+        println!(
+            "{propagation:?} {} rpm: {:.1} steps per period (full {:.0})",
+            p.speed_rpm,
+            steps_per_period(&t),
+            steps_per_period(&full)
+        );
         assert_eq!(t.summary.periodicity, Periodicity::Period1);
         for (j, m) in v.meshes.iter().enumerate() {
             let (tm, fm) = (&t.summary.meshes[j], &full.summary.meshes[j]);
@@ -233,12 +251,17 @@ fn linear_truncated_steady_state_equals_the_superposition() {
     let r = sweep::run(&model, &hb).unwrap();
     let f_hb = &r.time_histories[0].mesh_force_n[0];
     let w = model.meshes[0].static_load_n;
-    for kappa in [Some(0.0), None] {
+    for (kappa, propagation) in [
+        (Some(0.0), ContactPropagation::Integrated),
+        (None, ContactPropagation::Integrated),
+        (Some(0.0), ContactPropagation::Exact),
+    ] {
         let tr = truncation(&model, speed, kappa);
         let opts = SimOptions {
             relative_tolerance: 1e-9,
             periods_keep: 4,
             truncation: Some(tr.clone()),
+            contact_propagation: propagation,
             ..SimOptions::default()
         };
         let t = steady_response(&model, speed, &opts, None).unwrap();
@@ -252,7 +275,7 @@ fn linear_truncated_steady_state_equals_the_superposition() {
             .map(|(i, f)| (f - f_hb[i * stride]).abs() / w)
             .fold(0.0f64, f64::max);
         println!(
-            "linear Kubo {speed} rpm, {} kept modes: max |F_TD - F_HB| = {worst:.2e} W, transient {} periods, {} steps",
+            "linear Kubo {speed} rpm, {propagation:?}, {} kept modes: max |F_TD - F_HB| = {worst:.2e} W, transient {} periods, {} steps",
             tr.dimension(),
             t.summary.transient_periods,
             t.stats.accepted_steps

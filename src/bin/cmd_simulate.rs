@@ -81,6 +81,12 @@ pub struct Args {
     /// Cutoff of --truncated, as a multiple of the highest excited frequency.
     #[arg(long, default_value_t = gearsim::sim::truncation::DEFAULT_CUTOFF_FACTOR, requires = "truncated")]
     pub cutoff_factor: f64,
+    /// How --truncated advances the kept modes: `closed-form` (the exact solution while every
+    /// mesh is in contact, the integrator inside the backlash only; every reached mode kept
+    /// unless --participation says otherwise) or `integrated` (the Dormand-Prince integrator
+    /// throughout, the automatic participation by default).
+    #[arg(long, default_value = "closed-form", value_parser = ["closed-form", "integrated"], requires = "truncated")]
+    pub contact: String,
 }
 
 /// Largest number of speeds of a time-domain sweep or bifurcation diagram.
@@ -159,13 +165,24 @@ pub fn run(args: Args) -> Result<()> {
                 args.cutoff_factor
             );
         }
+        // The closed form costs the same per kept mode whatever its frequency: every mode a
+        // mesh or force reaches is kept (DSLR within 1e-5 of the full model, docs/simulate.md).
+        let closed_form = args.contact == "closed-form";
+        let participation = args.participation.or(if closed_form {
+            Some(0.0)
+        } else {
+            a.continuation.participation_factor
+        });
+        if closed_form {
+            opts.contact_propagation = analysis::ContactPropagation::Exact;
+        }
         let tr = gearsim::sim::truncation::Truncation::new(
             &model,
             &gearsim::sim::truncation::TruncationOptions::for_speed(
                 &model,
                 top,
                 args.cutoff_factor,
-                args.participation.or(a.continuation.participation_factor),
+                participation,
             ),
         )
         .with_context(|| format!("{}: cannot truncate the model", path.display()))?;

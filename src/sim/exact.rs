@@ -59,6 +59,8 @@ struct Term {
     /// Complex amplitude of p_j (m) and of p_j' (m/s) per mesh.
     p: Vec<C>,
     dp: Vec<C>,
+    /// Complex amplitude of p_j'' (m/s^2).
+    ddp: Vec<C>,
 }
 
 /// Closed-form propagator of a truncated [`GearedSystem`] in contact (see the module doc).
@@ -75,13 +77,25 @@ pub struct ContactPropagator {
     /// Per mesh: p's modal part w.Phi q = Re(lq . d), p' = Re(lv . d), lv = lq lambda.
     lq: Vec<Vec<C>>,
     lv: Vec<Vec<C>>,
+    /// Per mesh: p'' = Re(la . d) + ..., la = lv lambda.
+    la: Vec<Vec<C>>,
     /// Per mesh: beta_j = V^-1 T b_j (its input g_j enters as -beta_j g_j).
     beta: Vec<Vec<C>>,
     terms: Vec<Term>,
     /// A_jk (m/N), row-major m x m.
     flexibility: Vec<f64>,
     stiffness: Vec<f64>,
+    damping: Vec<f64>,
     half_backlash: Vec<f64>,
+}
+
+/// The grid interval holding the largest (or smallest) local extremum of F_j seen so far in a
+/// contact interval: F there, and d and z at its left end.
+struct Extremum {
+    value: f64,
+    t: f64,
+    d: Vec<C>,
+    z: Vec<C>,
 }
 
 /// Where a run stands at some instant.
@@ -120,7 +134,10 @@ fn piece_of(p: f64, b: f64) -> u8 {
 }
 
 fn re_dot(a: &[C], b: &[C]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x.re * y.re - x.im * y.im).sum()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.re * y.re - x.im * y.im)
+        .sum()
 }
 
 impl ContactPropagator {
@@ -207,11 +224,18 @@ impl ContactPropagator {
                     .collect()
             })
             .collect();
-        let lv = lq
+        let times_lambda = |x: &Vec<Vec<C>>| -> Vec<Vec<C>> {
+            x.iter()
+                .map(|l| l.iter().zip(&lambda).map(|(a, b)| a * b).collect())
+                .collect()
+        };
+        let lv = times_lambda(&lq);
+        let la = times_lambda(&lv);
+        let beta = sys
+            .meshes
             .iter()
-            .map(|l| l.iter().zip(&lambda).map(|(a, b)| a * b).collect())
+            .map(|mm| to_eigen(&real(&mm.minv_w)))
             .collect();
-        let beta = sys.meshes.iter().map(|mm| to_eigen(&real(&mm.minv_w))).collect();
         let stiffness: Vec<f64> = sys
             .meshes
             .iter()
@@ -227,13 +251,17 @@ impl ContactPropagator {
             let g = to_eigen(&load);
             let iw = C::new(0.0, omega);
             let coeff: Vec<C> = g.iter().zip(&lambda).map(|(g, l)| g / (iw - l)).collect();
-            let p: Vec<C> = (0..m).map(|j| lq_dot(&lq, j, &coeff) + extra_p[j]).collect();
-            let dp = p.iter().map(|v| iw * v).collect();
+            let p: Vec<C> = (0..m)
+                .map(|j| lq_dot(&lq, j, &coeff) + extra_p[j])
+                .collect();
+            let dp: Vec<C> = p.iter().map(|v| iw * v).collect();
+            let ddp = dp.iter().map(|v| iw * v).collect();
             Term {
                 omega,
                 coeff,
                 p,
                 dp,
+                ddp,
             }
         };
         let mut terms = vec![term(
@@ -273,7 +301,9 @@ impl ContactPropagator {
             scale,
             lq,
             lv,
+            la,
             beta,
+            damping,
             terms,
             flexibility: flex.clone(),
             half_backlash: sys
@@ -310,9 +340,7 @@ impl ContactPropagator {
             g[j] = if pieces[j] == BACK { kb } else { -kb };
         }
         let c_inf: Vec<C> = (0..self.dim)
-            .map(|k| {
-                (0..m).map(|j| self.beta[j][k] * g[j]).sum::<C>() / self.lambda[k]
-            })
+            .map(|k| (0..m).map(|j| self.beta[j][k] * g[j]).sum::<C>() / self.lambda[k])
             .collect();
         let mut p_const = [0.0; MAX_TRUNCATED_MESHES];
         for j in 0..m {
@@ -346,6 +374,95 @@ impl ContactPropagator {
         }
     }
 
+    /// dF_j/dt = k_j p_j' + c_j p_j'' of every mesh in contact (constant stiffness).
+    fn force_rate(&self, d: &[C], z: &[C], dp: &[f64], out: &mut [f64]) {
+        for j in 0..self.mesh_count() {
+            let mut ddp = re_dot(&self.la[j], d);
+            for (term, zt) in self.terms.iter().zip(z) {
+                ddp += term.ddp[j].re * zt.re - term.ddp[j].im * zt.im;
+            }
+            out[j] = self.stiffness[j] * dp[j] + self.damping[j] * ddp;
+        }
+    }
+
+    /// d and z moved on by `tau` (s).
+    fn shift(&self, d: &[C], z: &[C], tau: f64, out_d: &mut [C], out_z: &mut [C]) {
+        for k in 0..self.dim {
+            out_d[k] = d[k] * (self.lambda[k] * tau).exp();
+        }
+        for (k, term) in self.terms.iter().enumerate() {
+            out_z[k] = z[k] * C::from_polar(1.0, term.omega * tau);
+        }
+    }
+
+    /// Locates the extremum of F_j held by `ext` (dF/dt = 0 inside its grid interval of
+    /// length `dt`, regula falsi on dF/dt) and reports it as a step sample: the extremes of
+    /// the mesh force are those of the solution, not of the grid.
+    fn report_extremum(
+        &self,
+        ext: &Extremum,
+        j: usize,
+        load: &PieceLoad,
+        dt: f64,
+        sys: &GearedSystem,
+        sample: &mut dyn FnMut(f64, SampleKind, &[f64], &[f64], &[f64]),
+    ) {
+        let m = self.mesh_count();
+        let mut bd = ext.d.clone();
+        let mut bz = ext.z.clone();
+        let (mut p, mut dp, mut fr) = (
+            [0.0; MAX_TRUNCATED_MESHES],
+            [0.0; MAX_TRUNCATED_MESHES],
+            [0.0; MAX_TRUNCATED_MESHES],
+        );
+        let mut rate = |tau: f64, bd: &mut [C], bz: &mut [C]| -> f64 {
+            self.shift(&ext.d, &ext.z, tau, bd, bz);
+            self.eval(bd, bz, load, &mut p[..m], &mut dp[..m]);
+            self.force_rate(bd, bz, &dp[..m], &mut fr[..m]);
+            fr[j]
+        };
+        let (mut a, mut fa) = (0.0, rate(0.0, &mut bd, &mut bz));
+        let (mut b, mut fb) = (dt, rate(dt, &mut bd, &mut bz));
+        if fa.signum() == fb.signum() {
+            return;
+        }
+        let mut side = 0i8;
+        let mut c = 0.5 * dt;
+        // F is stationary at the root: 1e-7 dt in time is far below round-off in F.
+        for _ in 0..40 {
+            c = (a * fb - b * fa) / (fb - fa);
+            if !(c > a && c < b) {
+                c = 0.5 * (a + b);
+            }
+            let fc = rate(c, &mut bd, &mut bz);
+            if fc == 0.0 || b - a <= 1e-7 * dt {
+                break;
+            }
+            if (fc > 0.0) == (fa > 0.0) {
+                a = c;
+                fa = fc;
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                b = c;
+                fb = fc;
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        self.shift(&ext.d, &ext.z, c, &mut bd, &mut bz);
+        self.eval(&bd, &bz, load, &mut p[..m], &mut dp[..m]);
+        let mut f = [0.0; MAX_TRUNCATED_MESHES];
+        for k in 0..m {
+            f[k] = sys.meshes[k].force.force_n(p[k], dp[k], 0.0);
+        }
+        sample(ext.t + c, SampleKind::Step, &p[..m], &dp[..m], &f[..m]);
+    }
+
     /// The state [q, q'] at an instant of a contact phase.
     fn state(&self, d: &[C], z: &[C], load: &PieceLoad) -> Vec<f64> {
         let c: Vec<C> = (0..self.dim)
@@ -368,9 +485,7 @@ impl ContactPropagator {
     /// The state [q, q'] of `phase`.
     pub fn state_of(&self, phase: &Phase) -> Vec<f64> {
         match phase {
-            Phase::Contact { t, d, pieces } => {
-                self.state(d, &self.phasors(*t), &self.load(pieces))
-            }
+            Phase::Contact { t, d, pieces } => self.state(d, &self.phasors(*t), &self.load(pieces)),
             Phase::Gap { y, .. } => y.clone(),
         }
     }
@@ -443,7 +558,9 @@ impl ContactPropagator {
         let period = t1 - t0;
         // Grid: the outputs, subdivided so that no interval exceeds half the integrator's
         // largest step (contact changes are looked for at least as finely as it does).
-        let sub = ((period / spp as f64) / (0.5 * tol.max_step_s)).ceil().max(1.0) as usize;
+        let sub = ((period / spp as f64) / (0.5 * tol.max_step_s))
+            .ceil()
+            .max(1.0) as usize;
         let nt = spp * sub;
         let grid = |i: usize| {
             if i == nt {
@@ -488,25 +605,45 @@ impl ContactPropagator {
                     let mut z = self.phasors(ti);
                     let mut p = [0.0; MAX_TRUNCATED_MESHES];
                     let mut dp = [0.0; MAX_TRUNCATED_MESHES];
+                    let mut fr = [0.0; MAX_TRUNCATED_MESHES];
                     self.eval(&d, &z, &load, &mut p[..m], &mut dp[..m]);
+                    self.force_rate(&d, &z, &dp[..m], &mut fr[..m]);
+                    force(&p, &dp, &mut f);
                     let mut d_next = d.clone();
                     let mut z_next = z.clone();
                     let mut pn = [0.0; MAX_TRUNCATED_MESHES];
                     let mut dpn = [0.0; MAX_TRUNCATED_MESHES];
+                    let mut frn = [0.0; MAX_TRUNCATED_MESHES];
+                    let mut f_next = [0.0; MAX_TRUNCATED_MESHES];
+                    // Per mesh: the largest local maximum and smallest local minimum of F
+                    // bracketed by the grid in this contact interval.
+                    let mut highs: Vec<Option<Extremum>> = (0..m).map(|_| None).collect();
+                    let mut lows: Vec<Option<Extremum>> = (0..m).map(|_| None).collect();
+                    let extremes = |highs: &[Option<Extremum>],
+                                    lows: &[Option<Extremum>],
+                                    sample: &mut dyn FnMut(
+                        f64,
+                        SampleKind,
+                        &[f64],
+                        &[f64],
+                        &[f64],
+                    )| {
+                        for j in 0..m {
+                            for ext in [&highs[j], &lows[j]].into_iter().flatten() {
+                                self.report_extremum(ext, j, &load, dt, sys, sample);
+                            }
+                        }
+                    };
                     loop {
                         let kind = if i % sub == 0 && i < nt {
                             SampleKind::Output
                         } else {
                             SampleKind::Step
                         };
-                        force(&p, &dp, &mut f);
                         sample(grid(i), kind, &p[..m], &dp[..m], &f[..m]);
                         if i == nt {
-                            return Ok(Phase::Contact {
-                                t: t1,
-                                d,
-                                pieces,
-                            });
+                            extremes(&highs, &lows, sample);
+                            return Ok(Phase::Contact { t: t1, d, pieces });
                         }
                         for k in 0..self.dim {
                             d_next[k] = d[k] * step_d[k];
@@ -528,9 +665,11 @@ impl ContactPropagator {
                                 .zip(&self.terms)
                                 .map(|(zk, term)| zk * C::from_polar(1.0, term.omega * tau))
                                 .collect();
-                            let (mut pe, mut dpe) = ([0.0; MAX_TRUNCATED_MESHES], [0.0; MAX_TRUNCATED_MESHES]);
+                            let (mut pe, mut dpe) =
+                                ([0.0; MAX_TRUNCATED_MESHES], [0.0; MAX_TRUNCATED_MESHES]);
                             self.eval(&de, &ze, &load, &mut pe[..m], &mut dpe[..m]);
                             let y = self.state(&de, &ze, &load);
+                            extremes(&highs, &lows, sample);
                             stats.events += 1;
                             pieces[j] = GAP;
                             force(&pe, &dpe, &mut f);
@@ -539,18 +678,42 @@ impl ContactPropagator {
                             i += 1;
                             break;
                         }
+                        self.force_rate(&d_next, &z_next, &dpn[..m], &mut frn[..m]);
+                        force(&pn, &dpn, &mut f_next);
+                        for j in 0..m {
+                            let keep = |slot: &mut Option<Extremum>, value: f64, higher: bool| {
+                                let better = slot.as_ref().is_none_or(|e| {
+                                    if higher {
+                                        value > e.value
+                                    } else {
+                                        value < e.value
+                                    }
+                                });
+                                if better {
+                                    *slot = Some(Extremum {
+                                        value,
+                                        t: grid(i),
+                                        d: d.clone(),
+                                        z: z.clone(),
+                                    });
+                                }
+                            };
+                            if fr[j] > 0.0 && frn[j] <= 0.0 {
+                                keep(&mut highs[j], f[j].max(f_next[j]), true);
+                            } else if fr[j] < 0.0 && frn[j] >= 0.0 {
+                                keep(&mut lows[j], f[j].min(f_next[j]), false);
+                            }
+                        }
                         std::mem::swap(&mut d, &mut d_next);
                         std::mem::swap(&mut z, &mut z_next);
                         p = pn;
                         dp = dpn;
+                        fr = frn;
+                        f = f_next;
                         i += 1;
                     }
                 }
-                Phase::Gap {
-                    t,
-                    y,
-                    mut pieces,
-                } => {
+                Phase::Gap { t, y, mut pieces } => {
                     let outputs: Vec<f64> = (i..nt)
                         .filter(|k| k % sub == 0)
                         .map(grid)
@@ -559,9 +722,15 @@ impl ContactPropagator {
                     let mut tol = tol.clone();
                     tol.initial_step_s = *h_next;
                     let mut solver = Dopri5::new(sys.n * 2, tol);
-                    let (mut p, mut dp) = ([0.0; MAX_TRUNCATED_MESHES], [0.0; MAX_TRUNCATED_MESHES]);
-                    let (st, t_stop) =
-                        solver.integrate_until(sys, t, &y, t1, &outputs, &mut |s: Sample<'_>| {
+                    let (mut p, mut dp) =
+                        ([0.0; MAX_TRUNCATED_MESHES], [0.0; MAX_TRUNCATED_MESHES]);
+                    let (st, t_stop) = solver.integrate_until(
+                        sys,
+                        t,
+                        &y,
+                        t1,
+                        &outputs,
+                        &mut |s: Sample<'_>| {
                             if s.kind == SampleKind::Initial {
                                 // Reported already: the event that began the gap, or the
                                 // period start (as its first output).
@@ -580,7 +749,8 @@ impl ContactPropagator {
                             force(&p, &dp, &mut f);
                             sample(s.t, s.kind, &p[..m], &dp[..m], &f[..m]);
                             matches!(s.kind, SampleKind::Event(_)) && !pieces[..m].contains(&GAP)
-                        })?;
+                        },
+                    )?;
                     add(stats, &st);
                     let h = solver.suggested_step_s();
                     *h_next = (h.is_finite() && h > 0.0).then_some(h);
