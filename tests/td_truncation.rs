@@ -351,3 +351,49 @@ fn exact_contact_propagation_matches_the_full_integrator_on_kubo() {
     }
     assert!(separated, "no speed with tooth separation");
 }
+
+/// Munro's rig at a quarter of its design load (W = 945 N), 5 000 rpm: tooth separation every
+/// period (the elastic force drops to zero; the negative total force is the damper's), the
+/// closed-form contact propagation against today's integrator of the
+/// full model (108 dof), both started on the HB orbit, loss factor per mode.
+#[test]
+fn exact_contact_propagation_with_tooth_separation_matches_the_full_integrator_on_munro() {
+    let loaded = case::load(Path::new("cases/munro.toml"))
+        .expect("shipped case")
+        .edit(|c| c.meshes[0].static_load_n = 945.0)
+        .expect("valid case");
+    let model = Model::from_case(&loaded).expect("model");
+    let speed = 5000.0;
+    let opts = SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        samples_per_period: 2048,
+        max_transient_periods: 200,
+        ..SimOptions::default()
+    };
+    let tr = truncation(&model, speed, Some(0.0));
+    let full = steady_response(&model, speed, &opts, None).unwrap();
+    let closed =
+        steady_response(&model, speed, &exact(&with_truncation(&opts, &tr)), None).unwrap();
+    let (f, e) = (&full.summary.meshes[0], &closed.summary.meshes[0]);
+    println!(
+        "Munro W/4 {speed} rpm, {} kept modes: dslr_max full {:.7} exact {:.7} ({:.1e}); dslr_min full {:.7} exact {:.7} ({:.1e}); elastic min {:.4} / {:.4}; {} / {} periods, steps/period full {:.0} exact {:.1}",
+        tr.dimension(),
+        f.dslr_max,
+        e.dslr_max,
+        (e.dslr_max - f.dslr_max).abs(),
+        f.dslr_min,
+        e.dslr_min,
+        (e.dslr_min - f.dslr_min).abs(),
+        f.elastic_dslr_min,
+        e.elastic_dslr_min,
+        full.summary.transient_periods,
+        closed.summary.transient_periods,
+        steps_per_period(&full),
+        steps_per_period(&closed)
+    );
+    // Tooth separation: the elastic force vanishes somewhere in the window.
+    assert!(f.elastic_dslr_min == 0.0 && e.elastic_dslr_min == 0.0);
+    assert_eq!(closed.summary.periodicity, full.summary.periodicity);
+    assert!((e.dslr_max - f.dslr_max).abs() < 1e-4);
+    assert!((e.dslr_min - f.dslr_min).abs() < 1e-4);
+}

@@ -186,21 +186,23 @@ impl ContactPropagator {
         let vinv = v.partial_piv_lu().inverse();
         let vectors: Vec<C> = (0..dim * dim).map(|k| v[(k / dim, k % dim)]).collect();
         let inverse: Vec<C> = (0..dim * dim).map(|k| vinv[(k / dim, k % dim)]).collect();
-        // V V^-1 = I to 1e-8: otherwise A_s is (nearly) defective and the closed form is not
-        // to be trusted.
+        // V V^-1 x = x to 1e-8 for a fixed x (O(dim^2), not the O(dim^3) of the whole
+        // product): otherwise A_s is (nearly) defective and the closed form is not to be
+        // trusted.
+        let x: Vec<f64> = (0..dim).map(|i| 1.0 + i as f64 / dim as f64).collect();
+        let vx: Vec<C> = (0..dim)
+            .map(|k| (0..dim).map(|i| inverse[k * dim + i] * x[i]).sum())
+            .collect();
         let worst = (0..dim)
-            .flat_map(|i| (0..dim).map(move |j| (i, j)))
-            .map(|(i, j)| {
-                let s: C = (0..dim)
-                    .map(|k| vectors[i * dim + k] * inverse[k * dim + j])
-                    .sum();
-                (s - if i == j { 1.0 } else { 0.0 }).norm()
+            .map(|i| {
+                let back: C = (0..dim).map(|k| vectors[i * dim + k] * vx[k]).sum();
+                (back - x[i]).norm() / x[i]
             })
             .fold(0.0f64, f64::max);
         if !(worst < 1e-8) {
             return Err(ModelError::numerics(
                 "exact contact propagation",
-                format!("the eigenvectors of the truncated model are ill-conditioned (|V V^-1 - I| = {worst:.1e})"),
+                format!("the eigenvectors of the truncated model are ill-conditioned (|V V^-1 x - x| = {worst:.1e} |x|)"),
             ));
         }
         // V^-1 T [0; x]: a load x on the kept modes in eigen-coordinates.
