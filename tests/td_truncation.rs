@@ -51,6 +51,17 @@ fn steps_per_period(r: &SteadyResponse) -> f64 {
         / (r.summary.transient_periods + r.summary.meshes[0].poincare_force_n.len()) as f64
 }
 
+/// The settings of the Kubo comparisons: the loss factor per mode (the `simulate` default)
+/// and 2 048 samples per period: the extremes of two integrations of one orbit are compared
+/// to 1e-4, finer than the spread of sampled extremes at 128 samples near a sharp minimum.
+fn kubo_options() -> SimOptions {
+    SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        samples_per_period: 2048,
+        ..SimOptions::default()
+    }
+}
+
 /// Kubo (84 dof, bearings of 3.5e12 N/m), loss factor as the per-mode viscous equivalent
 /// (the `simulate` default), every run started on its HB orbit: the truncation with every
 /// reached mode below the cutoff against today's integrator of the full model, at 6 000 and
@@ -58,13 +69,7 @@ fn steps_per_period(r: &SteadyResponse) -> f64 {
 #[test]
 fn truncation_matches_the_full_integrator_on_kubo() {
     let (_, model) = kubo(|_| {});
-    // 2 048 samples per period: the extremes of two integrations of one orbit are compared
-    // to 1e-4, finer than the spread of sampled extremes at 128 samples near a sharp minimum.
-    let opts = SimOptions {
-        hysteresis: Hysteresis::EquivalentViscousPerMode,
-        samples_per_period: 2048,
-        ..SimOptions::default()
-    };
+    let opts = kubo_options();
     let accurate = truncation(&model, 12000.0, Some(0.0));
     let fast = truncation(&model, 12000.0, None);
     println!(
@@ -303,16 +308,12 @@ fn exact(opts: &SimOptions) -> SimOptions {
 /// mode, on Kubo with the loss factor per mode, started on the HB orbit: against today's
 /// integrator of the FULL model (the 1e-4 on DSLR) and against the integrated
 /// truncation (the same equations: what the closed form itself adds), at 6 000 and 10 000 rpm
-/// (in contact throughout: no integrator step at all) and 12 000 rpm (tooth separation: the
-/// integrator inside the backlash).
+/// (in contact throughout: no integrator step at all) and 12 000 rpm (dslr_min < 0 through
+/// the mesh damper while p stays above b: still one closed-form interval per period).
 #[test]
 fn exact_contact_propagation_matches_the_full_integrator_on_kubo() {
     let (_, model) = kubo(|_| {});
-    let opts = SimOptions {
-        hysteresis: Hysteresis::EquivalentViscousPerMode,
-        samples_per_period: 2048,
-        ..SimOptions::default()
-    };
+    let opts = kubo_options();
     let accurate = truncation(&model, 12000.0, Some(0.0));
     let mut separated = false;
     for speed in [6000.0, 10000.0, 12000.0] {

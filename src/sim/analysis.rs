@@ -365,11 +365,7 @@ struct Recording {
 }
 
 fn add_stats(a: &mut Stats, b: &Stats) {
-    a.accepted_steps += b.accepted_steps;
-    a.rejected_steps += b.rejected_steps;
-    a.rhs_evaluations += b.rhs_evaluations;
-    a.event_evaluations += b.event_evaluations;
-    a.events += b.events;
+    a.add(b);
 }
 
 /// The integrator state carried from period to period.

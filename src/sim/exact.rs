@@ -45,6 +45,9 @@ use crate::linalg::real_eigen;
 
 type C = Complex64;
 
+/// The observer of [`ContactPropagator::period`]: (t, kind, p, p', F), per-mesh slices.
+pub type MeshObserver<'a> = dyn FnMut(f64, SampleKind, &[f64], &[f64], &[f64]) + 'a;
+
 /// Contact piece of the dead zone: 2 drive flank (p > b), 0 back flank (p < -b), 1 gap.
 const DRIVE: u8 = 2;
 const BACK: u8 = 0;
@@ -168,7 +171,7 @@ impl ContactPropagator {
             ));
         }
         let mut scale = w.clone();
-        scale.extend(std::iter::repeat_n(1.0, r));
+        scale.extend(std::iter::repeat(1.0).take(r));
         // A_s = T A T^-1 = [[0, W], [-K W^-1, -D]].
         let a = Mat::<f64>::from_fn(dim, dim, |i, j| match (i < r, j < r) {
             (true, true) => 0.0,
@@ -199,7 +202,7 @@ impl ContactPropagator {
                 (back - x[i]).norm() / x[i]
             })
             .fold(0.0f64, f64::max);
-        if !(worst < 1e-8) {
+        if worst.is_nan() || worst >= 1e-8 {
             return Err(ModelError::numerics(
                 "exact contact propagation",
                 format!("the eigenvectors of the truncated model are ill-conditioned (|V V^-1 x - x| = {worst:.1e} |x|)"),
@@ -345,8 +348,8 @@ impl ContactPropagator {
             .map(|k| (0..m).map(|j| self.beta[j][k] * g[j]).sum::<C>() / self.lambda[k])
             .collect();
         let mut p_const = [0.0; MAX_TRUNCATED_MESHES];
-        for j in 0..m {
-            p_const[j] = re_dot(&self.lq[j], &c_inf)
+        for (j, pc) in p_const.iter_mut().enumerate().take(m) {
+            *pc = re_dot(&self.lq[j], &c_inf)
                 - (0..m)
                     .map(|k| self.flexibility[j * m + k] * g[k])
                     .sum::<f64>();
@@ -407,7 +410,7 @@ impl ContactPropagator {
         load: &PieceLoad,
         dt: f64,
         sys: &GearedSystem,
-        sample: &mut dyn FnMut(f64, SampleKind, &[f64], &[f64], &[f64]),
+        sample: &mut MeshObserver<'_>,
     ) {
         let m = self.mesh_count();
         let mut bd = ext.d.clone();
@@ -423,39 +426,14 @@ impl ContactPropagator {
             self.force_rate(bd, bz, &dp[..m], &mut fr[..m]);
             fr[j]
         };
-        let (mut a, mut fa) = (0.0, rate(0.0, &mut bd, &mut bz));
-        let (mut b, mut fb) = (dt, rate(dt, &mut bd, &mut bz));
+        let (a, fa) = (0.0, rate(0.0, &mut bd, &mut bz));
+        let (b, fb) = (dt, rate(dt, &mut bd, &mut bz));
         if fa.signum() == fb.signum() {
             return;
         }
-        let mut side = 0i8;
-        let mut c = 0.5 * dt;
         // F is stationary at the root: 1e-7 dt in time is far below round-off in F.
-        for _ in 0..40 {
-            c = (a * fb - b * fa) / (fb - fa);
-            if !(c > a && c < b) {
-                c = 0.5 * (a + b);
-            }
-            let fc = rate(c, &mut bd, &mut bz);
-            if fc == 0.0 || b - a <= 1e-7 * dt {
-                break;
-            }
-            if (fc > 0.0) == (fa > 0.0) {
-                a = c;
-                fa = fc;
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                side = -1;
-            } else {
-                b = c;
-                fb = fc;
-                if side == 1 {
-                    fa *= 0.5;
-                }
-                side = 1;
-            }
-        }
+        let (a, b) = illinois((a, fa), (b, fb), 1e-7 * dt, |c| rate(c, &mut bd, &mut bz));
+        let c = 0.5 * (a + b);
         self.shift(&ext.d, &ext.z, c, &mut bd, &mut bz);
         self.eval(&bd, &bz, load, &mut p[..m], &mut dp[..m]);
         let mut f = [0.0; MAX_TRUNCATED_MESHES];
@@ -554,7 +532,7 @@ impl ContactPropagator {
         spp: usize,
         h_next: &mut Option<f64>,
         stats: &mut Stats,
-        sample: &mut dyn FnMut(f64, SampleKind, &[f64], &[f64], &[f64]),
+        sample: &mut MeshObserver<'_>,
     ) -> Result<Phase, OdeError> {
         let m = self.mesh_count();
         let period = t1 - t0;
@@ -621,21 +599,16 @@ impl ContactPropagator {
                     // bracketed by the grid in this contact interval.
                     let mut highs: Vec<Option<Extremum>> = (0..m).map(|_| None).collect();
                     let mut lows: Vec<Option<Extremum>> = (0..m).map(|_| None).collect();
-                    let extremes = |highs: &[Option<Extremum>],
-                                    lows: &[Option<Extremum>],
-                                    sample: &mut dyn FnMut(
-                        f64,
-                        SampleKind,
-                        &[f64],
-                        &[f64],
-                        &[f64],
-                    )| {
-                        for j in 0..m {
-                            for ext in [&highs[j], &lows[j]].into_iter().flatten() {
-                                self.report_extremum(ext, j, &load, dt, sys, sample);
+                    let extremes =
+                        |highs: &[Option<Extremum>],
+                         lows: &[Option<Extremum>],
+                         sample: &mut MeshObserver<'_>| {
+                            for j in 0..m {
+                                for ext in [&highs[j], &lows[j]].into_iter().flatten() {
+                                    self.report_extremum(ext, j, &load, dt, sys, sample);
+                                }
                             }
-                        }
-                    };
+                        };
                     loop {
                         let kind = if i % sub == 0 && i < nt {
                             SampleKind::Output
@@ -684,7 +657,7 @@ impl ContactPropagator {
                         force(&pn, &dpn, &mut f_next);
                         for j in 0..m {
                             let keep = |slot: &mut Option<Extremum>, value: f64, higher: bool| {
-                                let better = slot.as_ref().is_none_or(|e| {
+                                let better = slot.as_ref().map_or(true, |e| {
                                     if higher {
                                         value > e.value
                                     } else {
@@ -753,7 +726,7 @@ impl ContactPropagator {
                             matches!(s.kind, SampleKind::Event(_)) && !pieces[..m].contains(&GAP)
                         },
                     )?;
-                    add(stats, &st);
+                    stats.add(&st);
                     let h = solver.suggested_step_s();
                     *h_next = (h.is_finite() && h > 0.0).then_some(h);
                     if t_stop < t1 {
@@ -814,38 +787,14 @@ impl ContactPropagator {
             } else {
                 self.half_backlash[j]
             };
-            let (mut a, mut fa) = (0.0, p[j] - offset);
-            let (mut b, mut fb) = (dt, pn[j] - offset);
-            let mut side = 0i8;
-            for _ in 0..100 {
-                if (b - a) <= 1e-13 * dt || fb == 0.0 {
-                    break;
-                }
-                let c = (a * fb - b * fa) / (fb - fa);
-                let c = if c > a && c < b { c } else { 0.5 * (a + b) };
-                let fc = at(c, j) - offset;
-                if fc == 0.0 {
-                    b = c;
-                    break;
-                }
-                if (fc > 0.0) == (fa > 0.0) {
-                    a = c;
-                    fa = fc;
-                    if side == -1 {
-                        fb *= 0.5;
-                    }
-                    side = -1;
-                } else {
-                    b = c;
-                    fb = fc;
-                    if side == 1 {
-                        fa *= 0.5;
-                    }
-                    side = 1;
-                }
-            }
+            let (_, b) = illinois(
+                (0.0, p[j] - offset),
+                (dt, pn[j] - offset),
+                1e-13 * dt,
+                |c| at(c, j) - offset,
+            );
             // The end on the new side: the state handed on is across the surface (or on it).
-            if best.is_none_or(|(t, _)| b < t) {
+            if best.map_or(true, |(t, _)| b < t) {
                 best = Some((b, j));
             }
         }
@@ -857,10 +806,41 @@ fn lq_dot(lq: &[Vec<C>], j: usize, c: &[C]) -> C {
     lq[j].iter().zip(c).map(|(a, b)| a * b).sum()
 }
 
-fn add(a: &mut Stats, b: &Stats) {
-    a.accepted_steps += b.accepted_steps;
-    a.rejected_steps += b.rejected_steps;
-    a.rhs_evaluations += b.rhs_evaluations;
-    a.event_evaluations += b.event_evaluations;
-    a.events += b.events;
+/// Regula falsi with the Illinois modification for the sign change of `f` between `a` and
+/// `b` (values of opposite signs, a < b), to a bracket no wider than `width` (or an exact
+/// zero): the final bracket (a, b), b on the side of the original b.
+fn illinois(
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
+    width: f64,
+    mut f: impl FnMut(f64) -> f64,
+) -> (f64, f64) {
+    let mut side = 0i8;
+    for _ in 0..100 {
+        if b - a <= width || fb == 0.0 {
+            break;
+        }
+        let c = (a * fb - b * fa) / (fb - fa);
+        let c = if c > a && c < b { c } else { 0.5 * (a + b) };
+        let fc = f(c);
+        if fc == 0.0 {
+            return (c, c);
+        }
+        if (fc > 0.0) == (fa > 0.0) {
+            a = c;
+            fa = fc;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            b = c;
+            fb = fc;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    (a, b)
 }

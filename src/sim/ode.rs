@@ -160,6 +160,17 @@ pub struct Stats {
     pub events: usize,
 }
 
+impl Stats {
+    /// Adds the counts of `other` (work of a later `integrate` call) to these.
+    pub fn add(&mut self, other: &Stats) {
+        self.accepted_steps += other.accepted_steps;
+        self.rejected_steps += other.rejected_steps;
+        self.rhs_evaluations += other.rhs_evaluations;
+        self.event_evaluations += other.event_evaluations;
+        self.events += other.events;
+    }
+}
+
 /// Errors of [`Dopri5::integrate`].
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum OdeError {
