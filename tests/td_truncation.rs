@@ -11,7 +11,9 @@ mod td_common;
 
 use gearsim::case::{self, LoadedCase};
 use gearsim::model::Model;
-use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, SteadyResponse};
+use gearsim::sim::analysis::{
+    steady_response, ContactPropagation, Periodicity, SimOptions, SteadyResponse,
+};
 use gearsim::sim::model::Hysteresis;
 use gearsim::sim::truncation::{Truncation, TruncationOptions, DEFAULT_CUTOFF_FACTOR};
 use gearsim::sweep::{self, Direction, PointStatus, SweepOptions};
@@ -49,6 +51,17 @@ fn steps_per_period(r: &SteadyResponse) -> f64 {
         / (r.summary.transient_periods + r.summary.meshes[0].poincare_force_n.len()) as f64
 }
 
+/// The settings of the Kubo comparisons: the loss factor per mode (the `simulate` default)
+/// and 2 048 samples per period: the extremes of two integrations of one orbit are compared
+/// to 1e-4, finer than the spread of sampled extremes at 128 samples near a sharp minimum.
+fn kubo_options() -> SimOptions {
+    SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        samples_per_period: 2048,
+        ..SimOptions::default()
+    }
+}
+
 /// Kubo (84 dof, bearings of 3.5e12 N/m), loss factor as the per-mode viscous equivalent
 /// (the `simulate` default), every run started on its HB orbit: the truncation with every
 /// reached mode below the cutoff against today's integrator of the full model, at 6 000 and
@@ -56,13 +69,7 @@ fn steps_per_period(r: &SteadyResponse) -> f64 {
 #[test]
 fn truncation_matches_the_full_integrator_on_kubo() {
     let (_, model) = kubo(|_| {});
-    // 2 048 samples per period: the extremes of two integrations of one orbit are compared
-    // to 1e-4, finer than the spread of sampled extremes at 128 samples near a sharp minimum.
-    let opts = SimOptions {
-        hysteresis: Hysteresis::EquivalentViscousPerMode,
-        samples_per_period: 2048,
-        ..SimOptions::default()
-    };
+    let opts = kubo_options();
     let accurate = truncation(&model, 12000.0, Some(0.0));
     let fast = truncation(&model, 12000.0, None);
     println!(
@@ -136,6 +143,17 @@ fn truncation_matches_the_full_integrator_on_kubo() {
 /// started from the same perturbed HB state.
 #[test]
 fn truncation_matches_the_harmonic_balance_at_period_one_points() {
+    truncation_against_the_harmonic_balance(ContactPropagation::Integrated);
+}
+
+/// The same with the closed-form contact propagation: both stages separate at 6 000 rpm, so
+/// the hand-over to the integrator inside the backlash and back is exercised at two meshes.
+#[test]
+fn exact_contact_propagation_matches_the_harmonic_balance_at_period_one_points() {
+    truncation_against_the_harmonic_balance(ContactPropagation::Exact);
+}
+
+fn truncation_against_the_harmonic_balance(propagation: ContactPropagation) {
     let loaded = case::load(Path::new("cases/two_stage.toml"))
         .expect("shipped case")
         .edit(|c| c.materials[0].loss_factor = 0.0)
@@ -159,6 +177,7 @@ fn truncation_matches_the_harmonic_balance_at_period_one_points() {
     // 1e-4 in dslr_min only because their step ends fall elsewhere near a sharp extreme.
     let opts = SimOptions {
         samples_per_period: 4096,
+        contact_propagation: propagation,
         ..with_truncation(&td_common::hb_check_options(), &tr)
     };
     let mut separated = false;
@@ -177,6 +196,12 @@ fn truncation_matches_the_harmonic_balance_at_period_one_points() {
             Some(y0),
         )
         .unwrap();
+        println!(
+            "{propagation:?} {} rpm: {:.1} steps per period (full {:.0})",
+            p.speed_rpm,
+            steps_per_period(&t),
+            steps_per_period(&full)
+        );
         assert_eq!(t.summary.periodicity, Periodicity::Period1);
         for (j, m) in v.meshes.iter().enumerate() {
             let (tm, fm) = (&t.summary.meshes[j], &full.summary.meshes[j]);
@@ -231,12 +256,17 @@ fn linear_truncated_steady_state_equals_the_superposition() {
     let r = sweep::run(&model, &hb).unwrap();
     let f_hb = &r.time_histories[0].mesh_force_n[0];
     let w = model.meshes[0].static_load_n;
-    for kappa in [Some(0.0), None] {
+    for (kappa, propagation) in [
+        (Some(0.0), ContactPropagation::Integrated),
+        (None, ContactPropagation::Integrated),
+        (Some(0.0), ContactPropagation::Exact),
+    ] {
         let tr = truncation(&model, speed, kappa);
         let opts = SimOptions {
             relative_tolerance: 1e-9,
             periods_keep: 4,
             truncation: Some(tr.clone()),
+            contact_propagation: propagation,
             ..SimOptions::default()
         };
         let t = steady_response(&model, speed, &opts, None).unwrap();
@@ -250,7 +280,7 @@ fn linear_truncated_steady_state_equals_the_superposition() {
             .map(|(i, f)| (f - f_hb[i * stride]).abs() / w)
             .fold(0.0f64, f64::max);
         println!(
-            "linear Kubo {speed} rpm, {} kept modes: max |F_TD - F_HB| = {worst:.2e} W, transient {} periods, {} steps",
+            "linear Kubo {speed} rpm, {propagation:?}, {} kept modes: max |F_TD - F_HB| = {worst:.2e} W, transient {} periods, {} steps",
             tr.dimension(),
             t.summary.transient_periods,
             t.stats.accepted_steps
@@ -265,4 +295,106 @@ fn linear_truncated_steady_state_equals_the_superposition() {
         let mean = t.summary.meshes[0].mean_force_n;
         assert!((mean - w).abs() < 1e-4 * w, "mean force {mean} vs W {w}");
     }
+}
+
+fn exact(opts: &SimOptions) -> SimOptions {
+    SimOptions {
+        contact_propagation: ContactPropagation::Exact,
+        ..opts.clone()
+    }
+}
+
+/// The closed-form contact propagation (src/sim/exact.rs) of the truncation with every reached
+/// mode, on Kubo with the loss factor per mode, started on the HB orbit: against today's
+/// integrator of the FULL model (the 1e-4 on DSLR) and against the integrated
+/// truncation (the same equations: what the closed form itself adds), at 6 000 and 10 000 rpm
+/// (in contact throughout: no integrator step at all) and 12 000 rpm (dslr_min < 0 through
+/// the mesh damper while p stays above b: still one closed-form interval per period).
+#[test]
+fn exact_contact_propagation_matches_the_full_integrator_on_kubo() {
+    let (_, model) = kubo(|_| {});
+    let opts = kubo_options();
+    let accurate = truncation(&model, 12000.0, Some(0.0));
+    let mut separated = false;
+    for speed in [6000.0, 10000.0, 12000.0] {
+        let full = steady_response(&model, speed, &opts, None).unwrap();
+        let t_opts = with_truncation(&opts, &accurate);
+        let integrated = steady_response(&model, speed, &t_opts, None).unwrap();
+        let closed = steady_response(&model, speed, &exact(&t_opts), None).unwrap();
+        let (f, a, e) = (
+            &full.summary.meshes[0],
+            &integrated.summary.meshes[0],
+            &closed.summary.meshes[0],
+        );
+        println!(
+            "{speed} rpm: dslr_max full {:.7} integrated {:.7} exact {:.7} (vs full {:.1e}, vs integrated {:.1e}); dslr_min full {:.7} integrated {:.7} exact {:.7} (vs full {:.1e}, vs integrated {:.1e}); steps/period full {:.0} exact {:.1}, transient {} / {} / {}",
+            f.dslr_max,
+            a.dslr_max,
+            e.dslr_max,
+            (e.dslr_max - f.dslr_max).abs(),
+            (e.dslr_max - a.dslr_max).abs(),
+            f.dslr_min,
+            a.dslr_min,
+            e.dslr_min,
+            (e.dslr_min - f.dslr_min).abs(),
+            (e.dslr_min - a.dslr_min).abs(),
+            steps_per_period(&full),
+            steps_per_period(&closed),
+            full.summary.transient_periods,
+            integrated.summary.transient_periods,
+            closed.summary.transient_periods,
+        );
+        assert_eq!(closed.summary.periodicity, Periodicity::Period1);
+        // The bound against the full model.
+        assert!((e.dslr_max - f.dslr_max).abs() < 1e-4, "{speed} rpm max");
+        assert!((e.dslr_min - f.dslr_min).abs() < 1e-4, "{speed} rpm min");
+        separated |= f.dslr_min < 0.0;
+    }
+    assert!(separated, "no speed with tooth separation");
+}
+
+/// Munro's rig at a quarter of its design load (W = 945 N), 5 000 rpm: tooth separation every
+/// period (the elastic force drops to zero; the negative total force is the damper's), the
+/// closed-form contact propagation against today's integrator of the
+/// full model (108 dof), both started on the HB orbit, loss factor per mode.
+#[test]
+fn exact_contact_propagation_with_tooth_separation_matches_the_full_integrator_on_munro() {
+    let loaded = case::load(Path::new("cases/munro.toml"))
+        .expect("shipped case")
+        .edit(|c| c.meshes[0].static_load_n = 945.0)
+        .expect("valid case");
+    let model = Model::from_case(&loaded).expect("model");
+    let speed = 5000.0;
+    let opts = SimOptions {
+        hysteresis: Hysteresis::EquivalentViscousPerMode,
+        samples_per_period: 2048,
+        max_transient_periods: 200,
+        ..SimOptions::default()
+    };
+    let tr = truncation(&model, speed, Some(0.0));
+    let full = steady_response(&model, speed, &opts, None).unwrap();
+    let closed =
+        steady_response(&model, speed, &exact(&with_truncation(&opts, &tr)), None).unwrap();
+    let (f, e) = (&full.summary.meshes[0], &closed.summary.meshes[0]);
+    println!(
+        "Munro W/4 {speed} rpm, {} kept modes: dslr_max full {:.7} exact {:.7} ({:.1e}); dslr_min full {:.7} exact {:.7} ({:.1e}); elastic min {:.4} / {:.4}; {} / {} periods, steps/period full {:.0} exact {:.1}",
+        tr.dimension(),
+        f.dslr_max,
+        e.dslr_max,
+        (e.dslr_max - f.dslr_max).abs(),
+        f.dslr_min,
+        e.dslr_min,
+        (e.dslr_min - f.dslr_min).abs(),
+        f.elastic_dslr_min,
+        e.elastic_dslr_min,
+        full.summary.transient_periods,
+        closed.summary.transient_periods,
+        steps_per_period(&full),
+        steps_per_period(&closed)
+    );
+    // Tooth separation: the elastic force vanishes somewhere in the window.
+    assert!(f.elastic_dslr_min == 0.0 && e.elastic_dslr_min == 0.0);
+    assert_eq!(closed.summary.periodicity, full.summary.periodicity);
+    assert!((e.dslr_max - f.dslr_max).abs() < 1e-4);
+    assert!((e.dslr_min - f.dslr_min).abs() < 1e-4);
 }
