@@ -25,6 +25,7 @@ use crate::linalg::{complex_eigen, symmetric_generalized_eigen, RealLu};
 use crate::model::{Dof, GlobalMatrices, Model, Motion, SparseGlobalMatrices, DOF_PER_NODE};
 use crate::sparse::{SparseLu, SparseMatrix};
 
+mod refine;
 mod tracking;
 pub use tracking::{mac, track_modes, ModeShape, Step, Tracker};
 
@@ -885,7 +886,7 @@ pub fn campbell_with_progress(
     if solver.sparse_for(model) {
         campbell_sparse(model, speeds_rpm, mode_count, &mut add)?;
     } else {
-        campbell_dense(model, speeds_rpm, &mut add)?;
+        campbell_dense(model, speeds_rpm, mode_count, &mut add)?;
     }
     // Branches that start after the first speed: pad the earlier rows.
     let n = tracker.branch_count();
@@ -934,12 +935,6 @@ fn backward_error(lam: c64, mx: &[c64], dx: &[c64], kx: &[c64], x: &[c64], norms
     r / ((l * l * norms[0] + l * norms[1] + norms[2]) * xn).max(f64::MIN_POSITIVE)
 }
 
-fn dense_norm_inf(a: &Mat<f64>) -> f64 {
-    (0..a.nrows())
-        .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
-        .fold(0.0, f64::max)
-}
-
 fn dense_cmul(a: &Mat<f64>, x: &[c64]) -> Vec<c64> {
     (0..a.nrows())
         .map(|i| (0..a.ncols()).map(|j| x[j] * a[(i, j)]).sum())
@@ -958,6 +953,7 @@ fn dense_cmul(a: &Mat<f64>, x: &[c64]) -> Vec<c64> {
 fn campbell_dense(
     model: &Model,
     speeds_rpm: &[f64],
+    mode_count: usize,
     sink: &mut dyn FnMut(Vec<Root>),
 ) -> Result<(), ModelError> {
     let n = model.dof_count();
@@ -973,9 +969,13 @@ fn campbell_dense(
         .fold(0.0f64, |a, (i, j)| a.max(mk[(i, j)].abs()))
         .sqrt()
         .max(1.0);
-    let (norm_m, norm_k) = (dense_norm_inf(&g0.mass), dense_norm_inf(&k_total));
+    // The same pencil in sparse form for the refinement of the roots (`refine`).
+    let sm = model.sparse_matrices()?;
+    let k_sparse = SparseMatrix::combination(&[(1.0, &sm.stiffness), (1.0, &sm.mesh_stiffness)])?;
+    let (norm_m, norm_k) = (row_sum_norm(&sm.mass), row_sum_norm(&k_sparse));
     for &rpm in speeds_rpm {
-        let g = model.global_matrices(Model::reference_speed_rad_s(rpm));
+        let spin = Model::reference_speed_rad_s(rpm);
+        let g = model.global_matrices(spin);
         let d = &g.damping + &g.gyroscopic;
         let mc = -(&minv * &d);
         let a = Mat::from_fn(2 * n, 2 * n, |i, j| {
@@ -994,8 +994,7 @@ fn campbell_dense(
             c64::new(v, 0.0)
         });
         let (values, vectors) = complex_eigen(&a)?;
-        let norm_d = dense_norm_inf(&d);
-        let mut found: Vec<Root> = Vec::new();
+        let mut candidates: Vec<(f64, c64, Vec<c64>)> = Vec::new();
         for (m, mu) in values.iter().enumerate() {
             // Eigenvalues of A_s are those of A: the similarity keeps lambda.
             let lam = *mu;
@@ -1005,30 +1004,74 @@ fn campbell_dense(
             }
             let mx = dense_cmul(&g0.mass, &shape);
             let norm_m_x: f64 = shape.iter().zip(&mx).map(|(a, b)| (a.conj() * b).re).sum();
-            let on_rigid: f64 = rigid_m
-                .iter()
-                .map(|r| {
-                    r.iter()
-                        .zip(&shape)
-                        .map(|(a, b)| b * *a)
-                        .sum::<c64>()
-                        .norm_sqr()
-                })
-                .sum();
-            if let Some((f, z, w)) = elastic_root(model, lam, &shape, norm_m_x, on_rigid) {
-                let dx = dense_cmul(&d, &shape);
-                let kx = dense_cmul(&k_total, &shape);
-                let be = backward_error(lam, &mx, &dx, &kx, &shape, [norm_m, norm_d, norm_k]);
-                let tracked = ModeShape {
-                    shape,
-                    mass_shape: mx,
-                };
-                found.push((f, z, w, be, tracked));
+            let on_rigid = rigid_projection(&rigid_m, &shape);
+            if let Some((f, _, _)) = elastic_root(model, lam, &shape, norm_m_x, on_rigid) {
+                candidates.push((f, lam, shape));
             }
         }
+        // Only the roots the caller keeps are refined (two spare for a reordering).
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        candidates.truncate(mode_count + 2);
+        let d_sparse = SparseMatrix::combination(&[
+            (1.0, &sm.damping),
+            (spin, &sm.gyroscopic_per_rad_s),
+        ])?;
+        let pencil = refine::Pencil {
+            mass: &sm.mass,
+            damping: &d_sparse,
+            stiffness: &k_sparse,
+            norms: [norm_m, row_sum_norm(&d_sparse), norm_k],
+        };
+        let found = candidates
+            .iter()
+            .filter_map(|(_, lam, shape)| campbell_root(model, &pencil, &rigid_m, *lam, shape))
+            .collect();
         sink(found);
     }
     Ok(())
+}
+
+/// Sum of the squared mass-weighted projections of `shape` on the rigid modes (`rigid_m`
+/// holds M r for each rigid mode r).
+fn rigid_projection(rigid_m: &[Vec<f64>], shape: &[c64]) -> f64 {
+    rigid_m
+        .iter()
+        .map(|r| {
+            r.iter()
+                .zip(shape)
+                .map(|(a, b)| b * *a)
+                .sum::<c64>()
+                .norm_sqr()
+        })
+        .sum()
+}
+
+/// A Campbell root from an eigen-solver's (lambda0, x0): refined by inverse iteration
+/// (`refine`; the start is kept where that fails), then classified by [`elastic_root`] on
+/// the refined vector (whirl included); `rigid_m` as in [`rigid_projection`].
+fn campbell_root(
+    model: &Model,
+    pencil: &refine::Pencil,
+    rigid_m: &[Vec<f64>],
+    lambda0: c64,
+    x0: &[c64],
+) -> Option<Root> {
+    let (lam, x, mx, be) = match pencil.refine(lambda0, x0) {
+        Some(r) => (r.lambda, r.shape, r.mass_shape, r.backward_error),
+        None => {
+            let mx = cmul(pencil.mass, x0);
+            let (dx, kx) = (cmul(pencil.damping, x0), cmul(pencil.stiffness, x0));
+            let be = backward_error(lambda0, &mx, &dx, &kx, x0, pencil.norms);
+            (lambda0, x0.to_vec(), mx, be)
+        }
+    };
+    let mq: f64 = x.iter().zip(&mx).map(|(a, b)| (a.conj() * b).re).sum();
+    let (f, z, w) = elastic_root(model, lam, &x, mq, rigid_projection(rigid_m, &x))?;
+    let tracked = ModeShape {
+        shape: x,
+        mass_shape: mx,
+    };
+    Some((f, z, w, be, tracked))
 }
 
 /// Sparse Campbell: per speed, the roots nearest a real shift sigma < 0 by block Arnoldi on
@@ -1100,11 +1143,7 @@ fn campbell_sparse(
         let rigid_test = |x: &[c64]| {
             let mx: Vec<c64> = cmul(m, x);
             let mq: f64 = x.iter().zip(&mx).map(|(a, b)| (a.conj() * b).re).sum();
-            let on: f64 = rigid_m
-                .iter()
-                .map(|r| r.iter().zip(x).map(|(a, b)| b * *a).sum::<c64>().norm_sqr())
-                .sum();
-            (mq, on)
+            (mq, rigid_projection(&rigid_m, x))
         };
         let pairs = krylov::dominant_general(
             2 * n,
@@ -1122,27 +1161,19 @@ fn campbell_sparse(
                 max_dimension: 1200,
             },
         )?;
-        let norm_d = row_sum_norm(&d);
+        let pencil = refine::Pencil {
+            mass: m,
+            damping: &d,
+            stiffness: &k,
+            norms: [norm_m, row_sum_norm(&d), norm_k],
+        };
         let mut found = Vec::new();
         for p in pairs {
             let lam = lambda_of(p.value);
             let x = &p.vector[..n];
             let (mq, on) = rigid_test(x);
-            if let Some((f, z, w)) = elastic_root(model, lam, x, mq, on) {
-                let mx = cmul(m, x);
-                let be = backward_error(
-                    lam,
-                    &mx,
-                    &cmul(&d, x),
-                    &cmul(&k, x),
-                    x,
-                    [norm_m, norm_d, norm_k],
-                );
-                let tracked = ModeShape {
-                    shape: x.to_vec(),
-                    mass_shape: mx,
-                };
-                found.push((f, z, w, be, tracked));
+            if elastic_root(model, lam, x, mq, on).is_some() {
+                found.extend(campbell_root(model, &pencil, &rigid_m, lam, x));
             }
         }
         Ok(found)

@@ -5,10 +5,14 @@
 //!   triplets, duplicates summed in a fixed order (so results do not depend on a hash order);
 //! - [`SparseLu`]: faer's sparse LU with partial pivoting (fill-reducing column ordering),
 //!   checked after factorisation because faer does not report a singular matrix: the factors
-//!   must solve A x = A 1 back to x = 1 within 1e-6, else the matrix is treated as singular.
+//!   must solve A x = A 1 back to x = 1 within 1e-6, else the matrix is treated as singular;
+//! - [`ComplexSparseLu`]: the same LU of a complex combination sum_k c_k A_k of real sparse
+//!   matrices, for inverse iteration at a complex shift (`modal`'s root refinement). It is
+//!   meant for matrices that are nearly singular on purpose (a shift next to an eigenvalue),
+//!   so it checks only that the factors are finite, not that they solve accurately.
 
 use faer::sparse::{SparseColMat, Triplet};
-use faer::Mat;
+use faer::{c64, Mat};
 
 use crate::error::ModelError;
 
@@ -145,6 +149,49 @@ impl SparseLu {
     }
 }
 
+/// The sparse LU factors of a complex square matrix sum_k c_k A_k (real A_k, complex c_k).
+pub struct ComplexSparseLu {
+    lu: faer::sparse::linalg::solvers::Lu<usize, c64>,
+    n: usize,
+}
+
+impl ComplexSparseLu {
+    /// Factorises sum_k c_k A_k (the A_k of one size); `context` names the matrix in errors.
+    pub fn new(terms: &[(c64, &SparseMatrix)], context: &str) -> Result<Self, ModelError> {
+        let n = terms.first().map_or(0, |t| t.1.nrows());
+        let mut triplets: Vec<(usize, usize, c64)> = Vec::new();
+        for &(c, a) in terms {
+            if c != c64::new(0.0, 0.0) {
+                triplets.extend(a.entries().map(|(i, j, v)| (i, j, c * v)));
+            }
+        }
+        triplets.sort_by_key(|t| (t.1, t.0));
+        let mut merged: Vec<Triplet<usize, usize, c64>> = Vec::with_capacity(triplets.len());
+        for (i, j, v) in triplets {
+            match merged.last_mut() {
+                Some(t) if t.row == i && t.col == j => t.val += v,
+                _ => merged.push(Triplet::new(i, j, v)),
+            }
+        }
+        let failed = |what: String| ModelError::numerics("complex sparse factorisation", what);
+        let a = SparseColMat::<usize, c64>::try_new_from_triplets(n, n, &merged)
+            .map_err(|e| failed(format!("cannot build the {context}: {e:?}")))?;
+        let lu = a
+            .sp_lu()
+            .map_err(|_| failed(format!("the {context} is singular")))?;
+        Ok(ComplexSparseLu { lu, n })
+    }
+
+    /// Overwrites `b` with A^-1 b; false if the result is not finite (an exactly singular
+    /// pivot), `b` then holds no solution.
+    pub fn solve_in_place(&self, b: &mut [c64]) -> bool {
+        use faer::linalg::solvers::SolveCore;
+        let mut m = faer::MatMut::from_column_major_slice_mut(b, self.n, 1);
+        self.lu.solve_in_place_with_conj(faer::Conj::No, m.as_mut());
+        b.iter().all(|v| v.re.is_finite() && v.im.is_finite())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,5 +226,24 @@ mod tests {
         )
         .unwrap();
         assert!(SparseLu::new(&s, "singular matrix").is_err());
+    }
+
+    #[test]
+    fn complex_combination_lu_solves() {
+        // (2 + i) A + (-1 + 0.5 i) B against the same combination formed by hand.
+        let a = SparseMatrix::from_triplets(2, 2, vec![(0, 0, 2.0), (1, 0, 1.0), (1, 1, 3.0)])
+            .unwrap();
+        let b = SparseMatrix::from_triplets(2, 2, vec![(0, 1, 4.0), (1, 1, -1.0)]).unwrap();
+        let (ca, cb) = (c64::new(2.0, 1.0), c64::new(-1.0, 0.5));
+        let lu = ComplexSparseLu::new(&[(ca, &a), (cb, &b)], "test matrix").unwrap();
+        let (da, db) = (a.to_dense(), b.to_dense());
+        let x = [c64::new(1.0, -2.0), c64::new(0.5, 3.0)];
+        let mut y: Vec<c64> = (0..2)
+            .map(|i| (0..2).map(|j| (ca * da[(i, j)] + cb * db[(i, j)]) * x[j]).sum())
+            .collect();
+        assert!(lu.solve_in_place(&mut y));
+        for (v, e) in y.iter().zip(x) {
+            assert!((v - e).norm() < 1e-14, "{v} vs {e}");
+        }
     }
 }

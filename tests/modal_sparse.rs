@@ -86,36 +86,45 @@ fn sparse_undamped_modes_match_the_dense_ones_on_a_refined_kubo() {
 fn assert_campbell_paths_agree(model: &Model, speeds: &[f64], count: usize) {
     let dense = modal::campbell_with(model, speeds, count, Solver::Dense).unwrap();
     let sparse = modal::campbell_with(model, speeds, count, Solver::Sparse).unwrap();
+    let (mut worst_f, mut worst_z, mut worst_be) = (0.0f64, 0.0f64, 0.0f64);
     for (k, rpm) in speeds.iter().enumerate() {
         assert_eq!(dense.frequencies_hz[k].len(), count);
         assert_eq!(sparse.frequencies_hz[k].len(), count);
         for m in 0..count {
             let (d, s) = (dense.frequencies_hz[k][m], sparse.frequencies_hz[k][m]);
+            worst_f = worst_f.max((d - s).abs() / d);
             assert!(
-                (d - s).abs() < 1e-7 * d,
+                (d - s).abs() < 1e-9 * d,
                 "{} rpm mode {}: {d} vs {s}",
                 rpm,
                 m + 1
             );
             let (zd, zs) = (dense.damping_ratios[k][m], sparse.damping_ratios[k][m]);
+            worst_z = worst_z.max((zd - zs).abs());
             assert!(
-                (zd - zs).abs() < 1e-7,
+                (zd - zs).abs() < 1e-9,
                 "{} rpm mode {} damping: {zd} vs {zs}",
                 rpm,
                 m + 1
             );
-            // The dense roots solve the quadratic eigenproblem near round-off. The sparse
-            // Ritz vectors of a near-repeated cluster (x/y lateral pairs split by 1e-5 of their
-            // frequency) mix the cluster: their eigenvalues are as accurate (checked above),
-            // their vectors' backward errors reach 4e-5 (1e-16 elsewhere).
-            assert!(dense.backward_errors[k][m] < 1e-11);
-            assert!(
-                sparse.backward_errors[k][m] < 1e-3,
-                "{}",
-                sparse.backward_errors[k][m]
+            // Both paths refine each root by inverse iteration (src/modal/refine.rs): the
+            // vectors of a near-repeated x/y cluster are separated, so the whirl is that of
+            // one mode, not of a mixture.
+            assert_eq!(
+                dense.whirl[k][m], sparse.whirl[k][m],
+                "{rpm} rpm mode {} whirl",
+                m + 1
             );
+            for be in [dense.backward_errors[k][m], sparse.backward_errors[k][m]] {
+                worst_be = worst_be.max(be);
+                assert!(be < 1e-12, "{rpm} rpm mode {}: backward error {be}", m + 1);
+            }
         }
     }
+    eprintln!(
+        "{} dof: frequencies within {worst_f:.1e} relative, damping ratios {worst_z:.1e}, backward errors <= {worst_be:.1e}",
+        model.dof_count()
+    );
 }
 
 #[test]
