@@ -1012,16 +1012,10 @@ fn campbell_dense(
         // Only the roots the caller keeps are refined (two spare for a reordering).
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         candidates.truncate(mode_count + 2);
-        let d_sparse = SparseMatrix::combination(&[
-            (1.0, &sm.damping),
-            (spin, &sm.gyroscopic_per_rad_s),
-        ])?;
-        let pencil = refine::Pencil {
-            mass: &sm.mass,
-            damping: &d_sparse,
-            stiffness: &k_sparse,
-            norms: [norm_m, row_sum_norm(&d_sparse), norm_k],
-        };
+        let d_sparse =
+            SparseMatrix::combination(&[(1.0, &sm.damping), (spin, &sm.gyroscopic_per_rad_s)])?;
+        let norms = [norm_m, row_sum_norm(&d_sparse), norm_k];
+        let pencil = refine::Pencil::new(&sm.mass, &d_sparse, &k_sparse, norms)?;
         let found = candidates
             .iter()
             .filter_map(|(_, lam, shape)| campbell_root(model, &pencil, &rigid_m, *lam, shape))
@@ -1161,12 +1155,7 @@ fn campbell_sparse(
                 max_dimension: 1200,
             },
         )?;
-        let pencil = refine::Pencil {
-            mass: m,
-            damping: &d,
-            stiffness: &k,
-            norms: [norm_m, row_sum_norm(&d), norm_k],
-        };
+        let pencil = refine::Pencil::new(m, &d, &k, [norm_m, row_sum_norm(&d), norm_k])?;
         let mut found = Vec::new();
         for p in pairs {
             let lam = lambda_of(p.value);

@@ -6,8 +6,9 @@
 //! - [`SparseLu`]: faer's sparse LU with partial pivoting (fill-reducing column ordering),
 //!   checked after factorisation because faer does not report a singular matrix: the factors
 //!   must solve A x = A 1 back to x = 1 within 1e-6, else the matrix is treated as singular;
-//! - [`ComplexSparseLu`]: the same LU of a complex combination sum_k c_k A_k of real sparse
-//!   matrices, for inverse iteration at a complex shift (`modal`'s root refinement). It is
+//! - [`ComplexCombination`], [`ComplexSparseLu`]: the same LU of complex combinations
+//!   sum_k c_k A_k of real sparse matrices (pattern and symbolic factorisation shared), for
+//!   inverse iteration at a complex shift (`modal`'s root refinement). It is
 //!   meant for matrices that are nearly singular on purpose (a shift next to an eigenvalue),
 //!   so it checks only that the factors are finite, not that they solve accurately.
 
@@ -149,39 +150,84 @@ impl SparseLu {
     }
 }
 
-/// The sparse LU factors of a complex square matrix sum_k c_k A_k (real A_k, complex c_k).
+/// The pattern of complex combinations sum_k c_k A_k of fixed real sparse matrices A_k (one
+/// size): the union of their patterns, and its symbolic LU (the fill-reducing ordering and
+/// elimination structure), computed once and shared by every factorisation with other
+/// coefficients (the roots of one speed in `modal`).
+pub struct ComplexCombination {
+    template: SparseColMat<usize, c64>,
+    symbolic: faer::sparse::linalg::solvers::SymbolicLu<usize>,
+    /// Per matrix A_k: (slot in the template's values, value) of each entry.
+    terms: Vec<Vec<(usize, f64)>>,
+    n: usize,
+}
+
+impl ComplexCombination {
+    /// The pattern of combinations of `matrices`; `context` names the matrix in errors.
+    pub fn new(matrices: &[&SparseMatrix], context: &str) -> Result<Self, ModelError> {
+        let n = matrices.first().map_or(0, |a| a.nrows());
+        let mut all: Vec<(usize, usize, usize, f64)> = Vec::new();
+        for (k, a) in matrices.iter().enumerate() {
+            all.extend(a.entries().map(|(i, j, v)| (j, i, k, v)));
+        }
+        all.sort_by_key(|t| (t.0, t.1, t.2));
+        let mut pattern: Vec<Triplet<usize, usize, c64>> = Vec::new();
+        let mut terms = vec![Vec::new(); matrices.len()];
+        for (j, i, k, v) in all {
+            if !matches!(pattern.last(), Some(t) if t.row == i && t.col == j) {
+                pattern.push(Triplet::new(i, j, c64::new(0.0, 0.0)));
+            }
+            terms[k].push((pattern.len() - 1, v));
+        }
+        let failed = |what: String| ModelError::numerics("complex sparse factorisation", what);
+        // The triplets are sorted by column then row and unique: the matrix keeps their order,
+        // so slot s is value s.
+        let template = SparseColMat::<usize, c64>::try_new_from_triplets(n, n, &pattern)
+            .map_err(|e| failed(format!("cannot build the {context}: {e:?}")))?;
+        let symbolic = faer::sparse::linalg::solvers::SymbolicLu::try_new(template.symbolic())
+            .map_err(|e| failed(format!("cannot order the {context}: {e:?}")))?;
+        Ok(ComplexCombination {
+            template,
+            symbolic,
+            terms,
+            n,
+        })
+    }
+
+    /// The LU factors of sum_k c_k A_k (`coefficients` in the order of the matrices).
+    pub fn factor(
+        &self,
+        coefficients: &[c64],
+        context: &str,
+    ) -> Result<ComplexSparseLu, ModelError> {
+        let mut a = self.template.clone();
+        let values = a.val_mut();
+        for (term, &c) in self.terms.iter().zip(coefficients) {
+            for &(slot, v) in term {
+                values[slot] += c * v;
+            }
+        }
+        let lu = faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(
+            self.symbolic.clone(),
+            a.as_ref(),
+        )
+        .map_err(|_| {
+            ModelError::numerics(
+                "complex sparse factorisation",
+                format!("the {context} is singular"),
+            )
+        })?;
+        Ok(ComplexSparseLu { lu, n: self.n })
+    }
+}
+
+/// The sparse LU factors of a complex square matrix (see [`ComplexCombination`]).
 pub struct ComplexSparseLu {
     lu: faer::sparse::linalg::solvers::Lu<usize, c64>,
     n: usize,
 }
 
 impl ComplexSparseLu {
-    /// Factorises sum_k c_k A_k (the A_k of one size); `context` names the matrix in errors.
-    pub fn new(terms: &[(c64, &SparseMatrix)], context: &str) -> Result<Self, ModelError> {
-        let n = terms.first().map_or(0, |t| t.1.nrows());
-        let mut triplets: Vec<(usize, usize, c64)> = Vec::new();
-        for &(c, a) in terms {
-            if c != c64::new(0.0, 0.0) {
-                triplets.extend(a.entries().map(|(i, j, v)| (i, j, c * v)));
-            }
-        }
-        triplets.sort_by_key(|t| (t.1, t.0));
-        let mut merged: Vec<Triplet<usize, usize, c64>> = Vec::with_capacity(triplets.len());
-        for (i, j, v) in triplets {
-            match merged.last_mut() {
-                Some(t) if t.row == i && t.col == j => t.val += v,
-                _ => merged.push(Triplet::new(i, j, v)),
-            }
-        }
-        let failed = |what: String| ModelError::numerics("complex sparse factorisation", what);
-        let a = SparseColMat::<usize, c64>::try_new_from_triplets(n, n, &merged)
-            .map_err(|e| failed(format!("cannot build the {context}: {e:?}")))?;
-        let lu = a
-            .sp_lu()
-            .map_err(|_| failed(format!("the {context} is singular")))?;
-        Ok(ComplexSparseLu { lu, n })
-    }
-
     /// Overwrites `b` with A^-1 b; false if the result is not finite (an exactly singular
     /// pivot), `b` then holds no solution.
     pub fn solve_in_place(&self, b: &mut [c64]) -> bool {
@@ -231,15 +277,22 @@ mod tests {
     #[test]
     fn complex_combination_lu_solves() {
         // (2 + i) A + (-1 + 0.5 i) B against the same combination formed by hand.
-        let a = SparseMatrix::from_triplets(2, 2, vec![(0, 0, 2.0), (1, 0, 1.0), (1, 1, 3.0)])
-            .unwrap();
+        let a =
+            SparseMatrix::from_triplets(2, 2, vec![(0, 0, 2.0), (1, 0, 1.0), (1, 1, 3.0)]).unwrap();
         let b = SparseMatrix::from_triplets(2, 2, vec![(0, 1, 4.0), (1, 1, -1.0)]).unwrap();
         let (ca, cb) = (c64::new(2.0, 1.0), c64::new(-1.0, 0.5));
-        let lu = ComplexSparseLu::new(&[(ca, &a), (cb, &b)], "test matrix").unwrap();
+        let lu = ComplexCombination::new(&[&a, &b], "test matrix")
+            .unwrap()
+            .factor(&[ca, cb], "test matrix")
+            .unwrap();
         let (da, db) = (a.to_dense(), b.to_dense());
         let x = [c64::new(1.0, -2.0), c64::new(0.5, 3.0)];
         let mut y: Vec<c64> = (0..2)
-            .map(|i| (0..2).map(|j| (ca * da[(i, j)] + cb * db[(i, j)]) * x[j]).sum())
+            .map(|i| {
+                (0..2)
+                    .map(|j| (ca * da[(i, j)] + cb * db[(i, j)]) * x[j])
+                    .sum()
+            })
             .collect();
         assert!(lu.solve_in_place(&mut y));
         for (v, e) in y.iter().zip(x) {

@@ -111,7 +111,8 @@ fn assert_campbell_paths_agree(model: &Model, speeds: &[f64], count: usize) {
             // vectors of a near-repeated x/y cluster are separated, so the whirl is that of
             // one mode, not of a mixture.
             assert_eq!(
-                dense.whirl[k][m], sparse.whirl[k][m],
+                dense.whirl[k][m],
+                sparse.whirl[k][m],
                 "{rpm} rpm mode {} whirl",
                 m + 1
             );

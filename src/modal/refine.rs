@@ -19,9 +19,10 @@
 
 use faer::c64;
 
-use crate::sparse::{ComplexSparseLu, SparseMatrix};
+use crate::sparse::{ComplexCombination, SparseMatrix};
 
-/// The quadratic pencil of one speed and the norms of its backward error.
+/// The quadratic pencil of one speed, the norms of its backward error and the pattern of
+/// its shifted matrices.
 pub(crate) struct Pencil<'a> {
     /// Mass M.
     pub mass: &'a SparseMatrix,
@@ -31,6 +32,7 @@ pub(crate) struct Pencil<'a> {
     pub stiffness: &'a SparseMatrix,
     /// (||M||, ||D||, ||K||), infinity norms.
     pub norms: [f64; 3],
+    shifted: ComplexCombination,
 }
 
 /// A refined root: eigenvalue lambda (rad/s), right vector x (unit 2-norm), and its backward
@@ -55,7 +57,31 @@ fn cdot(a: &[c64], b: &[c64]) -> c64 {
     a.iter().zip(b).map(|(x, y)| x.conj() * y).sum()
 }
 
-impl Pencil<'_> {
+/// A root whose first-order error estimate is below this (relative) is left as it is: the
+/// sparse path's Ritz pairs outside clusters (backward errors ~1e-16) need no factorisation.
+const ACCURATE_ENOUGH: f64 = 1e-12;
+
+impl<'a> Pencil<'a> {
+    /// The pencil of M, D, K (see the fields).
+    pub(crate) fn new(
+        mass: &'a SparseMatrix,
+        damping: &'a SparseMatrix,
+        stiffness: &'a SparseMatrix,
+        norms: [f64; 3],
+    ) -> Result<Self, crate::error::ModelError> {
+        let shifted = ComplexCombination::new(
+            &[mass, damping, stiffness],
+            "shifted dynamic stiffness mu^2 M + mu D + K",
+        )?;
+        Ok(Pencil {
+            mass,
+            damping,
+            stiffness,
+            norms,
+            shifted,
+        })
+    }
+
     /// (M x, D x, K x).
     fn products(&self, x: &[c64]) -> [Vec<c64>; 3] {
         [
@@ -65,20 +91,12 @@ impl Pencil<'_> {
         ]
     }
 
-    /// Refines the root (`lambda0`, `x0`); `None` if the shifted pencil cannot be factorised
-    /// or the iteration moved to another root or ended no better than its start, in which
-    /// case the caller keeps the start.
+    /// Refines the root (`lambda0`, `x0`); `None` if it is accurate already (its error
+    /// estimate below [`ACCURATE_ENOUGH`]), the shifted pencil cannot be factorised, or the
+    /// iteration moved to another root or ended no better than its start: the caller then
+    /// keeps the start.
     pub(crate) fn refine(&self, lambda0: c64, x0: &[c64]) -> Option<RefinedRoot> {
         let mu = lambda0;
-        let lu = ComplexSparseLu::new(
-            &[
-                (mu * mu, self.mass),
-                (mu, self.damping),
-                (c64::new(1.0, 0.0), self.stiffness),
-            ],
-            "shifted dynamic stiffness mu^2 M + mu D + K",
-        )
-        .ok()?;
         let unit = |v: Vec<c64>| {
             let s = cdot(&v, &v).re.sqrt();
             v.into_iter().map(|x| x / s).collect::<Vec<c64>>()
@@ -86,6 +104,21 @@ impl Pencil<'_> {
         let mut x = unit(x0.to_vec());
         let [mut mx, mut dx, kx] = self.products(&x);
         let start_be = super::backward_error(lambda0, &mx, &dx, &kx, &x, self.norms);
+        // First-order error of lambda0 from the backward error (left vector taken as conj(x),
+        // see the module doc): be (|l|^2 ||M|| + |l| ||D|| + ||K||) / |x^H (2 l M + D) x|.
+        let l = lambda0.norm();
+        let slope = (cdot(&x, &mx) * lambda0 * 2.0 + cdot(&x, &dx)).norm();
+        let scale = l * l * self.norms[0] + l * self.norms[1] + self.norms[2];
+        if start_be * scale < ACCURATE_ENOUGH * l * slope {
+            return None;
+        }
+        let lu = self
+            .shifted
+            .factor(
+                &[mu * mu, mu, c64::new(1.0, 0.0)],
+                "shifted dynamic stiffness mu^2 M + mu D + K",
+            )
+            .ok()?;
         let mut lambda = lambda0;
         let mut best: Option<RefinedRoot> = None;
         for _ in 0..MAX_STEPS {
