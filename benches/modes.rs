@@ -1,12 +1,13 @@
 //! Benchmarks of `gearsim modes` (criterion): the undamped modes and the Campbell diagram of
 //! Kubo's rig refined, sparse against dense in the same run (ratios, no timing assertions).
 //!
-//! - `dense_*` / `sparse_*` at 444 and 1 452 dof: the ratio of the two paths where the dense
-//!   one is still affordable (the dense Campbell costs a 2n x 2n complex eigen-solution per
-//!   speed, n^3: at 3 036 dof the issue measured 321 s for the whole command before stopping
-//!   it, so the dense path is not run at 10 000 dof);
-//! - `sparse_10020_dof`: the goal's model, Kubo with every segment split in 139 (1 668
-//!   segments), 16 modes and a 31-speed Campbell diagram as `gearsim modes` runs them.
+//! One group, 16 modes and one Campbell speed (12 000 rpm), so that the whole bench stays
+//! within a few minutes: `dense_444_dof` against `sparse_444_dof` (the ratio of the two paths
+//! where the dense one is still affordable: it costs a 2n x 2n complex eigen-solution per
+//! speed, n^3, 17 s for four speeds at 444 dof on the loaded machine and about 35 times that
+//! at 1 452), then the sparse path alone at 1 452 and 10 020 dof (the goal's model, Kubo with
+//! every segment split in 139) for its growth with the model. The whole command with 31
+//! Campbell speeds is measured with `/usr/bin/time` (docs/modal.md).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -17,12 +18,6 @@ use gearsim::model::Model;
 mod modal_common;
 use modal_common::kubo_refined;
 
-fn speeds(points: usize) -> Vec<f64> {
-    (0..points)
-        .map(|i| 1000.0 + 15000.0 * i as f64 / (points - 1) as f64)
-        .collect()
-}
-
 fn run(model: &Model, speeds: &[f64], solver: Solver) {
     modal::analyse_with(model, 16, solver).expect("modes");
     modal::campbell_with(model, speeds, 16, solver).expect("campbell");
@@ -30,27 +25,21 @@ fn run(model: &Model, speeds: &[f64], solver: Solver) {
 
 fn benches(c: &mut Criterion) {
     faer::set_global_parallelism(faer::Par::Seq);
-    let mut g = c.benchmark_group("kubo_modes_16_campbell_4_speeds");
+    let mut g = c.benchmark_group("kubo_modes_16_campbell_1_speed");
     g.sample_size(10);
-    let four = speeds(4);
-    for split in [6usize, 20] {
+    let one = [12000.0];
+    let model = kubo_refined(6);
+    let n = model.dof_count();
+    g.bench_function(format!("dense_{n}_dof"), |b| {
+        b.iter(|| run(&model, &one, Solver::Dense))
+    });
+    for split in [6usize, 20, 139] {
         let model = kubo_refined(split);
         let n = model.dof_count();
-        g.bench_function(format!("dense_{n}_dof"), |b| {
-            b.iter(|| run(&model, &four, Solver::Dense))
-        });
         g.bench_function(format!("sparse_{n}_dof"), |b| {
-            b.iter(|| run(&model, &four, Solver::Sparse))
+            b.iter(|| run(&model, &one, Solver::Sparse))
         });
     }
-    g.finish();
-    let mut g = c.benchmark_group("kubo_modes_16_campbell_31_speeds");
-    g.sample_size(10);
-    let model = kubo_refined(139);
-    let all = speeds(31);
-    g.bench_function(format!("sparse_{}_dof", model.dof_count()), |b| {
-        b.iter(|| run(&model, &all, Solver::Sparse))
-    });
     g.finish();
 }
 

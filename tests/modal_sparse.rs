@@ -5,11 +5,12 @@
 //! Tolerances: the undamped frequencies of both paths agree to 1e-9 relative (measured
 //! 2e-10: the dense symmetric solver's own round-off on the lowest torsional mode, whose
 //! frequency is 1e-5 of the stiff bearings' scale); mode shapes to a MAC of 0.999999 against
-//! the dense subspace of their (possibly repeated) frequency. Damped frequencies: the sparse
-//! roots have backward errors near 1e-16; the dense ones, even scaled, 1e-13, which on the
-//! lowest torsional roots (ill-conditioned next to the rigid drive-train torsion) means
-//! 2.5e-8 relative, so the paths are compared at 1e-7, and the dense path against a closed
-//! form at 1e-9.
+//! the dense subspace of their (possibly repeated) frequency. Damped roots: both paths refine
+//! each root by inverse iteration (src/modal/refine.rs), so both reach backward errors near
+//! round-off and agree to 1e-9 relative, whirl labels included (before the refinement the
+//! dense lowest torsional root was 2.5e-8 off, next to the rigid drive-train torsion, and the
+//! sparse Ritz vectors of near-repeated x/y clusters had backward errors up to 4e-5); the
+//! dense path is also checked against a closed form at 1e-9.
 
 mod modal_common;
 
