@@ -150,7 +150,7 @@ impl<'a> Pencil<'a> {
             if !be.is_finite() || (lambda - lambda0).norm() > MAX_MOVE * lambda0.norm() {
                 return None;
             }
-            let better = best.as_ref().is_none_or(|r| be < r.backward_error);
+            let better = !matches!(&best, Some(r) if be >= r.backward_error);
             if better {
                 best = Some(RefinedRoot {
                     lambda,
