@@ -110,9 +110,6 @@ struct BandGroup {
     /// Whether the spin enters the group (gyroscopic entries on a spinning shaft): then the
     /// spin over the frequency, hence the form, differs per harmonic.
     per_harmonic: bool,
-    /// The pole-residue forms, built on first use: per harmonic (index k - 1) or one for all;
-    /// `None` where the form failed its check (the band LU is used).
-    forms: Vec<OnceLock<Option<PoleResidue>>>,
 }
 
 /// The groups of one shaft block and where each kept dof sits in them.
@@ -206,7 +203,6 @@ fn shaft_bands(
                 coupling_rows: Vec::new(),
                 use_forms: false,
                 per_harmonic: false,
-                forms: Vec::new(),
             }
         })
         .collect();
@@ -317,6 +313,11 @@ pub struct Condensation<'m> {
     position: Vec<Vec<Option<usize>>>,
     /// Half-bandwidth of each reduced shaft block (largest |i - j| of a non-zero entry).
     bandwidth: Vec<usize>,
+    /// Per shaft and group, the pole-residue forms: per harmonic (index k - 1) or one for all;
+    /// `None` where the form failed its check (the band LU is used); empty where forms do not
+    /// pay. Built on the first speed asked for ([`Condensation::ensure_forms`]), outside the
+    /// parallel harmonics.
+    forms: OnceLock<Vec<Vec<Vec<Option<PoleResidue>>>>>,
 }
 
 /// The non-linear element of every mesh: mesh j on coordinate j, its force law and the
@@ -679,8 +680,6 @@ impl<'m> Condensation<'m> {
                 group.use_forms = forms_pay(group, loads, m + 1);
                 group.per_harmonic =
                     sh.speed_ratio != 0.0 && group.entries.iter().any(|e| e.gyroscopic != 0.0);
-                let count = if group.per_harmonic { harmonics } else { 1 };
-                group.forms = (0..count).map(|_| OnceLock::new()).collect();
             }
             bands.push(shaft_band);
             kept.push(k);
@@ -688,6 +687,7 @@ impl<'m> Condensation<'m> {
             bandwidth.push(w);
         }
         Ok(Condensation {
+            forms: OnceLock::new(),
             pool: Mutex::new(Vec::new()),
             bands,
             kept,
@@ -711,43 +711,79 @@ impl<'m> Condensation<'m> {
         })
     }
 
-    /// The pole-residue form of group `g` of shaft `si` at harmonic `k`, built on first use
-    /// (`None`: the group keeps its band LU).
+    /// Builds the pole-residue forms of every group where they pay, once. They are computed
+    /// before any lock is taken and only then stored: faer's eigen-solution may run on rayon,
+    /// whose waiting threads take other tasks, and building inside `OnceLock::get_or_init`
+    /// from the parallel harmonics could re-enter the initialisation on the same thread (a
+    /// deadlock). Two callers racing both build; one result is kept.
+    fn ensure_forms(&self) -> &[Vec<Vec<Option<PoleResidue>>>] {
+        if let Some(forms) = self.forms.get() {
+            return forms;
+        }
+        let built: Vec<Vec<Vec<Option<PoleResidue>>>> = self
+            .bands
+            .iter()
+            .zip(&self.model.shafts)
+            .map(|(sb, shaft)| {
+                sb.groups
+                    .iter()
+                    .map(|group| {
+                        if !group.use_forms {
+                            return Vec::new();
+                        }
+                        let entries: Vec<GroupEntry> = group
+                            .entries
+                            .iter()
+                            .map(|e| GroupEntry {
+                                row: e.row,
+                                col: e.col,
+                                stiffness: e.stiffness,
+                                mass: e.mass,
+                                damping: e.damping,
+                                gyroscopic: e.gyroscopic,
+                                hysteretic: e.hysteretic,
+                            })
+                            .collect();
+                        let count = if group.per_harmonic {
+                            self.harmonics
+                        } else {
+                            1
+                        };
+                        (1..=count)
+                            .into_par_iter()
+                            .map(|k| {
+                                // Spin over the harmonic's frequency: Omega_s / w = ratio / (k f).
+                                let beta = if group.per_harmonic {
+                                    shaft.speed_ratio / (k as f64 * self.fundamental.value())
+                                } else {
+                                    0.0
+                                };
+                                PoleResidue::new(group.order, &entries, beta)
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        self.forms.get_or_init(|| built)
+    }
+
+    /// The pole-residue form of group `g` of shaft `si` at harmonic `k` (1-based), if it has
+    /// one (else the group keeps its band LU). [`Condensation::ensure_forms`] must have run.
     fn form(&self, si: usize, g: usize, k: usize) -> Option<&PoleResidue> {
         let group = &self.bands[si].groups[g];
-        if !group.use_forms {
-            return None;
-        }
-        let slot = if group.per_harmonic { k - 1 } else { 0 };
-        group.forms[slot]
-            .get_or_init(|| {
-                // Spin over the harmonic's frequency: Omega_s / w = ratio / (k fundamental).
-                let beta = if group.per_harmonic {
-                    self.model.shafts[si].speed_ratio / (k as f64 * self.fundamental.value())
-                } else {
-                    0.0
-                };
-                let entries: Vec<GroupEntry> = group
-                    .entries
-                    .iter()
-                    .map(|e| GroupEntry {
-                        row: e.row,
-                        col: e.col,
-                        stiffness: e.stiffness,
-                        mass: e.mass,
-                        damping: e.damping,
-                        gyroscopic: e.gyroscopic,
-                        hysteretic: e.hysteretic,
-                    })
-                    .collect();
-                PoleResidue::new(group.order, &entries, beta)
-            })
-            .as_ref()
+        let slot = if group.per_harmonic {
+            k.checked_sub(1)?
+        } else {
+            0
+        };
+        self.forms.get()?.get(si)?.get(g)?.get(slot)?.as_ref()
     }
 
     /// How many groups use a pole-residue form at harmonic `k` (1-based), per shaft (for
     /// diagnostics, benchmarks and tests).
     pub fn pole_residue_groups(&self, k: usize) -> Vec<usize> {
+        self.ensure_forms();
         (0..self.bands.len())
             .map(|si| {
                 (0..self.bands[si].groups.len())
@@ -839,6 +875,9 @@ impl<'m> Condensation<'m> {
         path: BlockPath,
         recover: bool,
     ) -> Vec<Result<HarmonicData, ModelError>> {
+        if path == BlockPath::Groups {
+            self.ensure_forms();
+        }
         // The harmonics are independent: in parallel, one workspace per rayon task (the
         // arclength continuation asks for one speed at a time, so this is where a second
         // thread finds work in the traced sweep). Results are kept in harmonic order and the
@@ -1030,6 +1069,8 @@ impl<'m> Condensation<'m> {
         let alpha = matmul(&a_inv, &alpha_s, m, m, m);
         let drive: Vec<Complex64> = p_free.iter().zip(&e).map(|(a, b)| a + b).collect();
         let plin = matmul(&a_inv, &drive, m, m, 1);
+        // Inverted without recovery too: the problem alone fails where `at` does.
+        let c_inv = invert_small(&mut ws.lu, &c_mat).ok_or_else(singular)?;
         if !recover {
             return Ok(HarmonicData {
                 receptance: alpha,
@@ -1041,7 +1082,6 @@ impl<'m> Condensation<'m> {
                 excitation: e,
             });
         }
-        let c_inv = invert_small(&mut ws.lu, &c_mat).ok_or_else(singular)?;
         let xw_tilde = matmul(&xw_obs, &c_inv, n_obs, m, m);
         let kd: Vec<Complex64> = kappa.iter().zip(&drive).map(|(a, b)| a * b).collect();
         let corr = matmul(&xw_tilde, &kd, n_obs, m, 1);
@@ -1235,7 +1275,9 @@ impl<'m> Condensation<'m> {
             let mut factors = Vec::with_capacity(bands.groups.len());
             let (mut pivot_min, mut pivot_max) = (f64::INFINITY, 0.0_f64);
             for (g, group) in bands.groups.iter().enumerate() {
-                if let Some(form) = self.form(si, g, k) {
+                // Beyond the frequencies its check covered the form is not used (far above
+                // every pole the mass line comes out of cancelling terms).
+                if let Some(form) = self.form(si, g, k).filter(|f| f.covers(w)) {
                     // A pole within round-off of w: the matrix is singular, as the band
                     // path's pivot test would find.
                     if form.nearest_pole_distance(w) < 1e-14 {

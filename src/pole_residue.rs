@@ -74,6 +74,8 @@ pub struct PoleResidue {
     left_im: Vec<f64>,
     /// Largest backward error found at the test frequencies.
     backward_error: f64,
+    /// Highest test frequency (rad/s): the form is used up to it only.
+    highest_checked_rad_s: f64,
 }
 
 impl PoleResidue {
@@ -122,7 +124,7 @@ impl PoleResidue {
         let (pmin, pmax) = pivots.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &p| {
             (lo.min(p), hi.max(p))
         });
-        if !(pmin > 1e-12 * pmax) {
+        if pmin.is_nan() || pmin <= 1e-12 * pmax {
             return None;
         }
         use faer::linalg::solvers::{DenseSolveCore, Solve};
@@ -177,8 +179,8 @@ impl PoleResidue {
                         converged = false;
                         balance[i] *= f;
                         for j in 0..size {
-                            e[(i, j)] = e[(i, j)] / f;
-                            e[(j, i)] = e[(j, i)] * f;
+                            e[(i, j)] /= f;
+                            e[(j, i)] *= f;
                         }
                     }
                 }
@@ -190,7 +192,7 @@ impl PoleResidue {
         let (poles, mut vectors) = complex_eigen(&e).ok()?;
         for i in 0..size {
             for j in 0..size {
-                vectors[(i, j)] = vectors[(i, j)] * balance[i];
+                vectors[(i, j)] *= balance[i];
             }
         }
         let lu_v = vectors.partial_piv_lu();
@@ -231,16 +233,28 @@ impl PoleResidue {
             left_re: left_t.iter().map(|z| z.re).collect(),
             left_im: left_t.iter().map(|z| z.im).collect(),
             backward_error: 0.0,
+            highest_checked_rad_s: 0.0,
         };
-        form.backward_error = form.check(entries, beta)?;
+        // An undamped (or rigid: lambda = 0) root sits on the real axis, where the
+        // excitation frequencies are: the band path judges such a matrix by its pivots.
+        if form
+            .poles
+            .iter()
+            .any(|p| p.im.is_nan() || p.im.abs() <= 1e-10 * p.norm())
+        {
+            return None;
+        }
+        let (backward_error, highest) = form.check(entries, beta)?;
+        form.backward_error = backward_error;
+        form.highest_checked_rad_s = highest;
         (form.backward_error <= BACKWARD_ERROR_LIMIT).then_some(form)
     }
 
     /// The largest backward error of the form's solution of a fixed load at the test
     /// frequencies: each pole's |Re lambda| (the resonances), the geometric means of
-    /// neighbouring ones, a decade below the lowest and above the highest. `None` if a
-    /// frequency is a pole (no damping: the check cannot judge it).
-    fn check(&self, entries: &[GroupEntry], beta: f64) -> Option<f64> {
+    /// neighbouring ones, a decade below the lowest and above the highest; with the highest
+    /// test frequency (rad/s). `None` if a frequency is a pole.
+    fn check(&self, entries: &[GroupEntry], beta: f64) -> Option<(f64, f64)> {
         let n = self.order;
         let mut peaks: Vec<f64> = self
             .poles
@@ -249,7 +263,8 @@ impl PoleResidue {
             .filter(|w| *w > 0.0)
             .collect();
         peaks.sort_by(f64::total_cmp);
-        peaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * *b);
+        // Roots come in near pairs (+-Re lambda of a lightly damped mode): one test each.
+        peaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-3 * *b);
         if peaks.is_empty() {
             return None;
         }
@@ -290,7 +305,13 @@ impl PoleResidue {
             }
             worst = worst.max(eta);
         }
-        Some(worst)
+        Some((worst, 10.0 * peaks[peaks.len() - 1]))
+    }
+
+    /// Whether frequency `w` (rad/s) lies within the checked range (at most a decade above
+    /// the highest resonance).
+    pub fn covers(&self, w: f64) -> bool {
+        w <= self.highest_checked_rad_s
     }
 
     /// Order of the group.
@@ -443,22 +464,30 @@ mod tests {
         }
     }
 
-    /// A free chain (no spring to ground, no damping to ground): the rigid rotation is a
-    /// defective double root at w = 0, which the form refuses rather than use.
+    /// Two masses joined by a damped spring, nothing to ground: the rigid motion is a
+    /// defective double root at w = 0; and the same chain grounded but undamped: roots on the
+    /// real axis. Both are refused (the band path judges them by its pivots).
     #[test]
-    fn a_free_chain_is_refused() {
-        let mut entries = Vec::new();
-        for (r, c, k) in [(0, 0, 1e6), (0, 1, -1e6), (1, 0, -1e6), (1, 1, 1e6)] {
-            entries.push(GroupEntry {
-                row: r,
-                col: c,
-                stiffness: k,
-                mass: if r == c { 1.0 } else { 0.0 },
-                damping: 0.0,
-                gyroscopic: 0.0,
-                hysteretic: 0.0,
-            });
-        }
-        assert!(PoleResidue::new(2, &entries, 0.0).is_none());
+    fn free_and_undamped_groups_are_refused() {
+        let chain = |ground: f64, damping: f64, damping_to_ground: f64| {
+            let mut entries = Vec::new();
+            for (r, c, sign) in [(0, 0, 1.0), (0, 1, -1.0), (1, 0, -1.0), (1, 1, 1.0)] {
+                entries.push(GroupEntry {
+                    row: r,
+                    col: c,
+                    stiffness: sign * 1e6 + if r == c { ground } else { 0.0 },
+                    mass: if r == c { 1.0 } else { 0.0 },
+                    damping: sign * damping + if r == c { damping_to_ground } else { 0.0 },
+                    gyroscopic: 0.0,
+                    hysteretic: 0.0,
+                });
+            }
+            entries
+        };
+        assert!(PoleResidue::new(2, &chain(0.0, 30.0, 0.0), 0.0).is_none());
+        assert!(PoleResidue::new(2, &chain(5e5, 0.0, 0.0), 0.0).is_none());
+        // Grounded and damped: accepted, and used only up to a decade above its resonances.
+        let form = PoleResidue::new(2, &chain(5e5, 30.0, 10.0), 0.0).expect("a damped chain");
+        assert!(form.covers(1e3) && !form.covers(1e5));
     }
 }

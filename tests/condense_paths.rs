@@ -29,6 +29,13 @@ fn relative_difference(a: &[Complex64], b: &[Complex64]) -> f64 {
         .zip(b)
         .map(|(x, y)| (x - y).norm())
         .fold(0.0, f64::max);
+    // f64::max ignores NaN: a non-finite result must fail, not vanish.
+    assert!(
+        a.iter()
+            .chain(b)
+            .all(|z| z.re.is_finite() && z.im.is_finite()),
+        "non-finite values"
+    );
     if scale == 0.0 {
         diff
     } else {
@@ -301,10 +308,12 @@ fn check_against_direct_solve(name: &str, model: &Model, speeds: &[f64]) {
     assert!(model.bearings.iter().all(|b| b.clearance.is_none()));
     let n = model.dof_count();
     let (mut worst_fast, mut worst_reference) = (0.0_f64, 0.0_f64);
+    let mut compared = 0;
     for &speed in speeds {
         let (Ok(fast), Ok(reference)) = (cond.at(speed), cond.at_reference(speed)) else {
             continue;
         };
+        compared += 1;
         let spin = Model::reference_speed_rad_s(speed);
         for k in 1..=cond.harmonics() {
             let w = k as f64 * cond.fundamental_rad_s(speed);
@@ -355,7 +364,11 @@ fn check_against_direct_solve(name: &str, model: &Model, speeds: &[f64]) {
         }
     }
     eprintln!(
-        "{name}: x_lin against the direct coupled solve: fast {worst_fast:e}, band reference {worst_reference:e}"
+        "{name}: x_lin against the direct coupled solve: fast {worst_fast:e}, band reference {worst_reference:e} ({compared} speeds)"
+    );
+    assert!(
+        compared >= speeds.len() / 2,
+        "{name}: too few speeds compared"
     );
     assert!(worst_fast <= TOLERANCE && worst_reference <= TOLERANCE);
     assert!(
