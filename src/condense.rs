@@ -377,7 +377,7 @@ fn condensed_coordinates(model: &Model) -> Vec<CondensedCoordinate> {
             damping_n_s_per_m: mesh.damping_n_s_per_m,
         })
         .collect();
-    for b in model.bearings.iter().filter(|b| b.clearance.is_some()) {
+    for (_, b, _) in model.clearance_bearings() {
         for dof in [b.dof_x, b.dof_y] {
             out.push(CondensedCoordinate {
                 coupling: vec![(dof, 1.0)],
@@ -393,11 +393,9 @@ fn condensed_coordinates(model: &Model) -> Vec<CondensedCoordinate> {
 /// mesh coordinates (ux, uy in bearing order).
 fn bearing_elements(model: &Model, meshes: usize) -> Vec<NonlinearElement> {
     model
-        .bearings
-        .iter()
-        .filter_map(|b| b.clearance)
+        .clearance_bearings()
         .enumerate()
-        .map(|(i, law)| {
+        .map(|(i, (_, _, law))| {
             NonlinearElement::Bearing(BearingContact {
                 coordinates: [meshes + 2 * i, meshes + 2 * i + 1],
                 law,
@@ -926,15 +924,12 @@ impl<'m> Condensation<'m> {
                 let field = if element < meshes {
                     format!("meshes[{element}]")
                 } else {
-                    let bearing = self
-                        .model
-                        .bearings
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, b)| b.clearance.is_some())
-                        .nth(element - meshes)
-                        .map_or(0, |(i, _)| i);
-                    format!("bearings[{bearing}].radial_clearance_m")
+                    // An element past the clearance bearings would be a condensation bug:
+                    // name the table rather than a wrong bearing.
+                    match self.model.clearance_bearings().nth(element - meshes) {
+                        Some((i, _, _)) => format!("bearings[{i}].radial_clearance_m"),
+                        None => "bearings".to_string(),
+                    }
                 };
                 ModelError::input(field, reason)
             }

@@ -192,10 +192,8 @@ pub(crate) fn input_vectors(model: &Model, elastic: &ElasticModes) -> Vec<Vec<f6
 fn clearance_inputs(model: &Model) -> Vec<Vec<f64>> {
     let n = model.dof_count();
     model
-        .bearings
-        .iter()
-        .filter(|b| b.clearance.is_some())
-        .flat_map(|b| [b.dof_x, b.dof_y])
+        .clearance_bearings()
+        .flat_map(|(_, b, _)| [b.dof_x, b.dof_y])
         .map(|dof| {
             let mut u = vec![0.0; n];
             u[dof] = 1.0;

@@ -271,6 +271,18 @@ impl Model {
         self.dofs.len()
     }
 
+    /// The bearings in radial clearance, in bearing order, with their index in `bearings` and
+    /// their law: the one order of the clearance coordinates (ux, uy of each, after the mesh
+    /// coordinates) that the condensation, the reduced model and the time domain share.
+    pub fn clearance_bearings(
+        &self,
+    ) -> impl Iterator<Item = (usize, &BearingModel, RadialClearance)> + '_ {
+        self.bearings
+            .iter()
+            .enumerate()
+            .filter_map(|(i, b)| b.clearance.map(|law| (i, b, law)))
+    }
+
     /// Reference-shaft speed (rad/s) of a driver speed in rpm.
     pub fn reference_speed_rad_s(speed_rpm: f64) -> f64 {
         speed_rpm * 2.0 * PI / 60.0

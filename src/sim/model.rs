@@ -389,10 +389,8 @@ impl GearedSystem {
         };
         let force_vectors: Vec<Vec<f64>> = model.forces.iter().map(|f| unit(f.dof)).collect();
         let clearance_couplings: Vec<Vec<f64>> = model
-            .bearings
-            .iter()
-            .filter(|b| b.clearance.is_some())
-            .flat_map(|b| [unit(b.dof_x), unit(b.dof_y)])
+            .clearance_bearings()
+            .flat_map(|(_, b, _)| [unit(b.dof_x), unit(b.dof_y)])
             .collect();
         Self::from_parts(
             model,
@@ -596,9 +594,8 @@ impl GearedSystem {
                 .collect()
         };
         let clearances = model
-            .bearings
-            .iter()
-            .filter_map(|b| b.clearance)
+            .clearance_bearings()
+            .map(|(_, _, law)| law)
             .zip(clearance_couplings.chunks(2))
             .map(|(law, pair)| TimeClearance {
                 coupling: [sparse(&pair[0]), sparse(&pair[1])],
