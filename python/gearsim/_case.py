@@ -196,6 +196,7 @@ class Case:
         truncated: bool = False,
         cutoff_factor: Optional[float] = None,
         participation: Optional[float] = None,
+        contact: str = "closed-form",
     ) -> Result:
         """``gearsim simulate``: time integration of the same model. One of:
 
@@ -206,7 +207,8 @@ class Case:
         * ``ramp=(from_rpm, to_rpm)`` over ``duration`` s: run-up / run-down.
 
         The other options are the command's (``--periods``, ``--max-transient``, ``--rtol``,
-        ``--hysteresis``, ``--truncated``, ``--cutoff-factor``, ``--participation``).
+        ``--hysteresis``, ``--truncated``, ``--cutoff-factor``, ``--participation``,
+        ``--contact``: ``"closed-form"`` or ``"integrated"``, for ``truncated=True``).
         """
         grid = _grid(speeds)
         return run_into(
@@ -228,6 +230,7 @@ class Case:
                 truncated=truncated,
                 cutoff_factor=cutoff_factor,
                 participation=participation,
+                contact=contact,
             ),
         )
 

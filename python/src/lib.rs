@@ -304,7 +304,8 @@ impl NativeCase {
     /// ramp (`ramp = (from_rpm, to_rpm)` over `duration` s), into `out`.
     #[pyo3(signature = (out, *, speed = None, speeds = None, overlay = false, bifurcation = false,
         ramp = None, duration = 1.0, periods = None, max_transient = 400, rtol = 1e-7,
-        hysteresis = "modal", truncated = false, cutoff_factor = None, participation = None))]
+        hysteresis = "modal", truncated = false, cutoff_factor = None, participation = None,
+        contact = "closed-form"))]
     #[allow(clippy::too_many_arguments)]
     fn run_simulate<'py>(
         &self,
@@ -323,6 +324,7 @@ impl NativeCase {
         truncated: bool,
         cutoff_factor: Option<f64>,
         participation: Option<f64>,
+        contact: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
         let job = run::SimulateJob {
             speed,
@@ -338,6 +340,7 @@ impl NativeCase {
             truncated,
             cutoff_factor,
             participation,
+            contact: contact.to_string(),
         };
         let case = self.clone();
         let output = py.detach(|| run::simulate(&case, &out, &job))?;

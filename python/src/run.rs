@@ -408,6 +408,8 @@ pub struct SimulateJob {
     pub truncated: bool,
     pub cutoff_factor: Option<f64>,
     pub participation: Option<f64>,
+    /// `closed-form` or `integrated` (as `simulate --contact`).
+    pub contact: String,
 }
 
 /// `gearsim simulate`.
@@ -453,13 +455,21 @@ pub fn simulate(case: &NativeCase, out: &Path, job: &SimulateJob) -> Result<Outp
                 "cutoff_factor {factor}: must be finite and > 0"
             )));
         }
+        let contact = gearsim::sim::analysis::ContactPropagation::from_name(&job.contact)
+            .ok_or_else(|| {
+                Failure::Run(format!(
+                    "contact \"{}\": must be \"closed-form\" or \"integrated\"",
+                    job.contact
+                ))
+            })?;
+        opts.contact_propagation = contact;
         let tr = gearsim::sim::truncation::Truncation::new(
             &model,
             &gearsim::sim::truncation::TruncationOptions::for_speed(
                 &model,
                 top,
                 factor,
-                job.participation.or(a.continuation.participation_factor),
+                contact.participation(job.participation, a.continuation.participation_factor),
             ),
         )
         .map_err(run_err(&format!("{path}: cannot truncate the model")))?;

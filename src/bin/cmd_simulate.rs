@@ -165,17 +165,12 @@ pub fn run(args: Args) -> Result<()> {
                 args.cutoff_factor
             );
         }
-        // The closed form costs the same per kept mode whatever its frequency: every mode a
-        // mesh or force reaches is kept (DSLR within 1e-5 of the full model, docs/simulate.md).
-        let closed_form = args.contact == "closed-form";
-        let participation = args.participation.or(if closed_form {
-            Some(0.0)
-        } else {
-            a.continuation.participation_factor
-        });
-        if closed_form {
-            opts.contact_propagation = analysis::ContactPropagation::Exact;
-        }
+        // clap's value parser admits the two names only.
+        let contact = analysis::ContactPropagation::from_name(&args.contact)
+            .unwrap_or(analysis::ContactPropagation::Exact);
+        let participation =
+            contact.participation(args.participation, a.continuation.participation_factor);
+        opts.contact_propagation = contact;
         let tr = gearsim::sim::truncation::Truncation::new(
             &model,
             &gearsim::sim::truncation::TruncationOptions::for_speed(

@@ -146,6 +146,30 @@ pub enum ContactPropagation {
     Exact,
 }
 
+impl ContactPropagation {
+    /// The setting named `name` as `simulate --contact` spells it (`closed-form`,
+    /// `integrated`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "closed-form" => Some(Self::Exact),
+            "integrated" => Some(Self::Integrated),
+            _ => None,
+        }
+    }
+
+    /// The participation factor of the truncation's mode selection with this propagation:
+    /// the one `given`, else for the closed form 0 (every mode a mesh or force reaches: the
+    /// closed form costs the same per kept mode whatever its frequency, and keeps the DSLR
+    /// within 1e-5 of the full model, docs/simulate.md), else the case's `case_default`.
+    /// One rule for the CLI and the Python package.
+    pub fn participation(self, given: Option<f64>, case_default: Option<f64>) -> Option<f64> {
+        given.or(match self {
+            Self::Exact => Some(0.0),
+            Self::Integrated => case_default,
+        })
+    }
+}
+
 impl Default for SimOptions {
     fn default() -> Self {
         Self {
