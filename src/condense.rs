@@ -79,14 +79,8 @@ pub const MAX_BALANCED_HARMONICS: usize = 200;
 struct BandEntry {
     /// Index into the storage of `BandedMatrix::zeros(n, bandwidth, bandwidth)`.
     index: usize,
-    /// Row and column in the group's order.
-    row: usize,
-    col: usize,
-    stiffness: f64,
-    mass: f64,
-    damping: f64,
-    gyroscopic: f64,
-    hysteretic: f64,
+    /// Row, column (in the group's order) and the parts of K, M, C, G, H.
+    parts: GroupEntry,
 }
 
 /// A group of kept dof of a shaft block that no matrix entry couples to the others (a
@@ -183,13 +177,15 @@ fn shaft_bands(
                         if let Ok(index) = shape.storage_index(a, c) {
                             entries.push(BandEntry {
                                 index,
-                                row: a,
-                                col: c,
-                                stiffness: parts[0],
-                                mass: parts[1],
-                                damping: parts[2],
-                                gyroscopic: parts[3],
-                                hysteretic: parts[4],
+                                parts: GroupEntry {
+                                    row: a,
+                                    col: c,
+                                    stiffness: parts[0],
+                                    mass: parts[1],
+                                    damping: parts[2],
+                                    gyroscopic: parts[3],
+                                    hysteretic: parts[4],
+                                },
                             });
                         }
                     }
@@ -676,8 +672,8 @@ impl<'m> Condensation<'m> {
                 group.coupling_rows.sort_unstable();
                 group.coupling_rows.dedup();
                 group.use_forms = forms_pay(group, loads, m + 1);
-                group.per_harmonic =
-                    sh.speed_ratio != 0.0 && group.entries.iter().any(|e| e.gyroscopic != 0.0);
+                group.per_harmonic = sh.speed_ratio != 0.0
+                    && group.entries.iter().any(|e| e.parts.gyroscopic != 0.0);
             }
             bands.push(shaft_band);
             kept.push(k);
@@ -729,19 +725,8 @@ impl<'m> Condensation<'m> {
                         if !group.use_forms {
                             return Vec::new();
                         }
-                        let entries: Vec<GroupEntry> = group
-                            .entries
-                            .iter()
-                            .map(|e| GroupEntry {
-                                row: e.row,
-                                col: e.col,
-                                stiffness: e.stiffness,
-                                mass: e.mass,
-                                damping: e.damping,
-                                gyroscopic: e.gyroscopic,
-                                hysteretic: e.hysteretic,
-                            })
-                            .collect();
+                        let entries: Vec<GroupEntry> =
+                            group.entries.iter().map(|e| e.parts).collect();
                         let count = if group.per_harmonic {
                             self.harmonics
                         } else {
@@ -1299,10 +1284,7 @@ impl<'m> Condensation<'m> {
                 let data = d.storage_mut();
                 // The expression of the whole-block path, entry by entry (same rounding).
                 for e in &group.entries {
-                    data[e.index] = Complex64::new(
-                        e.stiffness - w * w * e.mass,
-                        e.hysteretic + w * (e.damping + omega_s * e.gyroscopic),
-                    );
+                    data[e.index] = e.parts.dynamic_stiffness(w, omega_s);
                 }
                 let lu = BandedLu::factor(d)
                     .map_err(|e| ModelError::numerics(context(), e.to_string()))?;

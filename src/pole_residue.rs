@@ -46,13 +46,15 @@ pub struct GroupEntry {
     pub hysteretic: f64,
 }
 
-/// The dynamic stiffness of entry `e` at frequency `w` (rad/s) and spin `omega` (rad/s): the
-/// expression of the band path.
-fn entry_value(e: &GroupEntry, w: f64, omega: f64) -> Complex64 {
-    Complex64::new(
-        e.stiffness - w * w * e.mass,
-        e.hysteretic + w * (e.damping + omega * e.gyroscopic),
-    )
+impl GroupEntry {
+    /// The entry of D at frequency `w` (rad/s) and spin `omega` (rad/s): K - w^2 M +
+    /// i (H + w (C + Omega G)), the expression of the whole-block path (same rounding).
+    pub fn dynamic_stiffness(&self, w: f64, omega: f64) -> Complex64 {
+        Complex64::new(
+            self.stiffness - w * w * self.mass,
+            self.hysteretic + w * (self.damping + omega * self.gyroscopic),
+        )
+    }
 }
 
 /// The pole-residue form of one group's D(w)^-1 at one ratio beta of spin to frequency.
@@ -291,7 +293,7 @@ impl PoleResidue {
             let mut residual = load.iter().map(|f| -f).collect::<Vec<_>>();
             let mut row_norm = vec![0.0f64; n];
             for e in entries {
-                let d = entry_value(e, w, beta * w);
+                let d = e.dynamic_stiffness(w, beta * w);
                 residual[e.row] += d * x[e.col];
                 row_norm[e.row] += modulus(&d);
             }
@@ -446,7 +448,7 @@ mod tests {
         for w in [100.0, 2.0e4, 4.5e4, 9.0e4, 3.0e5] {
             let mut dense = Mat::<c64>::zeros(n, n);
             for e in &entries {
-                dense[(e.row, e.col)] += entry_value(e, w, beta * w);
+                dense[(e.row, e.col)] += e.dynamic_stiffness(w, beta * w);
             }
             let load: Vec<c64> = (0..n).map(|a| c64::new(a as f64 - 2.0, 1.0)).collect();
             let mut b = Mat::<c64>::from_fn(n, 1, |i, _| load[i]);
