@@ -204,8 +204,28 @@ pub struct Continuation<'a, E> {
     opts: ContinuationOptions,
     ws: Option<Workspace>,
     cache: Vec<(f64, HarmonicProblem)>,
+    /// The last few linearisations: [`Continuation::point_at`] asks again for the tangent of
+    /// a point whose tangent was just computed (the bisections of `locate`).
+    linearised: Vec<Linearisation>,
     built: usize,
 }
+
+/// R (m), J and R_lambda at one (parameter, coefficients), with the problem's reference
+/// scale (m): what [`Continuation::linearise`] returns.
+#[derive(Clone)]
+struct Linearisation {
+    parameter: f64,
+    coeffs: Vec<f64>,
+    residual: Vec<f64>,
+    jacobian: Vec<f64>,
+    r_lambda: Vec<f64>,
+    scale_m: f64,
+}
+
+/// Linearisations kept by [`Continuation::linearise`], at most, and the most Jacobian
+/// entries they may hold together (16 MB): a big problem keeps fewer.
+const LINEARISATIONS_KEPT: usize = 8;
+const LINEARISATION_ENTRIES: usize = 1 << 21;
 
 /// Errors of the continuation: building a problem failed, or the problem was invalid.
 #[derive(Debug, thiserror::Error)]
@@ -250,6 +270,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             opts,
             ws: None,
             cache: Vec::new(),
+            linearised: Vec::new(),
             built: 0,
         })
     }
@@ -298,6 +319,19 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         parameter: f64,
         x: &[f64],
     ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, f64), ContinuationError<E>> {
+        // The same (parameter, x) gives the same numbers: a kept one is returned as it was.
+        if let Some(l) = self
+            .linearised
+            .iter()
+            .find(|l| l.parameter == parameter && l.coeffs == x)
+        {
+            return Ok((
+                l.residual.clone(),
+                l.jacobian.clone(),
+                l.r_lambda.clone(),
+                l.scale_m,
+            ));
+        }
         let p = self.problem(parameter)?;
         let n = x.len();
         let mut ws = self.workspace(&p);
@@ -312,6 +346,18 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         res?;
         res2?;
         let r_lambda: Vec<f64> = r2.iter().zip(&r).map(|(a, b)| (a - b) / delta).collect();
+        let kept = (LINEARISATION_ENTRIES / (n * n).max(1)).clamp(1, LINEARISATIONS_KEPT);
+        while self.linearised.len() >= kept {
+            self.linearised.remove(0);
+        }
+        self.linearised.push(Linearisation {
+            parameter,
+            coeffs: x.to_vec(),
+            residual: r.clone(),
+            jacobian: jac.clone(),
+            r_lambda: r_lambda.clone(),
+            scale_m: p.reference_scale_m(),
+        });
         Ok((r, jac, r_lambda, p.reference_scale_m()))
     }
 

@@ -96,7 +96,8 @@ pub fn crossings(c: &[Complex64], samples: &[f64], level: f64, out: &mut Vec<f64
     let step = 2.0 * std::f64::consts::PI / n as f64;
     for s in 0..n {
         let fa = samples[s] - level;
-        let fb = samples[(s + 1) % n] - level;
+        // The next sample, cyclically (no integer division in this hot loop).
+        let fb = samples[if s + 1 == n { 0 } else { s + 1 }] - level;
         if fa == 0.0 {
             out.push(s as f64 * step);
         } else if fa * fb < 0.0 {
@@ -173,6 +174,7 @@ pub fn harmonics(
     }
     cr.push(two_pi);
     cr.sort_by(f64::total_cmp);
+    let mut start_at = f64::NAN;
     for w in 1..cr.len() {
         let (a, b) = (cr[w - 1], cr[w]);
         if b <= a {
@@ -183,8 +185,14 @@ pub fn harmonics(
         if offset == 0.0 && slope == 0.0 {
             continue;
         }
-        exponentials(a, h, &mut scratch.ea);
+        // e^{-ij theta} at a is the previous interval's end, when that was computed.
+        if start_at == a {
+            std::mem::swap(&mut scratch.ea, &mut scratch.eb);
+        } else {
+            exponentials(a, h, &mut scratch.ea);
+        }
         exponentials(b, h, &mut scratch.eb);
+        start_at = b;
         // E_I(j) for j = -H..2H (index j + H), once per interval.
         interval_table(a, b, h, &scratch.ea, &scratch.eb, &mut scratch.table);
         let table = &scratch.table;

@@ -268,15 +268,53 @@ fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Evaluates r and J at `x_trial`; returns ||r_trial|| or None if not finite.
+/// Evaluates r (and J if `with_jacobian`) at `x_trial`; returns ||r_trial|| or None if not
+/// finite. A trial that may well be rejected (a backtracking or Levenberg-Marquardt step)
+/// is evaluated without J, and J is added by [`complete_trial`] once it is accepted: the
+/// residual is the same either way, and most such trials are rejected.
 fn evaluate_trial(
     problem: &HarmonicProblem,
     ws: &mut Workspace,
     b: &mut NewtonBuffers,
+    with_jacobian: bool,
 ) -> Option<f64> {
-    match problem.residual(&b.x_trial, &mut b.r_trial, Some(&mut b.jac_trial), ws) {
+    let jac = with_jacobian.then_some(&mut b.jac_trial[..]);
+    match problem.residual(&b.x_trial, &mut b.r_trial, jac, ws) {
         Ok(()) => Some(norm2(&b.r_trial)),
         Err(_) => None,
+    }
+}
+
+/// J at an accepted trial that [`evaluate_trial`] evaluated without it (r is recomputed, to
+/// the same values). False if J is not finite.
+fn complete_trial(problem: &HarmonicProblem, ws: &mut Workspace, b: &mut NewtonBuffers) -> bool {
+    problem
+        .residual(&b.x_trial, &mut b.r_trial, Some(&mut b.jac_trial), ws)
+        .is_ok()
+}
+
+/// J^T J (n x n, row-major) and J^T r of the row-major n x n `jac`, each entry summed over
+/// the rows k in ascending order (the same rounding as the column-by-column products), row
+/// by row of J so that the inner loop runs over contiguous memory; J^T J is symmetric and
+/// its lower triangle is the mirror of the upper one (a b = b a exactly).
+fn normal_equations(jac: &[f64], r: &[f64], n: usize, normal: &mut [f64], gradient: &mut [f64]) {
+    normal[..n * n].iter_mut().for_each(|v| *v = 0.0);
+    gradient[..n].iter_mut().for_each(|v| *v = 0.0);
+    for k in 0..n {
+        let row = &jac[k * n..(k + 1) * n];
+        for i in 0..n {
+            let a = row[i];
+            gradient[i] += a * r[k];
+            let out = &mut normal[i * n + i..(i + 1) * n];
+            for (o, &b) in out.iter_mut().zip(&row[i..]) {
+                *o += a * b;
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..i {
+            normal[i * n + j] = normal[j * n + i];
+        }
     }
 }
 
@@ -329,8 +367,12 @@ fn iterate(
                 for i in 0..n {
                     b.x_trial[i] = b.x[i] + t * b.step[i];
                 }
-                if let Some(nt) = evaluate_trial(problem, ws, b) {
-                    if nt <= (1.0 - 1e-4 * t) * norm {
+                // The full step is usually taken: it gets its Jacobian with its residual.
+                let full = t == 1.0;
+                if let Some(nt) = evaluate_trial(problem, ws, b, full) {
+                    // A trial whose J is not finite counts as rejected, as when r and J were
+                    // evaluated together.
+                    if nt <= (1.0 - 1e-4 * t) * norm && (full || complete_trial(problem, ws, b)) {
                         accepted = Some(nt);
                         break;
                     }
@@ -340,20 +382,7 @@ fn iterate(
         }
         // Levenberg-Marquardt fallback.
         if accepted.is_none() {
-            for i in 0..n {
-                let mut g = 0.0;
-                for k in 0..n {
-                    g += b.jac[k * n + i] * b.r[k];
-                }
-                b.gradient[i] = g;
-                for j in 0..n {
-                    let mut s = 0.0;
-                    for k in 0..n {
-                        s += b.jac[k * n + i] * b.jac[k * n + j];
-                    }
-                    b.normal[i * n + j] = s;
-                }
-            }
+            normal_equations(&b.jac, &b.r, n, &mut b.normal, &mut b.gradient);
             let dmax = (0..n).fold(0.0f64, |s, i| s.max(b.normal[i * n + i]));
             let mut mu = 1e-3;
             for _ in 0..opts.levenberg_attempts {
@@ -372,8 +401,8 @@ fn iterate(
                     for i in 0..n {
                         b.x_trial[i] = b.x[i] + b.step[i];
                     }
-                    if let Some(nt) = evaluate_trial(problem, ws, b) {
-                        if nt < norm {
+                    if let Some(nt) = evaluate_trial(problem, ws, b, false) {
+                        if nt < norm && complete_trial(problem, ws, b) {
                             accepted = Some(nt);
                             break;
                         }
@@ -406,6 +435,38 @@ fn iterate(
                     relative_residual: rel(norm),
                     reason: NotConvergedReason::LineSearchFailed,
                 }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::normal_equations;
+
+    /// The row-by-row normal equations equal the column products entry for entry, bit for
+    /// bit (the Levenberg-Marquardt steps must not change with the loop order).
+    #[test]
+    fn normal_equations_equal_the_column_products_bit_for_bit() {
+        let n = 7;
+        let jac: Vec<f64> = (0..n * n)
+            .map(|i| ((i * 37 % 23) as f64 - 11.0) / 3.0 + 1e-3 * i as f64)
+            .collect();
+        let r: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let (mut normal, mut gradient) = (vec![f64::NAN; n * n], vec![f64::NAN; n]);
+        normal_equations(&jac, &r, n, &mut normal, &mut gradient);
+        for i in 0..n {
+            let mut g = 0.0;
+            for k in 0..n {
+                g += jac[k * n + i] * r[k];
+            }
+            assert_eq!(gradient[i].to_bits(), g.to_bits());
+            for j in 0..n {
+                let mut s = 0.0;
+                for k in 0..n {
+                    s += jac[k * n + i] * jac[k * n + j];
+                }
+                assert_eq!(normal[i * n + j].to_bits(), s.to_bits(), "({i}, {j})");
             }
         }
     }
