@@ -316,6 +316,12 @@ pub struct SteadyResponse {
     /// column name and displacement at the uniform samples. Full model only: empty for a
     /// reduced model or a modal truncation.
     pub probes: Vec<ProbeHistory>,
+    /// Per bearing in radial clearance ([`Model::clearance_bearings`] order), its journal's
+    /// [ux, uy] displacement (m) at the uniform samples: the coordinates of the bearing's
+    /// element in the harmonic balance. Empty where the closed-form contact propagation of a
+    /// truncated model ran (it does not hold the state at every sample).
+    #[serde(skip)]
+    pub journal_displacement_m: Vec<[Vec<f64>; 2]>,
     /// State [x, v] at the end (phase 0 of every excitation).
     #[serde(skip)]
     pub final_state: Vec<f64>,
@@ -386,6 +392,8 @@ struct Recording {
     /// Global dof of the probe directions recorded, and their samples.
     probe_dofs: Vec<usize>,
     probe: Vec<Vec<f64>>,
+    /// Per bearing in radial clearance, its journal's [ux, uy] samples (m).
+    journal: Vec<[Vec<f64>; 2]>,
 }
 
 fn add_stats(a: &mut Stats, b: &Stats) {
@@ -557,6 +565,16 @@ impl<'a> Runner<'a> {
                         for (d, &i) in rec.probe_dofs.iter().enumerate() {
                             if let Some(x) = sys.displacement(s.y, i) {
                                 rec.probe[d].push(x);
+                            }
+                        }
+                        if !rec.journal.is_empty() {
+                            for (j, u) in rec
+                                .journal
+                                .iter_mut()
+                                .zip(sys.clearance_displacements_m(s.y))
+                            {
+                                j[0].push(u[0]);
+                                j[1].push(u[1]);
                             }
                         }
                     }
@@ -772,6 +790,13 @@ fn run_point(
         dte: vec![Vec::new(); m],
         probe: vec![Vec::new(); probe_dofs.len()],
         probe_dofs,
+        // The journals are read where the integrator holds the state at every sample (not
+        // inside the closed-form contact propagation's periods).
+        journal: if record && run.exact.is_none() {
+            vec![[Vec::new(), Vec::new()]; sys.clearances.len()]
+        } else {
+            Vec::new()
+        },
         ..Default::default()
     };
     let mut max_f = vec![f64::NEG_INFINITY; m];
@@ -1013,6 +1038,7 @@ pub fn steady_response_observed(
         summary,
         time_s: rec.time_s,
         meshes,
+        journal_displacement_m: rec.journal,
         final_state,
         stats,
     })

@@ -71,6 +71,29 @@ fn norm_1(a: &Mat<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// acc <- acc + sum_k c_k M_k + c_I I, term by term in the order given (the identity last);
+/// a term with c = +-1 is added or subtracted without a product, as the matrix operators do.
+fn accumulate(acc: &mut Mat<f64>, terms: &[(&Mat<f64>, f64)], identity: f64) {
+    for j in 0..acc.ncols() {
+        let out = acc.col_as_slice_mut(j);
+        for &(m, c) in terms {
+            let col = m.col_as_slice(j);
+            if c == 1.0 {
+                out.iter_mut().zip(col).for_each(|(x, &y)| *x += y);
+            } else if c == -1.0 {
+                out.iter_mut().zip(col).for_each(|(x, &y)| *x -= y);
+            } else {
+                out.iter_mut().zip(col).for_each(|(x, &y)| *x += y * c);
+            }
+        }
+        if identity != 0.0 {
+            for (i, x) in out.iter_mut().enumerate() {
+                *x += if i == j { identity } else { 0.0 };
+            }
+        }
+    }
+}
+
 /// exp(a); `None` if a is not square, has a non-finite entry, or the Pade denominator is
 /// singular (which Higham's thresholds exclude for finite input).
 pub fn expm(a: &Mat<f64>) -> Option<Mat<f64>> {
@@ -98,6 +121,8 @@ pub fn expm(a: &Mat<f64>) -> Option<Mat<f64>> {
     };
     let b = pade_coefficients(m);
     let a2 = &scaled * &scaled;
+    // The sums of scaled powers are accumulated in place (no temporary per term), term by
+    // term in the order of Higham's formulas: the same roundings as the matrix expressions.
     let (u, v) = if m < 13 {
         // U = A sum_i b_{2i+1} A^{2i},  V = sum_i b_{2i} A^{2i}.
         let mut power = identity.clone();
@@ -105,30 +130,29 @@ pub fn expm(a: &Mat<f64>) -> Option<Mat<f64>> {
         let mut v_sum = &identity * faer::Scale(b[0]);
         for i in 1..=m / 2 {
             power = &power * &a2;
-            u_sum = &u_sum + &power * faer::Scale(b[2 * i + 1]);
-            v_sum = &v_sum + &power * faer::Scale(b[2 * i]);
+            accumulate(&mut u_sum, &[(&power, b[2 * i + 1])], 0.0);
+            accumulate(&mut v_sum, &[(&power, b[2 * i])], 0.0);
         }
         (&scaled * &u_sum, v_sum)
     } else {
         let a4 = &a2 * &a2;
         let a6 = &a4 * &a2;
-        let inner_u = &a6 * faer::Scale(b[13]) + &a4 * faer::Scale(b[11]) + &a2 * faer::Scale(b[9]);
-        let u = &scaled
-            * (&a6 * &inner_u
-                + &a6 * faer::Scale(b[7])
-                + &a4 * faer::Scale(b[5])
-                + &a2 * faer::Scale(b[3])
-                + &identity * faer::Scale(b[1]));
-        let inner_v = &a6 * faer::Scale(b[12]) + &a4 * faer::Scale(b[10]) + &a2 * faer::Scale(b[8]);
-        let v = &a6 * &inner_v
-            + &a6 * faer::Scale(b[6])
-            + &a4 * faer::Scale(b[4])
-            + &a2 * faer::Scale(b[2])
-            + &identity * faer::Scale(b[0]);
+        let mut inner_u = &a6 * faer::Scale(b[13]);
+        accumulate(&mut inner_u, &[(&a4, b[11]), (&a2, b[9])], 0.0);
+        let mut sum_u = &a6 * &inner_u;
+        accumulate(&mut sum_u, &[(&a6, b[7]), (&a4, b[5]), (&a2, b[3])], b[1]);
+        let u = &scaled * &sum_u;
+        let mut inner_v = &a6 * faer::Scale(b[12]);
+        accumulate(&mut inner_v, &[(&a4, b[10]), (&a2, b[8])], 0.0);
+        let mut v = &a6 * &inner_v;
+        accumulate(&mut v, &[(&a6, b[6]), (&a4, b[4]), (&a2, b[2])], b[0]);
         (u, v)
     };
-    let denominator = &v - &u;
-    let numerator = &v + &u;
+    // V - U and V + U.
+    let mut denominator = v.clone();
+    accumulate(&mut denominator, &[(&u, -1.0)], 0.0);
+    let mut numerator = v;
+    accumulate(&mut numerator, &[(&u, 1.0)], 0.0);
     let lu = denominator.partial_piv_lu();
     let mut x = lu.solve(&numerator);
     for _ in 0..s {

@@ -161,11 +161,17 @@ impl PeriodicSystem {
     /// The monodromy matrix Phi(T) (state transition over one period from t = 0).
     pub fn monodromy(&self) -> Result<Mat<f64>, StabilityError> {
         self.check()?;
+        self.product(&self.segments)
+    }
+
+    /// The state transition over `segments` in order (then the saltation of the jump from the
+    /// last back to the first).
+    fn product(&self, segments: &[Segment]) -> Result<Mat<f64>, StabilityError> {
         let d = self.dimension();
         let mut phi = Mat::<f64>::identity(d, d);
         let mut previous: Option<&Segment> = None;
         let mut first: Option<&Segment> = None;
-        for seg in &self.segments {
+        for seg in segments {
             if seg.duration_s == 0.0 {
                 continue;
             }
@@ -221,17 +227,109 @@ impl PeriodicSystem {
         }
     }
 
+    /// The one matrix A of a system that is time-invariant over the period (every segment of
+    /// non-zero duration with the same stiffness and damping, none varying): then
+    /// Phi = exp(A T). None otherwise.
+    fn time_invariant(&self) -> Option<&Segment> {
+        let mut active = self.segments.iter().filter(|s| s.duration_s > 0.0);
+        let first = active.next()?;
+        let constant = |s: &Segment| s.stiffness_slope.iter().all(|&v| v == 0.0);
+        (constant(first)
+            && active.all(|s| {
+                constant(s) && s.stiffness == first.stiffness && s.damping == first.damping
+            }))
+        .then_some(first)
+    }
+
+    /// The segments from the second on, the first merged into the last, when the two have the
+    /// same constant coefficients (the period's start t = 0 inside one contact state: no
+    /// kink there): exp(A tau_1) and exp(A tau_S) commute, so the cyclic shift of the product
+    /// is exp(A (tau_S + tau_1)) ... exp(A_2 tau_2), the monodromy from t = tau_1, similar to
+    /// Phi (same eigenvalues) with one exponential less. None otherwise.
+    fn wrapped(&self) -> Option<Vec<Segment>> {
+        let active: Vec<&Segment> = self
+            .segments
+            .iter()
+            .filter(|s| s.duration_s > 0.0)
+            .collect();
+        let (first, last) = (active.first()?, active.last()?);
+        let constant = |s: &Segment| s.stiffness_slope.iter().all(|&v| v == 0.0);
+        if active.len() < 3
+            || !constant(first)
+            || !constant(last)
+            || first.stiffness != last.stiffness
+            || first.damping != last.damping
+        {
+            return None;
+        }
+        let mut out: Vec<Segment> = active[1..].iter().map(|s| (*s).clone()).collect();
+        if let Some(merged) = out.last_mut() {
+            merged.duration_s += first.duration_s;
+        }
+        Some(out)
+    }
+
     /// Floquet multipliers from the eigenvalues of the monodromy matrix.
+    ///
+    /// A system that is time-invariant over the period (a mesh in permanent contact with a
+    /// constant stiffness, no bearing in contact: most points of a sweep) has
+    /// Phi = exp(A T), whose eigenvalues are exp(lambda T) of A's: these are taken without
+    /// forming the exponential (a third of the cost), each conjugate pair as exact
+    /// conjugates with the positive imaginary part first, as the real Schur form of Phi
+    /// gives them.
     pub fn multipliers_monodromy(&self) -> Result<Vec<Complex64>, StabilityError> {
-        let phi = self.monodromy()?;
-        let values = phi
-            .eigenvalues()
-            .map_err(|_| StabilityError::Numerics("eigenvalues of the monodromy matrix"))?;
-        let out: Vec<Complex64> = values.iter().map(|z| Complex64::new(z.re, z.im)).collect();
+        self.check()?;
+        let out: Vec<Complex64> = if let Some(seg) = self.time_invariant() {
+            let t = self.period_s();
+            let values = self
+                .segment_matrix(seg)
+                .eigenvalues()
+                .map_err(|_| StabilityError::Numerics("eigenvalues of the system matrix"))?;
+            let mut out = Vec::with_capacity(values.len());
+            let mut i = 0;
+            while i < values.len() {
+                let lambda = Complex64::new(values[i].re, values[i].im);
+                let mu = (lambda * t).exp();
+                let pair = lambda.im != 0.0
+                    && values
+                        .get(i + 1)
+                        .is_some_and(|z| z.re == lambda.re && z.im == -lambda.im);
+                if pair {
+                    let upper = if mu.im >= 0.0 { mu } else { mu.conj() };
+                    out.push(upper);
+                    out.push(upper.conj());
+                    i += 2;
+                } else {
+                    out.push(mu);
+                    i += 1;
+                }
+            }
+            out
+        } else {
+            let phi = match self.wrapped() {
+                Some(segments) => self.product(&segments)?,
+                None => self.monodromy()?,
+            };
+            let values = phi
+                .eigenvalues()
+                .map_err(|_| StabilityError::Numerics("eigenvalues of the monodromy matrix"))?;
+            values.iter().map(|z| Complex64::new(z.re, z.im)).collect()
+        };
         if out.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
             return Err(StabilityError::Numerics("non-finite Floquet multiplier"));
         }
         Ok(out)
+    }
+
+    /// [`Self::multipliers_monodromy`] always through the monodromy matrix: the reference of
+    /// its time-invariant shortcut in tests.
+    #[doc(hidden)]
+    pub fn multipliers_of_monodromy_matrix(&self) -> Result<Vec<Complex64>, StabilityError> {
+        let values = self
+            .monodromy()?
+            .eigenvalues()
+            .map_err(|_| StabilityError::Numerics("eigenvalues of the monodromy matrix"))?;
+        Ok(values.iter().map(|z| Complex64::new(z.re, z.im)).collect())
     }
 
     /// Two-sided Fourier coefficients X[n], n = -2K..2K, of a piecewise-linear function
@@ -369,6 +467,7 @@ impl PeriodicSystem {
 
 #[cfg(test)]
 mod tests {
+    use super::super::Floquet;
     use super::*;
 
     /// A damped oscillator x'' + 2 zeta w x' + w^2 (1 + eps s(t)) x = 0 in the state
@@ -428,6 +527,102 @@ mod tests {
             };
             assert!((mu - target).norm() < 1e-10, "{mu} vs {target}");
         }
+    }
+
+    /// The time-invariant shortcut (exp of A's eigenvalues) against the eigenvalues of the
+    /// monodromy matrix exp(A T) formed by scaling and squaring, on three coupled damped
+    /// oscillators with gyroscopic-like skew coupling (complex pairs) and an overdamped mode
+    /// (real multipliers), the period cut in three equal segments.
+    #[test]
+    fn time_invariant_shortcut_matches_the_monodromy_matrix() {
+        let d = 6;
+        let base = Mat::from_fn(d, d, |i, j| {
+            let (w, zeta) = ([3.0, 7.5, 2.0][i / 2], [0.02, 0.05, 1.6][i / 2]);
+            let coupling = 0.3 * ((i * 7 + j * 3) as f64).sin();
+            match (i % 2, j) {
+                (0, j) if j == i + 1 => w,
+                (1, j) if j + 1 == i => -w,
+                (1, j) if j == i => -2.0 * zeta * w,
+                (1, j) if j % 2 == 1 && j / 2 != i / 2 => coupling,
+                _ => 0.0,
+            }
+        });
+        let channel = Channel {
+            input: (0..d)
+                .map(|i| if i % 2 == 1 { -0.2 } else { 0.0 })
+                .collect(),
+            displacement: (0..d).map(|i| if i % 2 == 0 { 1.0 } else { 0.0 }).collect(),
+            velocity: vec![0.0; d],
+        };
+        let segment = |tau: f64| Segment {
+            duration_s: tau,
+            stiffness: vec![0.7],
+            stiffness_slope: vec![0.0],
+            damping: vec![0.0],
+        };
+        for period in [0.4, 1.3, 9.0] {
+            let sys = PeriodicSystem {
+                base: base.clone(),
+                channels: vec![channel.clone()],
+                segments: vec![segment(period / 3.0); 3],
+            };
+            assert!(sys.time_invariant().is_some());
+            let fast = Floquet::from_multipliers(sys.multipliers_monodromy().unwrap());
+            let full = Floquet::from_multipliers(sys.multipliers_of_monodromy_matrix().unwrap());
+            // The multipliers of one period differ by the exponential's round-off.
+            for (a, b) in fast.multipliers.iter().zip(&full.multipliers) {
+                assert!(
+                    (a - b).norm() <= 1e-12 * full.max_modulus,
+                    "T = {period}: {a} vs {b}"
+                );
+            }
+            assert!(
+                (fast.critical - full.critical).norm() <= 1e-12 * full.max_modulus,
+                "T = {period}: critical {} vs {}",
+                fast.critical,
+                full.critical
+            );
+            assert_eq!(fast.stable, full.stable);
+            assert_eq!(fast.crossing(), full.crossing());
+        }
+        // A stiffness that changes over the period is not time-invariant.
+        let mut sys = PeriodicSystem {
+            base,
+            channels: vec![channel],
+            segments: vec![segment(0.5), segment(0.5)],
+        };
+        sys.segments[1].stiffness[0] = 0.0;
+        assert!(sys.time_invariant().is_none());
+    }
+
+    /// A period that starts inside a contact state (gap in the middle, with a damper taken
+    /// out there: saltations at both edges): the multipliers of the product started after the
+    /// first segment, with the first merged into the last, are those of Phi from t = 0.
+    #[test]
+    fn merged_first_and_last_segments_keep_the_multipliers() {
+        let (w, zeta, t) = (1.0f64, 0.03, 2.9);
+        let mut sys = oscillator(w, zeta, 0.6, 0.3, t);
+        let contact = sys.segments[1].clone();
+        sys.segments[0].damping = vec![-0.02];
+        let mut head = contact.clone();
+        head.duration_s = 0.25 * t;
+        let mut tail = contact;
+        tail.duration_s = 0.45 * t;
+        sys.segments[0].duration_s = 0.3 * t;
+        sys.segments = vec![head, sys.segments[0].clone(), tail];
+        assert_eq!(sys.wrapped().map(|s| s.len()), Some(2));
+        let key = |z: &Complex64| (z.re, z.im);
+        let mut fast = sys.multipliers_monodromy().unwrap();
+        let mut full = sys.multipliers_of_monodromy_matrix().unwrap();
+        fast.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+        full.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+        for (a, b) in fast.iter().zip(&full) {
+            assert!((a - b).norm() < 1e-13, "{a} vs {b}");
+        }
+        // Liouville with the saltations: det Phi = exp(trace A T) times the jumps' factors.
+        let det = fast.iter().fold(Complex64::new(1.0, 0.0), |a, b| a * b);
+        let full_det = full.iter().fold(Complex64::new(1.0, 0.0), |a, b| a * b);
+        assert!((det - full_det).norm() < 1e-13 * full_det.norm());
     }
 
     /// Parametric resonance: w = the excitation frequency / 2 is unstable for a modulation

@@ -200,6 +200,40 @@ fn halve(x: &[f64], meshes: usize) -> Vec<f64> {
     out
 }
 
+/// Fourier coefficients (mean, then cos and sin of harmonics 1..=`harmonics`) of the last
+/// `count` samples of every history, one after the other; None if a history is shorter or
+/// the samples cannot resolve the harmonics.
+fn last_periods_coefficients<'h>(
+    histories: impl Iterator<Item = &'h [f64]>,
+    count: usize,
+    harmonics: usize,
+) -> Option<Vec<f64>> {
+    let nc = fourier::coefficient_count(harmonics);
+    if count < 2 * nc {
+        return None;
+    }
+    let mut planner = FftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(count);
+    let mut out = Vec::new();
+    for p in histories {
+        if p.len() < count {
+            return None;
+        }
+        // The kept window starts at a period boundary, so its last n periods do too.
+        let start = p.len() - count;
+        let mut buf: Vec<Complex64> = p[start..].iter().map(|&v| Complex64::new(v, 0.0)).collect();
+        fft.process(&mut buf);
+        let inv = 1.0 / count as f64;
+        out.push(buf[0].re * inv);
+        for k in 1..=harmonics {
+            let c = buf[k] * (2.0 * inv);
+            out.push(c.re);
+            out.push(c.im);
+        }
+    }
+    Some(out)
+}
+
 fn coefficient_distance(a: &[f64], b: &[f64]) -> f64 {
     let d: f64 = a
         .iter()
@@ -313,41 +347,25 @@ impl<'a, 'm> Walker<'a, 'm> {
     }
 
     /// Fourier coefficients (period-n layout, harmonics n H) of the last n periods of every
-    /// mesh's p in a steady response.
+    /// mesh's p in a steady response, then of every journal's ux and uy where the response
+    /// holds them: the coordinates of the harmonic-balance problem in its order.
     fn steady_coefficients(
         &self,
         response: &crate::sim::analysis::SteadyResponse,
         n: usize,
         harmonics: usize,
     ) -> Option<Vec<f64>> {
-        let spp = self.sim.samples_per_period;
-        let count = n * spp;
-        let nc = fourier::coefficient_count(harmonics);
-        if count < 2 * nc {
-            return None;
-        }
-        let mut planner = FftPlanner::<f64>::new();
-        let fft = planner.plan_fft_forward(count);
-        let mut out = Vec::new();
-        for mesh in &response.meshes {
-            let p = &mesh.relative_displacement_m;
-            if p.len() < count {
-                return None;
-            }
-            // The kept window starts at a period boundary, so its last n periods do too.
-            let start = p.len() - count;
-            let mut buf: Vec<Complex64> =
-                p[start..].iter().map(|&v| Complex64::new(v, 0.0)).collect();
-            fft.process(&mut buf);
-            let inv = 1.0 / count as f64;
-            out.push(buf[0].re * inv);
-            for k in 1..=harmonics {
-                let c = buf[k] * (2.0 * inv);
-                out.push(c.re);
-                out.push(c.im);
-            }
-        }
-        Some(out)
+        let histories = response
+            .meshes
+            .iter()
+            .map(|mesh| &mesh.relative_displacement_m[..])
+            .chain(
+                response
+                    .journal_displacement_m
+                    .iter()
+                    .flat_map(|[ux, uy]| [&ux[..], &uy[..]]),
+            );
+        last_periods_coefficients(histories, n * self.sim.samples_per_period, harmonics)
     }
 
     /// Lands a sweep that left curve `c` at point `i` onto whatever the time integration
@@ -590,8 +608,10 @@ impl<'a, 'm> Walker<'a, 'm> {
         let mut n = n;
         let mut meshes = self.model.meshes.len();
         if self.model.bearings.iter().any(|b| b.clearance.is_some()) {
-            // The steady response gives the meshes' coefficients; the journals of bearings in
-            // clearance start from the problem's permanent-contact guess.
+            // The steady response gives the meshes' and the journals' coefficients, so that
+            // a period-2 content in a journal keeps the period below; where the response
+            // has no journal histories (a closed-form contact propagation), the journals
+            // start from the problem's permanent-contact guess.
             let problem = self.tracer.families[fi].problem(speed_rpm)?;
             let guess = problem.contact_coeffs();
             if x.len() < guess.len() {
@@ -889,5 +909,66 @@ impl<'a, 'm> Walker<'a, 'm> {
             visited,
             end_state,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A landing's period test on a mesh and a journal in clearance: the mesh p repeats every
+    /// period but for a 5e-4 remnant of period-2 content, the journal's orbit carries most of
+    /// the period-2 content (a subharmonic half-whirl of 30 % of its amplitude). The
+    /// coefficients read off the integrated histories (closed form: the amplitudes put in)
+    /// keep period 2; the journal's permanent-contact guess (period-1 content only, as the
+    /// landing took it before) made the odd share fall under the 1e-3 of the halving test.
+    #[test]
+    fn journal_period_two_content_keeps_the_landing_period() {
+        let (spp, n, h) = (64, 2, 8);
+        let count = n * spp;
+        // Phase over the two periods kept: harmonic k of the period-2 fundamental.
+        let wave = |k: f64, a: f64, b: f64| -> Vec<f64> {
+            (0..count)
+                .map(|i| {
+                    let theta = 2.0 * std::f64::consts::PI * i as f64 / count as f64;
+                    a * (k * theta).cos() + b * (k * theta).sin()
+                })
+                .collect()
+        };
+        let sum = |a: Vec<f64>, b: Vec<f64>| -> Vec<f64> {
+            a.iter().zip(&b).map(|(x, y)| x + y).collect()
+        };
+        let mesh = sum(wave(2.0, 1e-6, 0.0), wave(1.0, 5e-10, 0.0));
+        let ux = sum(wave(2.0, 2e-6, 0.0), wave(1.0, 6e-7, 0.0));
+        let uy = sum(wave(2.0, 0.0, 2e-6), wave(1.0, 0.0, 6e-7));
+        let x =
+            last_periods_coefficients([&mesh[..], &ux[..], &uy[..]].into_iter(), count, h).unwrap();
+        let nc = fourier::coefficient_count(h);
+        assert_eq!(x.len(), 3 * nc);
+        // Layout: mean, then (re, im) of 2 X_k / N = (a_k, -b_k) per harmonic k.
+        for (got, want) in [
+            (x[1], 5e-10),
+            (x[3], 1e-6),
+            (x[nc + 1], 6e-7),
+            (x[nc + 3], 2e-6),
+            (x[2 * nc + 2], -6e-7),
+            (x[2 * nc + 4], -2e-6),
+        ] {
+            assert!((got - want).abs() < 1e-18, "{got} vs {want}");
+        }
+        assert!(odd_fraction(&x, 3) > 1e-3, "{}", odd_fraction(&x, 3));
+        // The journals replaced by a period-1 orbit of the same size (the guess).
+        let mut guess = x.clone();
+        for c in nc..3 * nc {
+            let k = (c % nc).div_ceil(2);
+            if k % 2 == 1 {
+                guess[c] = 0.0;
+            }
+        }
+        assert!(
+            odd_fraction(&guess, 3) < 1e-3,
+            "{}",
+            odd_fraction(&guess, 3)
+        );
     }
 }
