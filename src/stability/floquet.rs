@@ -276,7 +276,8 @@ impl PeriodicSystem {
     /// Phi = exp(A T), whose eigenvalues are exp(lambda T) of A's: these are taken without
     /// forming the exponential (a third of the cost), each conjugate pair as exact
     /// conjugates with the positive imaginary part first, as the real Schur form of Phi
-    /// gives them.
+    /// gives them. Otherwise the product is started after the first segment where that
+    /// saves an exponential (see `wrapped`).
     pub fn multipliers_monodromy(&self) -> Result<Vec<Complex64>, StabilityError> {
         self.check()?;
         let out: Vec<Complex64> = if let Some(seg) = self.time_invariant() {

@@ -959,10 +959,9 @@ mod tests {
         assert!(odd_fraction(&x, 3) > 1e-3, "{}", odd_fraction(&x, 3));
         // The journals replaced by a period-1 orbit of the same size (the guess).
         let mut guess = x.clone();
-        for c in nc..3 * nc {
-            let k = (c % nc).div_ceil(2);
-            if k % 2 == 1 {
-                guess[c] = 0.0;
+        for (c, g) in guess.iter_mut().enumerate().skip(nc) {
+            if (c % nc).div_ceil(2) % 2 == 1 {
+                *g = 0.0;
             }
         }
         assert!(
