@@ -16,6 +16,7 @@ use console::{detail, say};
 use gearsim::case::{self, LoadedCase};
 use gearsim::ldp::SystemDeflection;
 use gearsim::model::Model;
+use gearsim::sweep::BranchRecords;
 use gearsim::{modal, output};
 
 /// Non-linear dynamics of spur-gear / shaft / bearing systems.
@@ -330,7 +331,8 @@ fn run_report(path: &Path, out: Option<PathBuf>) -> Result<()> {
         ..gearsim::report::ReportInput::new(&loaded, &model)
     };
     let file = write_report(folder.path(), &input)?;
-    let failed = sweep_failures(&sweep);
+    let records: Vec<BranchRecords> = sweep.branches.iter().map(|b| b.records()).collect();
+    let failed = sweep_failures(&records);
     let files = commit_output(
         folder,
         "report",
@@ -343,7 +345,7 @@ fn run_report(path: &Path, out: Option<PathBuf>) -> Result<()> {
         "{} mode(s), {} speed points x {} branch(es) in {elapsed:.3} s, {} load-distribution analysis(es)",
         modes.modes.len(),
         opts.speeds_rpm.len(),
-        sweep.branches.len(),
+        records.len(),
         ldp.len()
     );
     for f in &files {
@@ -360,7 +362,7 @@ fn run_report(path: &Path, out: Option<PathBuf>) -> Result<()> {
         elapsed,
         incomplete.as_deref(),
     );
-    json.insert("branches".into(), sweep_branches_json(&sweep));
+    json.insert("branches".into(), sweep_branches_json(&sweep, &records));
     console::emit_json(json.into());
     match failed {
         Some(why) => Err(Incomplete(format!("{}: {why}", path.display())).into()),
@@ -536,22 +538,49 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
     let points = opts.speeds_rpm.len() * opts.directions.len();
     let bar = console::progress_bar(points as u64, "speed points");
     let start = std::time::Instant::now();
-    let result = gearsim::sweep::run_with_progress(&model, &opts, &|| bar.inc(1))
-        .with_context(|| format!("{}: sweep failed", path.display()))?;
-    bar.finish_and_clear();
-    let elapsed = start.elapsed();
-    let t_write = std::time::Instant::now();
-    let files = output::sweep::write_sweep(folder.path(), &result)?;
+    let failed_sweep = || format!("{}: sweep failed", path.display());
+    // --confirm and --report read every point after the sweep: they keep the whole result.
+    // Otherwise the points stream to the writers as they are made, and only their records
+    // stay (docs/sweep.md, "Memory of long sweeps").
+    let (result, records, elapsed, t_write, files) = if o.confirm || o.report {
+        let result = gearsim::sweep::run_with_progress(&model, &opts, &|| bar.inc(1))
+            .with_context(failed_sweep)?;
+        bar.finish_and_clear();
+        let elapsed = start.elapsed();
+        let t_write = std::time::Instant::now();
+        let files = output::sweep::write_sweep(folder.path(), &result)?;
+        let records: Vec<BranchRecords> = result.branches.iter().map(|b| b.records()).collect();
+        (result, records, elapsed, t_write, files)
+    } else {
+        let branches: Vec<(gearsim::sweep::Direction, usize)> =
+            gearsim::sweep::branch_directions(&model, &opts)
+                .into_iter()
+                .map(|d| (d, opts.speeds_rpm.len()))
+                .collect();
+        let writer = output::sweep::SweepWriter::new(
+            folder.path(),
+            output::sweep::SweepLayout::of_model(&model, 0),
+            &branches,
+        );
+        let streamed = gearsim::sweep::run_streamed(&model, &opts, &|| bar.inc(1), &writer)
+            .with_context(failed_sweep)?;
+        bar.finish_and_clear();
+        // The sweep's time includes writing its rows.
+        let elapsed = start.elapsed();
+        let t_write = std::time::Instant::now();
+        let files = writer.finish(&streamed.result)?;
+        (streamed.result, streamed.branches, elapsed, t_write, files)
+    };
     say!("{}", model.title);
     say!(
         "{} speed points x {} branch(es), {} harmonics of the fundamental, solved in {:.3} s",
         opts.speeds_rpm.len(),
-        result.branches.len(),
+        records.len(),
         result.harmonics,
         elapsed.as_secs_f64()
     );
     print_mesh_phasing(&model);
-    print_sweep_summary(&result);
+    print_sweep_summary(&result, &records);
     let mut files = files;
     let mut confirmation = serde_json::Value::Null;
     if o.confirm {
@@ -610,7 +639,7 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
         };
         files.push(write_report(folder.path(), &input)?);
     }
-    let failed = sweep_failures(&result);
+    let failed = sweep_failures(&records);
     let files = commit_output(
         folder,
         "sweep",
@@ -635,7 +664,7 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
     );
     json.insert("harmonics".into(), result.harmonics.into());
     json.insert("speed_points".into(), opts.speeds_rpm.len().into());
-    json.insert("branches".into(), sweep_branches_json(&result));
+    json.insert("branches".into(), sweep_branches_json(&result, &records));
     if !confirmation.is_null() {
         json.insert("confirmation".into(), confirmation);
     }
@@ -673,13 +702,15 @@ fn print_sweep_settings(a: &gearsim::case::Analysis, opts: &gearsim::sweep::Swee
 
 /// Per branch of a sweep: the point counts by status and per mesh the largest DSLR and its
 /// speed (docs/cli.md, "JSON summary").
-fn sweep_branches_json(result: &gearsim::sweep::SweepResult) -> serde_json::Value {
+fn sweep_branches_json(
+    result: &gearsim::sweep::SweepResult,
+    records: &[BranchRecords],
+) -> serde_json::Value {
     use gearsim::sweep::PointStatus;
-    let branches: Vec<serde_json::Value> = result
-        .branches
+    let branches: Vec<serde_json::Value> = records
         .iter()
         .map(|b| {
-            let count = |st: PointStatus| b.points.iter().filter(|p| p.status() == st).count();
+            let count = |st: PointStatus| b.points.iter().filter(|p| p.status == st).count();
             let meshes: Vec<serde_json::Value> = result
                 .mesh_names
                 .iter()
@@ -708,14 +739,13 @@ fn sweep_branches_json(result: &gearsim::sweep::SweepResult) -> serde_json::Valu
 }
 
 /// What a sweep left without a result, and what to try (None: every point has one).
-fn sweep_failures(result: &gearsim::sweep::SweepResult) -> Option<String> {
+fn sweep_failures(records: &[BranchRecords]) -> Option<String> {
     use gearsim::sweep::PointStatus;
-    let all: usize = result.branches.iter().map(|b| b.points.len()).sum();
-    let failed: usize = result
-        .branches
+    let all: usize = records.iter().map(|b| b.points.len()).sum();
+    let failed: usize = records
         .iter()
         .flat_map(|b| &b.points)
-        .filter(|p| p.status() == PointStatus::NotConverged)
+        .filter(|p| p.status == PointStatus::NotConverged)
         .count();
     if failed == 0 {
         return None;
@@ -771,7 +801,7 @@ fn speed_ranges(all: &[f64], picked: &[f64]) -> String {
 
 /// What a sweep found, in a few lines: the traced curves and bifurcations, and per sweep
 /// direction the peak DSLR, the jumps, the periods and anything not converged.
-fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
+fn print_sweep_summary(result: &gearsim::sweep::SweepResult, records: &[BranchRecords]) {
     use gearsim::sweep::PointStatus;
     if let Some(s) = &result.stability_model {
         say!(
@@ -813,7 +843,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
             say!("  bifurcations: {}", list.join("; "));
         }
     }
-    for b in &result.branches {
+    for b in records {
         let name = b.direction.name();
         let speeds: Vec<f64> = b.points.iter().map(|p| p.speed_rpm).collect();
         for (j, m) in result.mesh_names.iter().enumerate() {
@@ -830,7 +860,10 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
             let contact: Vec<(f64, gearsim::sweep::ClearancePoint)> = b
                 .points
                 .iter()
-                .filter_map(|p| Some((p.speed_rpm, p.values()?.bearings.get(bi)?.clearance?)))
+                .filter_map(|p| {
+                    let (_, c) = p.clearance.iter().find(|(i, _)| *i == bi)?;
+                    Some((p.speed_rpm, *c))
+                })
                 .collect();
             if contact.is_empty() {
                 continue;
@@ -872,7 +905,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
         let mut periods: Vec<usize> = b
             .points
             .iter()
-            .filter_map(|p| p.period())
+            .filter_map(|p| p.period)
             .filter(|&n| n > 1)
             .collect();
         periods.sort_unstable();
@@ -881,7 +914,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
             let at: Vec<f64> = b
                 .points
                 .iter()
-                .filter(|p| p.period() == Some(n))
+                .filter(|p| p.period == Some(n))
                 .map(|p| p.speed_rpm)
                 .collect();
             say!(
@@ -892,7 +925,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
         let with = |st: PointStatus| -> Vec<f64> {
             b.points
                 .iter()
-                .filter(|p| p.status() == st)
+                .filter(|p| p.status == st)
                 .map(|p| p.speed_rpm)
                 .collect()
         };
@@ -926,7 +959,7 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult) {
             );
         }
         for p in &b.points {
-            if let gearsim::sweep::PointOutcome::NotConverged { reason } = &p.outcome {
+            if let Some(reason) = &p.failure {
                 detail!(
                     "    {name} sweep at {:.1} rpm: not converged ({}), {} iterations, relative residual {:.2e}",
                     p.speed_rpm,

@@ -36,9 +36,9 @@ pub mod table;
 
 pub use plot::{
     BarChart, BarGroup, LineKind, LinePlot, Marker, Panels, RefLine, Rgb, Scale, Series,
-    SeriesStyle,
+    SeriesStyle, ThinnedCurve,
 };
-pub use table::{compare_tables, read_csv, Cell, CsvWriter, Table};
+pub use table::{compare_tables, read_csv, Cell, CsvWriter, RowSpool, Table};
 
 use std::path::{Path, PathBuf};
 

@@ -295,6 +295,112 @@ impl Series {
     }
 }
 
+/// [`Series::thinned`] made point by point, in any order, for a curve of `count` points
+/// known beforehand: the same points, without holding the curve (a streamed sweep's plots,
+/// whose run-down is made in descending speed). Each point comes with its place `index` in
+/// the curve (0..count).
+#[derive(Debug, Clone)]
+pub struct ThinnedCurve {
+    count: usize,
+    buckets: usize,
+    /// Every point, by index (short curves, kept whole as `thinned` keeps them).
+    all: Vec<(f64, f64)>,
+    /// Per run: its lowest and highest finite point and its first gap, with their indices.
+    runs: Vec<RunPicks>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct RunPicks {
+    low: Option<(usize, (f64, f64))>,
+    high: Option<(usize, (f64, f64))>,
+    gap: Option<(usize, (f64, f64))>,
+}
+
+impl ThinnedCurve {
+    /// A curve of `count` points, thinned to `buckets` runs as [`Series::thinned`] does.
+    pub fn new(count: usize, buckets: usize) -> Self {
+        let buckets = buckets.max(1);
+        let whole = count <= 2 * buckets;
+        ThinnedCurve {
+            count,
+            buckets,
+            all: if whole {
+                vec![(f64::NAN, f64::NAN); count]
+            } else {
+                Vec::new()
+            },
+            runs: if whole {
+                Vec::new()
+            } else {
+                vec![RunPicks::default(); buckets]
+            },
+        }
+    }
+
+    /// Point number `index` of the curve (a non-finite coordinate is a gap).
+    pub fn push(&mut self, index: usize, p: (f64, f64)) {
+        assert!(
+            index < self.count,
+            "point {index} of a {}-point curve",
+            self.count
+        );
+        if self.runs.is_empty() {
+            self.all[index] = p;
+            return;
+        }
+        // Run b holds the indices b n / B .. (b + 1) n / B (as in `thinned`).
+        let (n, nb) = (self.count, self.buckets);
+        let mut b = index * nb / n;
+        while b + 1 < nb && (b + 1) * n / nb <= index {
+            b += 1;
+        }
+        while b * n / nb > index {
+            b -= 1;
+        }
+        let run = &mut self.runs[b];
+        if !(p.0.is_finite() && p.1.is_finite()) {
+            if run.gap.map_or(true, |g| index < g.0) {
+                run.gap = Some((index, p));
+            }
+            return;
+        }
+        // Ties as Iterator::min_by / max_by give them: the first lowest, the last highest.
+        use std::cmp::Ordering::{Equal, Greater, Less};
+        let lower = run.low.map_or(true, |(i, q)| match p.1.total_cmp(&q.1) {
+            Less => true,
+            Equal => index < i,
+            Greater => false,
+        });
+        if lower {
+            run.low = Some((index, p));
+        }
+        let higher = run.high.map_or(true, |(i, q)| match p.1.total_cmp(&q.1) {
+            Greater => true,
+            Equal => index > i,
+            Less => false,
+        });
+        if higher {
+            run.high = Some((index, p));
+        }
+    }
+
+    /// The thinned points, in curve order.
+    pub fn finish(self) -> Vec<(f64, f64)> {
+        if self.runs.is_empty() {
+            return self.all;
+        }
+        let mut kept = Vec::with_capacity(3 * self.buckets);
+        for run in self.runs {
+            let mut picks: Vec<(usize, (f64, f64))> =
+                [run.low, run.high, run.gap].into_iter().flatten().collect();
+            picks.sort_unstable_by_key(|p| p.0);
+            picks.dedup_by_key(|p| p.0);
+            kept.extend(picks.into_iter().map(|p| p.1));
+        }
+        kept
+    }
+}
+
 /// A vertical reference line at `x` (axis units) with a text label, e.g. a resonance speed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RefLine {
@@ -1623,6 +1729,46 @@ fn marker_radius(m: Marker) -> u32 {
 
 #[cfg(test)]
 mod tests {
+    /// The incremental thinning gives `Series::thinned`'s points, fed in either order, with
+    /// ties and gaps, for curves shorter and longer than twice the runs.
+    #[test]
+    fn thinned_curve_matches_thinned() {
+        let mut state = 12345u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as usize
+        };
+        for &(count, buckets) in &[(7, 4), (9, 4), (100, 7), (1001, 10), (2500, 1000), (3, 1)] {
+            let pts: Vec<(f64, f64)> = (0..count)
+                .map(|i| {
+                    let r = next() % 10;
+                    // Few distinct values (ties), some gaps.
+                    let y = if r == 0 { f64::NAN } else { (r % 4) as f64 };
+                    (i as f64, y)
+                })
+                .collect();
+            let want = Series::line("", pts.clone()).thinned(buckets).points;
+            for descending in [false, true] {
+                let mut c = ThinnedCurve::new(count, buckets);
+                let order: Vec<usize> = if descending {
+                    (0..count).rev().collect()
+                } else {
+                    (0..count).collect()
+                };
+                for i in order {
+                    c.push(i, pts[i]);
+                }
+                let got = c.finish();
+                assert_eq!(got.len(), want.len(), "{count} {buckets} {descending}");
+                for (g, w) in got.iter().zip(&want) {
+                    assert!(g.0.to_bits() == w.0.to_bits() && g.1.to_bits() == w.1.to_bits());
+                }
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::sweep::SweepTable;
 use super::{Cell, OutputError, Table};
 use crate::modal::ModalResult;
 use crate::model::{Dof, Model, ProbeModel};
@@ -27,25 +28,40 @@ fn column(probe: &ProbeModel, dof: Dof, what: &str) -> String {
 /// harmonic of the fundamental (h1 = the fundamental: the shaft speed of a plain rotor). Points
 /// without a periodic solution have empty cells. Returns the path.
 pub fn write_sweep_probes(dir: &Path, result: &SweepResult) -> Result<PathBuf, OutputError> {
+    sweep_probe_table(&result.mesh_names, &result.probes, result.harmonics).write_all(dir, result)
+}
+
+/// The `probes.csv` table of a sweep of `probes` balancing `harmonics` harmonics of the
+/// fundamental.
+pub(super) fn sweep_probe_table(
+    mesh_names: &[String],
+    probes: &[ProbeModel],
+    harmonics: usize,
+) -> SweepTable {
     let mut cols = Vec::new();
-    for probe in &result.probes {
+    for probe in probes {
         for &(dof, _) in &probe.dofs {
             cols.push(column(probe, dof, "peak_to_peak"));
-            for k in 1..=result.harmonics {
+            for k in 1..=harmonics {
                 cols.push(column(probe, dof, &format!("h{k}_amplitude")));
             }
         }
     }
-    super::sweep::write_sweep_table(dir.join("probes.csv"), result, &cols, |v| {
-        let mut row = Vec::new();
-        for p in &v.probes {
-            for (ptp, harmonics) in p.peak_to_peak.iter().zip(&p.harmonic_amplitudes) {
-                row.push(Cell::from(*ptp));
-                row.extend(harmonics.iter().map(|&a| Cell::from(a)));
+    SweepTable::new(
+        "probes.csv",
+        mesh_names,
+        cols,
+        Box::new(|v| {
+            let mut row = Vec::new();
+            for p in &v.probes {
+                for (ptp, harmonics) in p.peak_to_peak.iter().zip(&p.harmonic_amplitudes) {
+                    row.push(Cell::from(*ptp));
+                    row.extend(harmonics.iter().map(|&a| Cell::from(a)));
+                }
             }
-        }
-        row
-    })
+            row
+        }),
+    )
 }
 
 /// Write `mode_shapes_probes.csv` into `dir`: per mode its frequency and the shape value at

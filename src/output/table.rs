@@ -339,36 +339,37 @@ impl CsvWriter {
         if self.out.is_none() {
             return Err(self.given_up());
         }
-        if row.len() != self.columns.len() {
-            let e = OutputError::RowWidth {
-                row: self.rows,
-                expected: self.columns.len(),
-                found: row.len(),
-            };
+        if let Err(e) = format_row(&self.path, &self.columns, self.rows, row, &mut self.line) {
+            self.line.clear();
             return Err(self.fail(e));
         }
-        for (c, cell) in row.iter().enumerate() {
-            if let Cell::Num(v) = cell {
-                if !v.is_finite() {
-                    let e = OutputError::NonFinite {
-                        path: self.path.clone(),
-                        column: self.columns[c].clone(),
-                        row: self.rows,
-                        value: *v,
-                    };
-                    return Err(self.fail(e));
-                }
-            }
-        }
-        push_csv_record(
-            &mut self.line,
-            row.iter().map(|cell| match cell {
-                Cell::Num(v) => format_round_trip(*v),
-                Cell::Text(t) => csv_text(t),
-            }),
-        );
         self.rows += 1;
         self.flush_line()
+    }
+
+    /// Append the rows of `spool` (made for this file, see [`RowSpool`]) in the order they
+    /// were made, or reversed if it was created so; its temporary file is removed. An error
+    /// gives up this file too.
+    pub fn append_spool(&mut self, spool: RowSpool) -> Result<(), OutputError> {
+        if self.out.is_none() {
+            return Err(self.given_up());
+        }
+        let rows = spool.ends.len();
+        let reversed = spool.reversed;
+        let copied = spool.copy_into(self.out.as_mut().expect("checked above"), reversed);
+        match copied {
+            Ok(()) => {
+                self.rows += rows;
+                Ok(())
+            }
+            Err(source) => {
+                let e = OutputError::Io {
+                    path: self.path.clone(),
+                    source,
+                };
+                Err(self.fail(e))
+            }
+        }
     }
 
     /// [`CsvWriter::write_cells`] for any cells.
@@ -412,6 +413,197 @@ impl CsvWriter {
             return Err(io(e));
         }
         Ok(())
+    }
+}
+
+/// Check `row` (one cell per column, every number finite; errors name `path`, the column and
+/// the 0-based data row `row_index`) and append it, CSV-formatted, to `line`.
+fn format_row(
+    path: &Path,
+    columns: &[String],
+    row_index: usize,
+    row: &[Cell],
+    line: &mut String,
+) -> Result<(), OutputError> {
+    if row.len() != columns.len() {
+        return Err(OutputError::RowWidth {
+            row: row_index,
+            expected: columns.len(),
+            found: row.len(),
+        });
+    }
+    for (c, cell) in row.iter().enumerate() {
+        if let Cell::Num(v) = cell {
+            if !v.is_finite() {
+                return Err(OutputError::NonFinite {
+                    path: path.to_path_buf(),
+                    column: columns[c].clone(),
+                    row: row_index,
+                    value: *v,
+                });
+            }
+        }
+    }
+    push_csv_record(
+        line,
+        row.iter().map(|cell| match cell {
+            Cell::Num(v) => format_round_trip(*v),
+            Cell::Text(t) => csv_text(t),
+        }),
+    );
+    Ok(())
+}
+
+/// Rows of a CSV file made in another order than the file lists them (a run-down sweep's
+/// points come in descending speed), or while another part of the file is still being
+/// written: each row, checked and formatted as [`CsvWriter::write_cells`] does it, goes to a
+/// temporary file beside the target (`<file>.<tag>.partial`), and only its end offset is
+/// held (8 bytes a row); [`CsvWriter::append_spool`] puts the rows into the file. A spool
+/// dropped unused, or that refused a row, removes its file.
+pub struct RowSpool {
+    path: PathBuf,
+    spool: PathBuf,
+    out: Option<BufWriter<File>>,
+    columns: Vec<String>,
+    /// End offset of every row in the spool file, in the order made.
+    ends: Vec<u64>,
+    /// Data row (0-based, in the target file) of the first row and whether the rows fill
+    /// the file downwards from it (true) or upwards (false): for the error of a refused row.
+    first_row: usize,
+    reversed: bool,
+    expected_rows: usize,
+    line: String,
+}
+
+impl RowSpool {
+    /// A spool of rows for the CSV file `path` with `columns`, its temporary file tagged
+    /// `tag`. The rows will be the target's data rows from `first_row` on, in the order made
+    /// (`reversed` false) or reversed (true, `expected_rows` of them); the error of a refused
+    /// row names that row.
+    pub fn create(
+        path: impl AsRef<Path>,
+        columns: Vec<String>,
+        tag: &str,
+        first_row: usize,
+        reversed: bool,
+        expected_rows: usize,
+    ) -> Result<Self, OutputError> {
+        let path = path.as_ref().to_path_buf();
+        validate_columns(&columns)?;
+        let mut name = path.file_name().unwrap_or_default().to_os_string();
+        name.push(format!(".{tag}.partial"));
+        let spool = path.with_file_name(name);
+        let file = File::create(&spool).map_err(|source| OutputError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(RowSpool {
+            path,
+            spool,
+            out: Some(BufWriter::new(file)),
+            columns,
+            ends: Vec::new(),
+            first_row,
+            reversed,
+            expected_rows,
+            line: String::new(),
+        })
+    }
+
+    /// Spool one row (refused as [`CsvWriter::write_cells`] refuses one; the spool is then
+    /// given up).
+    pub fn write_cells(&mut self, row: &[Cell]) -> Result<(), OutputError> {
+        let given_up = || OutputError::Io {
+            path: self.path.clone(),
+            source: std::io::Error::other("an earlier row was refused; the file was not written"),
+        };
+        if self.out.is_none() {
+            return Err(given_up());
+        }
+        // The error names the row as the file will have it.
+        let made = self.ends.len();
+        let row_index = if self.reversed {
+            self.first_row + self.expected_rows.saturating_sub(made + 1)
+        } else {
+            self.first_row + made
+        };
+        let checked = format_row(&self.path, &self.columns, row_index, row, &mut self.line);
+        let written = checked.and_then(|()| {
+            let out = self.out.as_mut().expect("checked above");
+            out.write_all(self.line.as_bytes())
+                .map_err(|source| OutputError::Io {
+                    path: self.path.clone(),
+                    source,
+                })
+        });
+        let end = self.ends.last().copied().unwrap_or(0) + self.line.len() as u64;
+        self.line.clear();
+        if let Err(e) = written {
+            self.give_up();
+            return Err(e);
+        }
+        self.ends.push(end);
+        Ok(())
+    }
+
+    /// Number of rows spooled.
+    pub fn rows(&self) -> usize {
+        self.ends.len()
+    }
+
+    fn give_up(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.spool);
+        }
+    }
+
+    /// Copy the spooled rows into `into`, in the order made or reversed, and remove the
+    /// spool's file.
+    fn copy_into(mut self, into: &mut impl std::io::Write, reversed: bool) -> std::io::Result<()> {
+        use std::io::{Read, Seek, SeekFrom};
+        let Some(out) = self.out.take() else {
+            return Err(std::io::Error::other(
+                "an earlier row was refused; the file was not written",
+            ));
+        };
+        let copied = (|| {
+            drop(out.into_inner().map_err(|e| e.into_error())?);
+            let mut file = File::open(&self.spool)?;
+            if !reversed {
+                std::io::copy(&mut file, into)?;
+                return Ok(());
+            }
+            // Backwards, a block of rows at a time (about 1 MB, at least one row).
+            const BLOCK: u64 = 1 << 20;
+            let start = |k: usize| if k == 0 { 0 } else { self.ends[k - 1] };
+            let mut buf = Vec::new();
+            let mut k = self.ends.len();
+            while k > 0 {
+                let end = self.ends[k - 1];
+                let mut j = k - 1;
+                while j > 0 && end - start(j - 1) <= BLOCK {
+                    j -= 1;
+                }
+                let from = start(j);
+                buf.resize((end - from) as usize, 0);
+                file.seek(SeekFrom::Start(from))?;
+                file.read_exact(&mut buf)?;
+                for r in (j..k).rev() {
+                    let (a, b) = ((start(r) - from) as usize, (self.ends[r] - from) as usize);
+                    into.write_all(&buf[a..b])?;
+                }
+                k = j;
+            }
+            Ok(())
+        })();
+        let _ = std::fs::remove_file(&self.spool);
+        copied
+    }
+}
+
+impl Drop for RowSpool {
+    fn drop(&mut self) {
+        self.give_up();
     }
 }
 

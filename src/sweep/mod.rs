@@ -469,24 +469,22 @@ impl Branch {
     /// Per mesh, the largest DSLR of the branch: the traced peak if known, else the largest
     /// over its grid points (speed rpm, DSLR); None for a mesh without any value.
     pub fn max_dslr(&self, mesh: usize) -> Option<(f64, f64)> {
-        let grid = self
-            .points
-            .iter()
-            .filter_map(|p| {
-                p.stable_values()
-                    .map(|v| (p.speed_rpm, v.meshes[mesh].dslr_max))
-            })
-            .chain(
-                self.points
-                    .iter()
-                    .filter_map(|p| p.time_domain().map(|t| (p.speed_rpm, t.dslr_max[mesh]))),
-            )
-            .chain(self.peak_dslr.get(mesh).copied())
-            .fold(None, |best: Option<(f64, f64)>, x| match best {
-                Some(b) if b.1 >= x.1 => Some(b),
-                _ => Some(x),
-            });
-        grid
+        max_motion_dslr(
+            self.points.iter().map(|p| {
+                let dslr = p.motion_dslr(mesh).map_or(f64::NAN, |d| d.0);
+                (p.speed_rpm, p.status(), dslr)
+            }),
+            self.peak_dslr.get(mesh).copied(),
+        )
+    }
+
+    /// The compact record of the branch ([`BranchRecords`]): what the summaries read.
+    pub fn records(&self) -> BranchRecords {
+        BranchRecords {
+            direction: self.direction,
+            peak_dslr: self.peak_dslr.clone(),
+            points: self.points.iter().map(SpeedResult::record).collect(),
+        }
     }
 
     /// (speed rpm, `quantity`) at every point of the branch with a stable (or not analysed)
@@ -508,6 +506,125 @@ impl Branch {
             .filter_map(|p| Some((p.speed_rpm, p.motion_dslr(mesh)?.0)))
             .collect()
     }
+}
+
+/// The largest of `points`' motion DSLR (speed rpm, status, DSLR of the motion or NaN): the
+/// stable periodic points first, then the time-domain ones, then the traced `peak`; the first
+/// of equal values wins.
+fn max_motion_dslr(
+    points: impl Iterator<Item = (f64, PointStatus, f64)> + Clone,
+    peak: Option<(f64, f64)>,
+) -> Option<(f64, f64)> {
+    let of = |status: PointStatus| {
+        points
+            .clone()
+            .filter(move |p| p.1 == status)
+            .map(|p| (p.0, p.2))
+    };
+    of(PointStatus::Converged)
+        .chain(of(PointStatus::NotPeriodic))
+        .chain(peak)
+        .fold(None, |best: Option<(f64, f64)>, x| match best {
+            Some(b) if b.1 >= x.1 => Some(b),
+            _ => Some(x),
+        })
+}
+
+/// What the summaries of a sweep (console, failure list, JSON) need of a speed point, kept
+/// for every point when the points themselves go to a [`PointSink`] (about 100 B against
+/// 1.5 kB for a [`SpeedResult`] on Kubo).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PointRecord {
+    /// Driver speed (rpm).
+    pub speed_rpm: f64,
+    /// What the point is.
+    pub status: PointStatus,
+    /// Period of the periodic solution in fundamental periods (None without one).
+    pub period: Option<usize>,
+    /// Why nothing converged (None: something did).
+    pub failure: Option<PointFailure>,
+    /// Iterations spent on the point.
+    pub iterations: usize,
+    /// Final relative residual (NaN where no solve ran).
+    pub relative_residual: f64,
+    /// Per mesh, the max DSLR of the motion ([`SpeedResult::motion_dslr`]; NaN where none).
+    pub motion_dslr_max: Box<[f64]>,
+    /// The bearings in clearance with a contact value here: (bearing index, contact).
+    pub clearance: Box<[(usize, ClearancePoint)]>,
+}
+
+impl SpeedResult {
+    /// The point's compact record.
+    pub fn record(&self) -> PointRecord {
+        let meshes = self.mesh_frequency_hz.len();
+        PointRecord {
+            speed_rpm: self.speed_rpm,
+            status: self.status(),
+            period: self.period(),
+            failure: match &self.outcome {
+                PointOutcome::NotConverged { reason } => Some(*reason),
+                _ => None,
+            },
+            iterations: self.iterations,
+            relative_residual: self.relative_residual,
+            motion_dslr_max: (0..meshes)
+                .map(|j| self.motion_dslr(j).map_or(f64::NAN, |d| d.0))
+                .collect(),
+            clearance: self
+                .values()
+                .map(|v| {
+                    v.bearings
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(i, b)| Some((i, b.clearance?)))
+                        .collect()
+                })
+                .unwrap_or_default(),
+        }
+    }
+}
+
+/// The compact records of a branch, in ascending speed order.
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchRecords {
+    pub direction: Direction,
+    /// As [`Branch::peak_dslr`].
+    pub peak_dslr: Vec<(f64, f64)>,
+    pub points: Vec<PointRecord>,
+}
+
+impl BranchRecords {
+    /// [`Branch::max_dslr`] from the records (the same value).
+    pub fn max_dslr(&self, mesh: usize) -> Option<(f64, f64)> {
+        max_motion_dslr(
+            self.points.iter().map(|p| {
+                let dslr = p.motion_dslr_max.get(mesh).copied().unwrap_or(f64::NAN);
+                (p.speed_rpm, p.status, dslr)
+            }),
+            self.peak_dslr.get(mesh).copied(),
+        )
+    }
+}
+
+/// Where a streamed sweep ([`run_streamed`]) hands its points as they are made (the CSV
+/// writers: `output::sweep::SweepWriter`), so that a long sweep never holds them all.
+pub trait PointSink: Sync {
+    /// Called once, before the first point, with the number of harmonics of the fundamental
+    /// the sweep balances (the probes' columns).
+    fn begin(&self, harmonics: usize) -> Result<(), SweepError>;
+    /// One finished point of the branch swept in `direction`. Each branch's points come in
+    /// the order its walk makes them: ascending speed for `Up` and `Independent`, descending
+    /// for `Down`; the branches may run at the same time, on different threads.
+    fn point(&self, direction: Direction, point: &SpeedResult) -> Result<(), SweepError>;
+}
+
+/// A streamed sweep's result: [`SweepResult`] without its points (`branches` is empty; the
+/// curves, jumps and time histories are there) and the compact record of every point.
+#[derive(Debug, Clone)]
+pub struct StreamedSweep {
+    pub result: SweepResult,
+    /// Per branch, in the order of [`SweepOptions::directions`].
+    pub branches: Vec<BranchRecords>,
 }
 
 /// Time histories over one period at one speed.
@@ -798,6 +915,9 @@ pub enum SweepError {
         /// Driver speed of the point (rpm).
         speed_rpm: f64,
     },
+    /// The point sink of a streamed sweep refused a point (writing a file failed).
+    #[error(transparent)]
+    Sink(Box<dyn std::error::Error + Send + Sync>),
     /// A curve of a period that no harmonic-balance family of the sweep balances.
     #[error(
         "harmonic balance: curve {curve} has period {period}, which the sweep does not balance"
@@ -872,6 +992,65 @@ pub fn run_with_progress(
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),
 ) -> Result<SweepResult, SweepError> {
+    check_speeds(opts)?;
+    // No gear mesh, no non-linear element: the harmonic balance is linear (a plain rotor).
+    if model.meshes.is_empty() {
+        return linear::run(model, opts, progress);
+    }
+    if is_traced(model, opts) {
+        traced::run(model, opts, &opts.continuation, progress)
+    } else {
+        Ok(stepped(model, opts, progress, None)?.result)
+    }
+}
+
+/// [`run_with_progress`], handing every point to `sink` as it is made and keeping only its
+/// [`PointRecord`] (and the few points whose time histories are asked for), so that a long
+/// stepped sweep holds a bounded amount of its results (docs/sweep.md, "Memory of long
+/// sweeps"). A traced sweep and a plain rotor's are made whole first (the walk of the traced
+/// curves needs them), then handed to `sink` in the same order.
+pub fn run_streamed(
+    model: &Model,
+    opts: &SweepOptions,
+    progress: &(dyn Fn() + Sync),
+    sink: &dyn PointSink,
+) -> Result<StreamedSweep, SweepError> {
+    check_speeds(opts)?;
+    if !model.meshes.is_empty() && !is_traced(model, opts) {
+        return stepped(model, opts, progress, Some(sink));
+    }
+    let mut result = run_with_progress(model, opts, progress)?;
+    sink.begin(result.harmonics)?;
+    for b in &result.branches {
+        if b.direction == Direction::Down {
+            b.points
+                .iter()
+                .rev()
+                .try_for_each(|p| sink.point(b.direction, p))?;
+        } else {
+            b.points
+                .iter()
+                .try_for_each(|p| sink.point(b.direction, p))?;
+        }
+    }
+    let branches = result.branches.iter().map(Branch::records).collect();
+    result.branches.clear();
+    Ok(StreamedSweep { result, branches })
+}
+
+/// The branches a sweep of `model` with `opts` gives, in the order of its result: the case's
+/// directions for a geared model, one `independent` branch for a plain rotor (its response is
+/// unique). Each has one point per speed of `opts.speeds_rpm`.
+pub fn branch_directions(model: &Model, opts: &SweepOptions) -> Vec<Direction> {
+    if model.meshes.is_empty() {
+        vec![Direction::Independent]
+    } else {
+        opts.directions.clone()
+    }
+}
+
+/// The speeds must be given, > 0 and strictly ascending.
+fn check_speeds(opts: &SweepOptions) -> Result<(), SweepError> {
     if opts.speeds_rpm.is_empty() {
         return Err(ModelError::input("speeds_rpm", "no speed to sweep").into());
     }
@@ -881,20 +1060,89 @@ pub fn run_with_progress(
             ModelError::input("speeds_rpm", "speeds must be > 0 and strictly ascending").into(),
         );
     }
-    // No gear mesh, no non-linear element: the harmonic balance is linear (a plain rotor).
-    if model.meshes.is_empty() {
-        return linear::run(model, opts, progress);
-    }
-    // A linear model with a time-varying stiffness has one periodic solution per speed and,
-    // inside a parametric instability region, unbounded motion: no folds to trace, no
-    // period-doubled branch to switch to (it is degenerate), nothing for a time integration
-    // to land on. The stepped sweep gives the solution with its verdict.
+    Ok(())
+}
+
+/// A geared sweep is traced unless the case asks for a stepped one or the model is linear
+/// with a time-varying stiffness: it has one periodic solution per speed and, inside a
+/// parametric instability region, unbounded motion: no folds to trace, no period-doubled
+/// branch to switch to (it is degenerate), nothing for a time integration to land on. The
+/// stepped sweep gives the solution with its verdict.
+fn is_traced(model: &Model, opts: &SweepOptions) -> bool {
     let linear_parametric = model.meshes.iter().all(|m| m.half_backlash_m == 0.0)
         && model.meshes.iter().any(|m| m.has_varying_stiffness());
-    if opts.continuation.enabled && opts.speeds_rpm.len() >= 2 && !linear_parametric {
-        traced::run(model, opts, &opts.continuation, progress)
-    } else {
-        stepped(model, opts, progress)
+    opts.continuation.enabled && opts.speeds_rpm.len() >= 2 && !linear_parametric
+}
+
+/// Where the finished points of a branch go, in the order they are made: kept whole (the
+/// in-memory result), or handed to a sink and kept as records, whole only at the speeds whose
+/// time histories are asked for.
+struct BranchOut<'s> {
+    direction: Direction,
+    sink: Option<&'s dyn PointSink>,
+    /// Points of the branch.
+    count: usize,
+    /// Indices (ascending speed) of the points kept whole for the time histories.
+    wanted: &'s [usize],
+    points: Vec<SpeedResult>,
+    records: Vec<PointRecord>,
+    held: Vec<(usize, SpeedResult)>,
+}
+
+impl<'s> BranchOut<'s> {
+    fn new(
+        direction: Direction,
+        sink: Option<&'s dyn PointSink>,
+        count: usize,
+        wanted: &'s [usize],
+    ) -> Self {
+        BranchOut {
+            direction,
+            sink,
+            count,
+            wanted,
+            points: Vec::with_capacity(if sink.is_some() { 0 } else { count }),
+            records: Vec::new(),
+            held: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, r: SpeedResult) -> Result<(), SweepError> {
+        let Some(sink) = self.sink else {
+            self.points.push(r);
+            return Ok(());
+        };
+        sink.point(self.direction, &r)?;
+        let made = self.records.len();
+        let index = match self.direction {
+            Direction::Down => self.count - 1 - made,
+            _ => made,
+        };
+        self.records.push(r.record());
+        if self.wanted.contains(&index) {
+            self.held.push((index, r));
+        }
+        Ok(())
+    }
+
+    /// The branch (its points in ascending speed order; none when streamed), its records
+    /// (streamed only) and the points held for the time histories.
+    fn finish(mut self) -> (Branch, BranchRecords, Vec<(usize, SpeedResult)>) {
+        if self.direction == Direction::Down {
+            self.points.reverse();
+            self.records.reverse();
+        }
+        let branch = Branch {
+            direction: self.direction,
+            points: self.points,
+            peak_dslr: Vec::new(),
+        };
+        let records = BranchRecords {
+            direction: self.direction,
+            peak_dslr: Vec::new(),
+            points: self.records,
+        };
+        (branch, records, self.held)
     }
 }
 
@@ -921,32 +1169,47 @@ fn independent_branch(
     tracer: &curves::Tracer<'_, '_>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Branch, SweepError> {
-    let points = opts
-        .speeds_rpm
-        .par_iter()
-        .map(|&speed| -> Result<SpeedResult, SweepError> {
-            let point = family.cond.at(speed)?;
-            let mut ws = hb::Workspace::new(&point.problem);
-            let sol = opts.solver.solve(&point.problem, None, &mut ws)?;
-            let iterations = sol.status.iterations();
-            let r = SpeedResult::solved(
-                model,
-                &point,
-                PointStart::Linear,
-                sol,
-                iterations,
-                opts.output_samples,
-                |x| (point_stability(tracer, 0, speed, x), 1, None),
-            )?;
-            progress();
-            Ok(r)
-        })
-        .collect::<Result<_, _>>()?;
-    Ok(Branch {
-        direction: Direction::Independent,
-        points,
-        peak_dslr: Vec::new(),
-    })
+    let mut out = BranchOut::new(Direction::Independent, None, opts.speeds_rpm.len(), &[]);
+    independent_points(model, family, opts, tracer, progress, &mut out)?;
+    Ok(out.finish().0)
+}
+
+/// The points of an independent branch into `out`, in ascending speed order, solved in
+/// parallel a chunk of speeds at a time (so that a streamed sweep holds one chunk).
+fn independent_points(
+    model: &Model,
+    family: &curves::Family<'_>,
+    opts: &SweepOptions,
+    tracer: &curves::Tracer<'_, '_>,
+    progress: &(dyn Fn() + Sync),
+    out: &mut BranchOut<'_>,
+) -> Result<(), SweepError> {
+    for speeds in opts.speeds_rpm.chunks(4 * VALUE_CHUNK) {
+        let points: Vec<SpeedResult> = speeds
+            .par_iter()
+            .map(|&speed| -> Result<SpeedResult, SweepError> {
+                let point = family.cond.at(speed)?;
+                let mut ws = hb::Workspace::new(&point.problem);
+                let sol = opts.solver.solve(&point.problem, None, &mut ws)?;
+                let iterations = sol.status.iterations();
+                let r = SpeedResult::solved(
+                    model,
+                    &point,
+                    PointStart::Linear,
+                    sol,
+                    iterations,
+                    opts.output_samples,
+                    |x| (point_stability(tracer, 0, speed, x), 1, None),
+                )?;
+                progress();
+                Ok(r)
+            })
+            .collect::<Result<_, _>>()?;
+        for r in points {
+            out.push(r)?;
+        }
+    }
+    Ok(())
 }
 
 /// Time histories at the requested speeds: the nearest grid point of every branch that has a
@@ -957,7 +1220,14 @@ fn time_histories(
     branches: &[Branch],
     opts: &SweepOptions,
 ) -> Result<Vec<TimeHistory>, SweepError> {
-    let mut out = Vec::new();
+    histories_at(model, families, opts, branches.len(), |b, i| {
+        Some((branches[b].direction, &branches[b].points[i]))
+    })
+}
+
+/// Indices of the grid speeds nearest to the asked time-history speeds (ascending speed
+/// order, the repeats of consecutive asks removed).
+fn time_history_indices(opts: &SweepOptions) -> Vec<usize> {
     let mut wanted: Vec<usize> = opts
         .time_history_speeds_rpm
         .iter()
@@ -970,9 +1240,24 @@ fn time_histories(
         })
         .collect();
     wanted.dedup();
-    for i in wanted {
-        for b in branches {
-            let p = &b.points[i];
+    wanted
+}
+
+/// [`time_histories`] of `branches` branches whose point at grid index `i` of branch `b` is
+/// `point(b, i)` (with the branch's direction).
+fn histories_at<'p>(
+    model: &Model,
+    families: &[curves::Family<'_>],
+    opts: &SweepOptions,
+    branches: usize,
+    point: impl Fn(usize, usize) -> Option<(Direction, &'p SpeedResult)>,
+) -> Result<Vec<TimeHistory>, SweepError> {
+    let mut out = Vec::new();
+    for i in time_history_indices(opts) {
+        for b in 0..branches {
+            let Some((direction, p)) = point(b, i) else {
+                continue;
+            };
             let Some(period) = p.period() else {
                 continue;
             };
@@ -984,7 +1269,7 @@ fn time_histories(
                 model,
                 &point,
                 &p.coefficients,
-                b.direction,
+                direction,
                 opts.output_samples,
             )?);
         }
@@ -993,11 +1278,14 @@ fn time_histories(
 }
 
 /// The stepped sweep (natural-parameter continuation on the grid), with the verdicts.
+/// With a `sink`, every point goes to it as it is made and the result keeps the records
+/// (`branches` empty); without, the result holds every point (no records).
 fn stepped(
     model: &Model,
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),
-) -> Result<SweepResult, SweepError> {
+    sink: Option<&dyn PointSink>,
+) -> Result<StreamedSweep, SweepError> {
     let family = curves::Family::new(model, observed_dofs(model), opts.time_samples, 1)?;
     let top = opts.speeds_rpm[opts.speeds_rpm.len() - 1];
     let stability = traced::stability_model(model, &family, &opts.continuation, top)?;
@@ -1021,6 +1309,14 @@ fn stepped(
         settings: &settings,
     };
     let cond = &families[0].cond;
+    if let Some(sink) = sink {
+        sink.begin(cond.harmonics())?;
+    }
+    let wanted = if sink.is_some() {
+        time_history_indices(opts)
+    } else {
+        Vec::new()
+    };
     let branch_opts = BranchOptions::default();
     // Each direction condenses its speed points as its walk reaches them and drops them once
     // their values are made, so that a long sweep never holds every speed's receptances at
@@ -1050,9 +1346,12 @@ fn stepped(
             None => cond.at(s).map(WalkPoint::Own),
         }
     };
-    let solve_branch = |d: Direction| -> Result<Branch, SweepError> {
+    type Made = (Branch, BranchRecords, Vec<(usize, SpeedResult)>);
+    let solve_branch = |d: Direction| -> Result<Made, SweepError> {
+        let mut out = BranchOut::new(d, sink, opts.speeds_rpm.len(), &wanted);
         if d == Direction::Independent {
-            return independent_branch(model, &families[0], opts, &tracer, &|| {});
+            independent_points(model, &families[0], opts, &tracer, &|| {}, &mut out)?;
+            return Ok(out.finish());
         }
         let mut speeds = opts.speeds_rpm.clone();
         if d == Direction::Down {
@@ -1079,17 +1378,13 @@ fn stepped(
             )
         };
         let mut chunk: Vec<(BranchPoint, WalkPoint<'_>)> = Vec::with_capacity(VALUE_CHUNK);
-        let mut points: Vec<SpeedResult> = Vec::with_capacity(speeds.len());
         let mut failure: Option<SweepError> = None;
         let mut flush = |chunk: &mut Vec<(BranchPoint, WalkPoint<'_>)>| {
             let made: Vec<Result<SpeedResult, SweepError>> =
                 std::mem::take(chunk).into_par_iter().map(make).collect();
             for r in made {
-                match r {
-                    Ok(r) => points.push(r),
-                    Err(e) => {
-                        failure.get_or_insert(e);
-                    }
+                if let Err(e) = r.and_then(|r| out.push(r)) {
+                    failure.get_or_insert(e);
                 }
             }
         };
@@ -1112,22 +1407,25 @@ fn stepped(
         if let Some(e) = failure {
             return Err(e);
         }
-        if d == Direction::Down {
-            points.reverse();
-        }
-        Ok(Branch {
-            direction: d,
-            points,
-            peak_dslr: Vec::new(),
-        })
+        Ok(out.finish())
     };
-    let branches: Vec<Branch> = opts
+    let made: Vec<Made> = opts
         .directions
         .par_iter()
         .map(|&d| solve_branch(d))
         .collect::<Result<_, _>>()?;
-    let histories = time_histories(model, &families, &branches, opts)?;
-    Ok(SweepResult {
+    // Streamed, the branches keep only the points at the time-history speeds.
+    let histories = histories_at(model, &families, opts, made.len(), |b, i| {
+        let (branch, _, held) = &made[b];
+        let p = match sink {
+            None => &branch.points[i],
+            Some(_) => &held.iter().find(|(k, _)| *k == i)?.1,
+        };
+        Some((branch.direction, p))
+    })?;
+    let (branches, records): (Vec<Branch>, Vec<BranchRecords>) =
+        made.into_iter().map(|(b, r, _)| (b, r)).unzip();
+    let result = SweepResult {
         title: model.title.clone(),
         mesh_names: model.meshes.iter().map(|m| m.name.clone()).collect(),
         bearing_names: model.bearings.iter().map(|b| b.name.clone()).collect(),
@@ -1142,6 +1440,10 @@ fn stepped(
         stability_model: stability
             .as_ref()
             .map(|(sm, m)| StabilitySummary::of(sm, *m)),
+    };
+    Ok(StreamedSweep {
+        branches: if sink.is_some() { records } else { Vec::new() },
+        result,
     })
 }
 
