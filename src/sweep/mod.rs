@@ -1425,6 +1425,8 @@ fn stepped(
     })?;
     let (branches, records): (Vec<Branch>, Vec<BranchRecords>) =
         made.into_iter().map(|(b, r, _)| (b, r)).unzip();
+    // Streamed, the records stand for the branches.
+    let branches = if sink.is_some() { Vec::new() } else { branches };
     let result = SweepResult {
         title: model.title.clone(),
         mesh_names: model.meshes.iter().map(|m| m.name.clone()).collect(),
