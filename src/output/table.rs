@@ -502,7 +502,7 @@ impl RowSpool {
             spool,
             out: Some(BufWriter::new(file)),
             columns,
-            ends: Vec::new(),
+            ends: Vec::with_capacity(expected_rows),
             first_row,
             reversed,
             expected_rows,

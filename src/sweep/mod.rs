@@ -1101,8 +1101,9 @@ impl<'s> BranchOut<'s> {
             sink,
             count,
             wanted,
+            // Sized once: a doubling vector would hold up to twice what a long sweep needs.
             points: Vec::with_capacity(if sink.is_some() { 0 } else { count }),
-            records: Vec::new(),
+            records: Vec::with_capacity(if sink.is_some() { count } else { 0 }),
             held: Vec::new(),
         }
     }
