@@ -112,8 +112,9 @@ impl MeshContact {
             }
         } else {
             // A law that is not piecewise linear (none ships today: both MeshLaw variants
-            // give pieces) is sampled. Without a Jacobian the derivative samples stay 0: they share the complex FFT
-            // with the force samples, whose round-off then does not depend on them.
+            // give pieces) is sampled. Without a Jacobian the derivative samples stay 0; they
+            // share the complex FFT with the force samples, so the force harmonics round
+            // differently with and without a Jacobian (residual_rounding_depends_on_jacobian).
             for (i, &p) in s.p_samples.iter().enumerate() {
                 s.g_samples[i] = law.correction_force_n(p);
                 s.dg_samples[i] = if with_jacobian {
@@ -253,6 +254,20 @@ impl NonlinearElement {
             .enumerate()
             .map(|(j, (&law, &c))| NonlinearElement::Mesh(MeshContact::new(j, law, c)))
             .collect()
+    }
+
+    /// True when this element's force harmonics round differently with and without its
+    /// Jacobian: a sampled law or a varying stiffness shares one complex FFT between the
+    /// force and derivative samples, and the derivative samples are zero without a
+    /// Jacobian. Newton then evaluates every trial with its Jacobian, so that the accept
+    /// tests see the same residual as before deferred Jacobians (src/hb/newton.rs).
+    pub(crate) fn residual_rounding_depends_on_jacobian(&self) -> bool {
+        match self {
+            NonlinearElement::Mesh(mesh) => {
+                mesh.has_varying_stiffness() || mesh.force.law.pieces().is_none()
+            }
+            NonlinearElement::Bearing(_) => false,
+        }
     }
 
     /// The coordinates this element acts on (indices among the condensed coordinates).

@@ -270,8 +270,9 @@ fn norm2(v: &[f64]) -> f64 {
 
 /// Evaluates r (and J if `with_jacobian`) at `x_trial`; returns ||r_trial|| or None if not
 /// finite. A trial that may well be rejected (a backtracking or Levenberg-Marquardt step)
-/// is evaluated without J, and J is added by [`complete_trial`] once it is accepted: the
-/// residual is the same either way, and most such trials are rejected.
+/// is evaluated without J, and J is added by [`complete_trial`] once it is accepted, where
+/// the residual is the same to the bit either way (not for a varying mesh stiffness or a
+/// sampled law: [`deferred_jacobians`]); most such trials are rejected.
 fn evaluate_trial(
     problem: &HarmonicProblem,
     ws: &mut Workspace,
@@ -283,6 +284,15 @@ fn evaluate_trial(
         Ok(()) => Some(norm2(&b.r_trial)),
         Err(_) => None,
     }
+}
+
+/// Whether trials that may be rejected are evaluated without their Jacobian: only where
+/// that leaves the residual's rounding unchanged.
+fn deferred_jacobians(problem: &HarmonicProblem) -> bool {
+    !problem
+        .elements
+        .iter()
+        .any(|e| e.residual_rounding_depends_on_jacobian())
 }
 
 /// J at an accepted trial that [`evaluate_trial`] evaluated without it (r is recomputed, to
@@ -337,6 +347,7 @@ fn iterate(
             reason: NotConvergedReason::NonFinite,
         };
     }
+    let defer = deferred_jacobians(problem);
     let mut norm = norm2(&b.r);
     let mut iterations = 0;
     let mut checkpoint = norm;
@@ -368,11 +379,13 @@ fn iterate(
                     b.x_trial[i] = b.x[i] + t * b.step[i];
                 }
                 // The full step is usually taken: it gets its Jacobian with its residual.
-                let full = t == 1.0;
-                if let Some(nt) = evaluate_trial(problem, ws, b, full) {
+                let with_jacobian = t == 1.0 || !defer;
+                if let Some(nt) = evaluate_trial(problem, ws, b, with_jacobian) {
                     // A trial whose J is not finite counts as rejected, as when r and J were
                     // evaluated together.
-                    if nt <= (1.0 - 1e-4 * t) * norm && (full || complete_trial(problem, ws, b)) {
+                    if nt <= (1.0 - 1e-4 * t) * norm
+                        && (with_jacobian || complete_trial(problem, ws, b))
+                    {
                         accepted = Some(nt);
                         break;
                     }
@@ -401,8 +414,8 @@ fn iterate(
                     for i in 0..n {
                         b.x_trial[i] = b.x[i] + b.step[i];
                     }
-                    if let Some(nt) = evaluate_trial(problem, ws, b, false) {
-                        if nt < norm && complete_trial(problem, ws, b) {
+                    if let Some(nt) = evaluate_trial(problem, ws, b, !defer) {
+                        if nt < norm && (!defer || complete_trial(problem, ws, b)) {
                             accepted = Some(nt);
                             break;
                         }

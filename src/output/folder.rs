@@ -112,8 +112,13 @@ impl OutputFolder {
                                 ),
                             });
                         }
-                        // A stale lock of a run that was killed: taken over.
+                        // A stale lock of a run that was killed: taken over, with the
+                        // staging folder that run left (its partial tables and spools).
                         _ => {
+                            if let Some(other) = holder {
+                                let _ =
+                                    std::fs::remove_dir_all(dir.join(format!(".partial-{other}")));
+                            }
                             let _ = std::fs::remove_file(&lock);
                             attempt += 1;
                         }
@@ -307,6 +312,26 @@ mod tests {
         let file = dir.join("a.csv");
         let e = OutputFolder::begin(&file).unwrap_err().to_string();
         assert!(e.contains("is a file, not a folder"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A run killed mid-sweep leaves its lock and its staging folder (streamed tables and
+    /// spools); the next run takes the stale lock over and removes that folder.
+    #[test]
+    fn a_stale_lock_is_taken_over_and_the_dead_runs_staging_removed() {
+        let dir = std::env::temp_dir().join(format!("gearsim_stale_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        // A pid far above any pid_max: no such process.
+        let dead = 999_999_999u32;
+        let staging = dir.join(format!(".partial-{dead}"));
+        std::fs::create_dir_all(&staging).unwrap();
+        std::fs::write(staging.join("dslr.csv.down.partial"), "rows").unwrap();
+        std::fs::write(dir.join(LOCK), dead.to_string()).unwrap();
+        let f = OutputFolder::begin(&dir).unwrap();
+        assert!(!staging.exists(), "the dead run's staging folder is left");
+        drop(f);
+        assert!(!dir.join(LOCK).exists());
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
