@@ -8,11 +8,13 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 use gearsim::output::sweep::{write_sweep, SweepLayout, SweepWriter};
 use gearsim::output::{read_csv, Cell};
 use gearsim::sweep::{
-    self, Direction, PointSink, PointStatus, SpeedResult, SweepError, SweepOptions, SweepResult,
+    self, Direction, PointOrder, PointSink, PointStatus, SpeedResult, SweepError, SweepOptions,
+    SweepResult,
 };
 use gearsim::{case, Model};
 
@@ -170,7 +172,7 @@ fn streamed_files_hold_the_held_results_in_file_order() {
     }
 }
 
-/// A traced sweep is made whole, then streamed in the walks' order: the same files.
+/// A traced sweep streams its grid points after its walks: the same files as the held one.
 #[test]
 fn streamed_traced_sweep_writes_the_held_files() {
     let (model, opts) = load("kubo");
@@ -187,6 +189,91 @@ fn streamed_traced_sweep_writes_the_held_files() {
     let _ = std::fs::remove_dir_all(&b);
 }
 
+/// A sink that passes the points on to a writer and records the order they came in.
+struct Recording<'w> {
+    writer: &'w SweepWriter,
+    run_down: Mutex<Option<PointOrder>>,
+    arrivals: Mutex<Vec<(Direction, f64)>>,
+}
+
+impl PointSink for Recording<'_> {
+    fn begin(&self, harmonics: usize, run_down: PointOrder) -> Result<(), SweepError> {
+        *self.run_down.lock().unwrap() = Some(run_down);
+        self.writer.begin(harmonics, run_down)
+    }
+    fn point(&self, direction: Direction, point: &SpeedResult) -> Result<(), SweepError> {
+        self.arrivals
+            .lock()
+            .unwrap()
+            .push((direction, point.speed_rpm));
+        self.writer.point(direction, point)
+    }
+}
+
+/// A long traced sweep (2 144 speeds: three chunks of grid points) hands its points over a
+/// chunk at a time, the run-down in ascending speed as announced, both walks side by side
+/// (made whole first, every run-up point would come before the first run-down point), and
+/// writes the held sweep's files, time histories and records.
+#[test]
+fn long_traced_sweep_streams_its_grid_a_chunk_at_a_time() {
+    let (model, mut opts) = load("kubo");
+    assert!(opts.continuation.enabled);
+    let (lo, hi) = (
+        opts.speeds_rpm[0],
+        opts.speeds_rpm[opts.speeds_rpm.len() - 1],
+    );
+    let n = 2144;
+    opts.speeds_rpm = (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect();
+    opts.time_history_speeds_rpm = vec![11_000.0];
+    let held = sweep::run(&model, &opts).expect("held sweep");
+    let a = temp_dir("long_traced_held");
+    write_sweep(&a, &held).expect("write_sweep");
+    let b = temp_dir("long_traced_streamed");
+    let branches: Vec<(Direction, usize)> = sweep::branch_directions(&model, &opts)
+        .into_iter()
+        .map(|d| (d, n))
+        .collect();
+    let writer = SweepWriter::new(&b, SweepLayout::of_model(&model, 0), &branches);
+    let sink = Recording {
+        writer: &writer,
+        run_down: Mutex::new(None),
+        arrivals: Mutex::new(Vec::new()),
+    };
+    let s = sweep::run_streamed(&model, &opts, &|| {}, &sink).expect("streamed sweep");
+    let run_down = *sink.run_down.lock().unwrap();
+    let arrivals = sink.arrivals.into_inner().unwrap();
+    writer.finish(&s.result).expect("finish");
+    check_dslr_rows(&b, &held);
+    same_files(&a, &b);
+    assert_eq!(run_down, Some(PointOrder::Ascending));
+    assert_eq!(arrivals.len(), 2 * n);
+    for d in [Direction::Up, Direction::Down] {
+        let speeds: Vec<f64> = (arrivals.iter())
+            .filter(|(x, _)| *x == d)
+            .map(|p| p.1)
+            .collect();
+        assert_eq!(speeds, opts.speeds_rpm, "{} in ascending speed", d.name());
+    }
+    let switches = arrivals.windows(2).filter(|w| w[0].0 != w[1].0).count();
+    assert!(switches >= 5, "{switches} switches between the walks");
+    assert!(s.result.branches.is_empty());
+    assert_eq!(s.result.time_histories.len(), held.time_histories.len());
+    for (x, y) in s.result.time_histories.iter().zip(&held.time_histories) {
+        assert_eq!(x.direction, y.direction);
+        assert_eq!(x.mesh_force_n, y.mesh_force_n);
+    }
+    for (r, h) in s.branches.iter().zip(&held.branches) {
+        assert_eq!(r.direction, h.direction);
+        assert_eq!(r.max_dslr(0), h.max_dslr(0));
+        assert_eq!(r.peak_dslr, h.peak_dslr);
+        assert_eq!(r.points.len(), n);
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
 /// A sink that passes the points on to a writer and fails at the `fail_at`-th one.
 struct Failing<'w> {
     writer: &'w SweepWriter,
@@ -195,8 +282,8 @@ struct Failing<'w> {
 }
 
 impl PointSink for Failing<'_> {
-    fn begin(&self, harmonics: usize) -> Result<(), SweepError> {
-        self.writer.begin(harmonics)
+    fn begin(&self, harmonics: usize, run_down: PointOrder) -> Result<(), SweepError> {
+        self.writer.begin(harmonics, run_down)
     }
     fn point(&self, direction: Direction, point: &SpeedResult) -> Result<(), SweepError> {
         if self.seen.fetch_add(1, Ordering::SeqCst) == self.fail_at {

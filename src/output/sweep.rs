@@ -3,8 +3,8 @@
 //! converge is written with its status and empty value cells, and is a gap in the plots.
 //!
 //! [`SweepWriter`] takes the points as a sweep makes them ([`crate::sweep::run_streamed`]):
-//! the rows go to the files (a run-down's, made in descending speed, through a [`RowSpool`]
-//! reversed at the end) and the plots keep only their thinned curves, so a long sweep's
+//! the rows go to the files (a run-down's through a [`RowSpool`], reversed at the end when
+//! it is made in descending speed) and the plots keep only their thinned curves, so a long sweep's
 //! results are never held whole; [`write_sweep`] writes a result held in memory through the
 //! same writer, so both give the same bytes.
 
@@ -19,8 +19,8 @@ use super::{
 use crate::hb::ContactRegime;
 use crate::model::{Model, ProbeModel};
 use crate::sweep::{
-    mesh_columns, Direction, PointKind, PointSink, PointStatus, PointValues, SpeedResult,
-    SweepError, SweepResult, TimeDomainSummary,
+    mesh_columns, Direction, PointKind, PointOrder, PointSink, PointStatus, PointValues,
+    SpeedResult, SweepError, SweepResult, TimeDomainSummary,
 };
 
 fn regime_name(r: ContactRegime) -> &'static str {
@@ -625,9 +625,9 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
         .map(|b| (b.direction, b.points.len()))
         .collect();
     let writer = SweepWriter::new(dir, SweepLayout::of_result(result), &branches);
-    writer.open(result.harmonics)?;
+    writer.open(result.harmonics, PointOrder::Descending)?;
     for b in &result.branches {
-        // In the order a sweep makes them (a run-down in descending speed).
+        // As a stepped sweep makes them (a run-down in descending speed).
         let mut feed = |p: &SpeedResult| writer.take(b.direction, p);
         if b.direction == Direction::Down {
             b.points.iter().rev().try_for_each(&mut feed)?;
@@ -659,6 +659,7 @@ struct Open {
     tables: Vec<SweepTable>,
     files: Mutex<Vec<CsvWriter>>,
     branches: Vec<Mutex<BranchRows>>,
+    run_down: PointOrder,
 }
 
 /// Where one branch's rows and plot points go.
@@ -685,7 +686,7 @@ impl SweepWriter {
     }
 
     /// Open the files (once).
-    fn open(&self, harmonics: usize) -> Result<(), OutputError> {
+    fn open(&self, harmonics: usize, run_down: PointOrder) -> Result<(), OutputError> {
         if self.open.get().is_some() {
             return Ok(());
         }
@@ -698,7 +699,7 @@ impl SweepWriter {
         let mut first_row = 0;
         let mut branches = Vec::new();
         for (k, &(direction, count)) in self.branches.iter().enumerate() {
-            let reversed = direction == Direction::Down;
+            let reversed = direction == Direction::Down && run_down == PointOrder::Descending;
             let spools = if k == 0 && !reversed {
                 None
             } else {
@@ -732,6 +733,7 @@ impl SweepWriter {
             tables,
             files: Mutex::new(files),
             branches,
+            run_down,
         });
         Ok(())
     }
@@ -754,8 +756,8 @@ impl SweepWriter {
                 direction.name()
             )));
         }
-        let index = match direction {
-            Direction::Down => branch.count - 1 - branch.made,
+        let index = match (direction, open.run_down) {
+            (Direction::Down, PointOrder::Descending) => branch.count - 1 - branch.made,
             _ => branch.made,
         };
         match branch.spools.as_mut() {
@@ -816,8 +818,8 @@ impl SweepWriter {
 }
 
 impl PointSink for SweepWriter {
-    fn begin(&self, harmonics: usize) -> Result<(), SweepError> {
-        self.open(harmonics)
+    fn begin(&self, harmonics: usize, run_down: PointOrder) -> Result<(), SweepError> {
+        self.open(harmonics, run_down)
             .map_err(|e| SweepError::Sink(Box::new(e)))
     }
 

@@ -610,12 +610,23 @@ impl BranchRecords {
 /// writers: `output::sweep::SweepWriter`), so that a long sweep never holds them all.
 pub trait PointSink: Sync {
     /// Called once, before the first point, with the number of harmonics of the fundamental
-    /// the sweep balances (the probes' columns).
-    fn begin(&self, harmonics: usize) -> Result<(), SweepError>;
-    /// One finished point of the branch swept in `direction`. Each branch's points come in
-    /// the order its walk makes them: ascending speed for `Up` and `Independent`, descending
-    /// for `Down`; the branches may run at the same time, on different threads.
+    /// the sweep balances (the probes' columns) and the order in which the run-down's points
+    /// will come.
+    fn begin(&self, harmonics: usize, run_down: PointOrder) -> Result<(), SweepError>;
+    /// One finished point of the branch swept in `direction`. The points of `Up` and
+    /// `Independent` come in ascending speed, those of `Down` in the order given to
+    /// [`Self::begin`]; the branches may run at the same time, on different threads.
     fn point(&self, direction: Direction, point: &SpeedResult) -> Result<(), SweepError>;
+}
+
+/// The order in which a branch's points reach a [`PointSink`]. A stepped run-down makes its
+/// points in descending speed (each from the one before); a traced sweep makes every
+/// branch's grid points after its walks, in ascending speed, so that a solution both
+/// directions share is made once and handed to both in the same chunk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointOrder {
+    Ascending,
+    Descending,
 }
 
 /// A streamed sweep's result: [`SweepResult`] without its points (`branches` is empty; the
@@ -998,7 +1009,7 @@ pub fn run_with_progress(
         return linear::run(model, opts, progress);
     }
     if is_traced(model, opts) {
-        traced::run(model, opts, &opts.continuation, progress)
+        Ok(traced::run(model, opts, &opts.continuation, progress, None)?.result)
     } else {
         Ok(stepped(model, opts, progress, None)?.result)
     }
@@ -1007,8 +1018,9 @@ pub fn run_with_progress(
 /// [`run_with_progress`], handing every point to `sink` as it is made and keeping only its
 /// [`PointRecord`] (and the few points whose time histories are asked for), so that a long
 /// stepped sweep holds a bounded amount of its results (docs/sweep.md, "Memory of long
-/// sweeps"). A traced sweep and a plain rotor's are made whole first (the walk of the traced
-/// curves needs them), then handed to `sink` in the same order.
+/// sweeps"). A traced sweep holds its curves (the walks need them whole) and hands the grid
+/// points over a chunk at a time; a plain rotor's sweep is made whole first, then handed to
+/// `sink` in the same order.
 pub fn run_streamed(
     model: &Model,
     opts: &SweepOptions,
@@ -1016,11 +1028,15 @@ pub fn run_streamed(
     sink: &dyn PointSink,
 ) -> Result<StreamedSweep, SweepError> {
     check_speeds(opts)?;
-    if !model.meshes.is_empty() && !is_traced(model, opts) {
-        return stepped(model, opts, progress, Some(sink));
+    if !model.meshes.is_empty() {
+        return if is_traced(model, opts) {
+            traced::run(model, opts, &opts.continuation, progress, Some(sink))
+        } else {
+            stepped(model, opts, progress, Some(sink))
+        };
     }
     let mut result = run_with_progress(model, opts, progress)?;
-    sink.begin(result.harmonics)?;
+    sink.begin(result.harmonics, PointOrder::Descending)?;
     for b in &result.branches {
         if b.direction == Direction::Down {
             b.points
@@ -1079,6 +1095,8 @@ fn is_traced(model: &Model, opts: &SweepOptions) -> bool {
 /// time histories are asked for.
 struct BranchOut<'s> {
     direction: Direction,
+    /// Whether the points come in descending speed (a stepped run-down).
+    descending: bool,
     sink: Option<&'s dyn PointSink>,
     /// Points of the branch.
     count: usize,
@@ -1098,6 +1116,7 @@ impl<'s> BranchOut<'s> {
     ) -> Self {
         BranchOut {
             direction,
+            descending: direction == Direction::Down,
             sink,
             count,
             wanted,
@@ -1108,6 +1127,12 @@ impl<'s> BranchOut<'s> {
         }
     }
 
+    /// The branch with its points made in ascending speed, whatever its direction.
+    fn ascending(mut self) -> Self {
+        self.descending = false;
+        self
+    }
+
     fn push(&mut self, r: SpeedResult) -> Result<(), SweepError> {
         let Some(sink) = self.sink else {
             self.points.push(r);
@@ -1115,9 +1140,10 @@ impl<'s> BranchOut<'s> {
         };
         sink.point(self.direction, &r)?;
         let made = self.records.len();
-        let index = match self.direction {
-            Direction::Down => self.count - 1 - made,
-            _ => made,
+        let index = if self.descending {
+            self.count - 1 - made
+        } else {
+            made
         };
         self.records.push(r.record());
         if self.wanted.contains(&index) {
@@ -1129,7 +1155,7 @@ impl<'s> BranchOut<'s> {
     /// The branch (its points in ascending speed order; none when streamed), its records
     /// (streamed only) and the points held for the time histories.
     fn finish(mut self) -> (Branch, BranchRecords, Vec<(usize, SpeedResult)>) {
-        if self.direction == Direction::Down {
+        if self.descending {
             self.points.reverse();
             self.records.reverse();
         }
@@ -1160,19 +1186,6 @@ fn point_stability(
             stable: f.stable,
             max_multiplier_modulus: f.max_modulus,
         })
-}
-
-/// Every grid speed solved from its linear solution, with its verdict.
-fn independent_branch(
-    model: &Model,
-    family: &curves::Family<'_>,
-    opts: &SweepOptions,
-    tracer: &curves::Tracer<'_, '_>,
-    progress: &(dyn Fn() + Sync),
-) -> Result<Branch, SweepError> {
-    let mut out = BranchOut::new(Direction::Independent, None, opts.speeds_rpm.len(), &[]);
-    independent_points(model, family, opts, tracer, progress, &mut out)?;
-    Ok(out.finish().0)
 }
 
 /// The points of an independent branch into `out`, in ascending speed order, solved in
@@ -1211,19 +1224,6 @@ fn independent_points(
         }
     }
     Ok(())
-}
-
-/// Time histories at the requested speeds: the nearest grid point of every branch that has a
-/// solution there (over the solution's period).
-fn time_histories(
-    model: &Model,
-    families: &[curves::Family<'_>],
-    branches: &[Branch],
-    opts: &SweepOptions,
-) -> Result<Vec<TimeHistory>, SweepError> {
-    histories_at(model, families, opts, branches.len(), |b, i| {
-        Some((branches[b].direction, &branches[b].points[i]))
-    })
 }
 
 /// Indices of the grid speeds nearest to the asked time-history speeds (ascending speed
@@ -1278,6 +1278,30 @@ fn histories_at<'p>(
     Ok(out)
 }
 
+/// A made branch ([`BranchOut::finish`]): the branch (its points unless streamed), its records
+/// (streamed only) and the points held for the time histories.
+type MadeBranch = (Branch, BranchRecords, Vec<(usize, SpeedResult)>);
+
+/// The time histories of made branches: from their points, or streamed (`streamed`) from the
+/// points held for them.
+fn made_histories(
+    model: &Model,
+    families: &[curves::Family<'_>],
+    opts: &SweepOptions,
+    streamed: bool,
+    made: &[MadeBranch],
+) -> Result<Vec<TimeHistory>, SweepError> {
+    histories_at(model, families, opts, made.len(), |b, i| {
+        let (branch, _, held) = &made[b];
+        let p = if streamed {
+            &held.iter().find(|(k, _)| *k == i)?.1
+        } else {
+            &branch.points[i]
+        };
+        Some((branch.direction, p))
+    })
+}
+
 /// The stepped sweep (natural-parameter continuation on the grid), with the verdicts.
 /// With a `sink`, every point goes to it as it is made and the result keeps the records
 /// (`branches` empty); without, the result holds every point (no records).
@@ -1311,7 +1335,7 @@ fn stepped(
     };
     let cond = &families[0].cond;
     if let Some(sink) = sink {
-        sink.begin(cond.harmonics())?;
+        sink.begin(cond.harmonics(), PointOrder::Descending)?;
     }
     let wanted = if sink.is_some() {
         time_history_indices(opts)
@@ -1347,8 +1371,7 @@ fn stepped(
             None => cond.at(s).map(WalkPoint::Own),
         }
     };
-    type Made = (Branch, BranchRecords, Vec<(usize, SpeedResult)>);
-    let solve_branch = |d: Direction| -> Result<Made, SweepError> {
+    let solve_branch = |d: Direction| -> Result<MadeBranch, SweepError> {
         let mut out = BranchOut::new(d, sink, opts.speeds_rpm.len(), &wanted);
         if d == Direction::Independent {
             independent_points(model, &families[0], opts, &tracer, &|| {}, &mut out)?;
@@ -1410,20 +1433,12 @@ fn stepped(
         }
         Ok(out.finish())
     };
-    let made: Vec<Made> = opts
+    let made: Vec<MadeBranch> = opts
         .directions
         .par_iter()
         .map(|&d| solve_branch(d))
         .collect::<Result<_, _>>()?;
-    // Streamed, the branches keep only the points at the time-history speeds.
-    let histories = histories_at(model, &families, opts, made.len(), |b, i| {
-        let (branch, _, held) = &made[b];
-        let p = match sink {
-            None => &branch.points[i],
-            Some(_) => &held.iter().find(|(k, _)| *k == i)?.1,
-        };
-        Some((branch.direction, p))
-    })?;
+    let histories = made_histories(model, &families, opts, sink.is_some(), &made)?;
     let (branches, records): (Vec<Branch>, Vec<BranchRecords>) =
         made.into_iter().map(|(b, r, _)| (b, r)).unzip();
     // Streamed, the records stand for the branches.

@@ -18,8 +18,9 @@ use std::collections::HashMap;
 use super::curves::{bifurcations, Curve, CurveOrigin, Family, TraceSettings, Tracer};
 use super::walk::{landing_options, GridMotion, WalkStart, Walker};
 use super::{
-    observed_dofs, point_stability, time_histories, Branch, DirectedJump, Direction, PointFailure,
-    PointOutcome, PointStart, SpeedResult, StabilitySummary, SweepError, SweepOptions, SweepResult,
+    observed_dofs, point_stability, Branch, BranchOut, BranchRecords, DirectedJump, Direction,
+    PointFailure, PointOutcome, PointSink, PointStart, SpeedResult, StabilitySummary,
+    StreamedSweep, SweepError, SweepOptions, SweepResult,
 };
 use crate::case::{Continuation as Settings, StabilityMethod};
 use crate::hb::continuation::{ContinuationOptions, Scales};
@@ -111,13 +112,15 @@ fn resonance_windows(
     out
 }
 
-/// Run the traced sweep.
+/// Run the traced sweep. With a `sink`, every grid point goes to it as it is made and the
+/// result keeps the records (`branches` empty); without, the result holds every point.
 pub(super) fn run(
     model: &Model,
     opts: &SweepOptions,
     settings: &Settings,
     progress: &(dyn Fn() + Sync),
-) -> Result<SweepResult, SweepError> {
+    sink: Option<&dyn PointSink>,
+) -> Result<StreamedSweep, SweepError> {
     let grid = &opts.speeds_rpm;
     let (lo, hi) = (grid[0], grid[grid.len() - 1]);
     let observed = observed_dofs(model);
@@ -133,6 +136,9 @@ pub(super) fn run(
         period *= 2;
     }
     let stability = stability_model(model, &families[0], settings, hi)?;
+    if let Some(sink) = sink {
+        sink.begin(families[0].harmonics(), super::PointOrder::Ascending)?;
+    }
     let deflection = model
         .meshes
         .iter()
@@ -265,28 +271,34 @@ pub(super) fn run(
     // 3. The physical sweeps (nothing to walk on if no solution converged anywhere: every
     // point is then reported as not converged).
     if curves.is_empty() {
-        let points: Vec<SpeedResult> = grid
-            .iter()
-            .map(|&s| SpeedResult::failed(model, s, PointStart::Failed, PointFailure::NoCurve))
-            .collect();
-        let branches = opts
-            .directions
-            .iter()
-            .map(|&d| Branch {
-                direction: d,
-                points: points.clone(),
-                peak_dslr: Vec::new(),
-            })
-            .collect();
-        return Ok(assemble(
+        let wanted = if sink.is_some() {
+            super::time_history_indices(opts)
+        } else {
+            Vec::new()
+        };
+        let mut made = Vec::new();
+        for &d in &opts.directions {
+            let mut out = BranchOut::new(d, sink, grid.len(), &wanted).ascending();
+            for &s in grid {
+                out.push(SpeedResult::failed(
+                    model,
+                    s,
+                    PointStart::Failed,
+                    PointFailure::NoCurve,
+                ))?;
+            }
+            made.push(out.finish());
+        }
+        return finish(
             model,
             &families,
-            branches,
-            Vec::new(),
+            opts,
+            sink,
+            made,
             curves,
             Vec::new(),
             &stability,
-        ));
+        );
     }
     // The landings integrate the reduced model of the stability analysis where there is one:
     // on a finite-element model with stiff bearings the full model's explicit step is set by
@@ -354,109 +366,99 @@ pub(super) fn run(
     }
     progress();
 
-    // 4. Grid solutions (shared between directions on the same curve segment).
-    let mut tasks: Vec<(usize, usize, usize)> = Vec::new();
-    for (_, w) in &walks {
-        for (g, m) in w.grid.iter().enumerate() {
-            if let GridMotion::OnCurve { curve, segment } = m {
-                tasks.push((*curve, *segment, g));
-            }
-        }
-    }
-    tasks.sort_unstable();
-    tasks.dedup();
-    let mut solved: HashMap<(usize, usize, usize), SpeedResult> = tasks
-        .par_iter()
-        .map(|&(c, k, g)| {
-            let r = (|| {
-                let curve = &curves[c];
-                let fi = families
-                    .iter()
-                    .position(|f| f.period == curve.period)
-                    .unwrap_or(0);
-                let speed = grid[g];
-                let point = families[fi].cond.at(speed)?;
-                let sol = walker.solve_on_segment_with_status(curve, k, speed)?;
-                let iterations = sol.status.iterations();
-                SpeedResult::solved(
-                    model,
-                    &point,
-                    PointStart::Curve(c),
-                    sol,
-                    iterations,
-                    opts.output_samples,
-                    |x| {
-                        (
-                            point_stability(&tracer, fi, speed, x),
-                            curve.period,
-                            Some(c),
-                        )
-                    },
-                )
-            })();
-            progress();
-            r.map(|r| ((c, k, g), r))
-        })
-        .collect::<Result<_, SweepError>>()?;
-    // How many walks still need each grid solution: the last one takes it (a long sweep
-    // holds each result once, not once in the map and again in every branch).
-    let mut uses: HashMap<(usize, usize, usize), usize> = HashMap::new();
-    for (_, w) in &walks {
-        for (g, m) in w.grid.iter().enumerate() {
-            if let GridMotion::OnCurve { curve, segment } = m {
-                *uses.entry((*curve, *segment, g)).or_default() += 1;
-            }
-        }
-    }
-    let mut branches = Vec::new();
-    let mut jumps = Vec::new();
-    for (d, w) in &walks {
-        let mut points = Vec::with_capacity(grid.len());
-        for (g, m) in w.grid.iter().enumerate() {
-            let speed = grid[g];
-            points.push(match m {
-                GridMotion::OnCurve { curve, segment } => {
-                    let key = (*curve, *segment, g);
-                    let left = uses.get_mut(&key).map(|n| {
-                        *n -= 1;
-                        *n
-                    });
-                    let taken = match left {
-                        Some(0) => solved.remove(&key),
-                        _ => solved.get(&key).cloned(),
-                    };
-                    match taken {
-                        Some(r) => r,
-                        // Not reached: every grid speed on a curve is a task above.
-                        None => SpeedResult::failed(
-                            model,
-                            speed,
-                            PointStart::Failed,
-                            PointFailure::NoSteadyState,
-                        ),
-                    }
+    // 4. Grid solutions, made a chunk of grid speeds at a time in ascending speed for every
+    // walk at once and handed to `sink` as they are made when there is one (a long sweep then
+    // holds one chunk of results): a solution two walks share (the same curve segment at the
+    // same speed) is made once, in parallel with the chunk's others.
+    let wanted = if sink.is_some() {
+        super::time_history_indices(opts)
+    } else {
+        Vec::new()
+    };
+    let mut outs: Vec<BranchOut<'_>> = walks
+        .iter()
+        .map(|(d, _)| BranchOut::new(*d, sink, grid.len(), &wanted).ascending())
+        .collect();
+    let on_curve = |w: &super::walk::Walk, g: usize| match w.grid[g] {
+        GridMotion::OnCurve { curve, segment } => Some((curve, segment, g)),
+        _ => None,
+    };
+    let speeds: Vec<usize> = (0..grid.len()).collect();
+    for chunk in speeds.chunks(4 * super::VALUE_CHUNK) {
+        let mut tasks: Vec<(usize, usize, usize)> = walks
+            .iter()
+            .flat_map(|(_, w)| chunk.iter().filter_map(|&g| on_curve(w, g)))
+            .collect();
+        tasks.sort_unstable();
+        tasks.dedup();
+        let mut solved: HashMap<(usize, usize, usize), SpeedResult> = tasks
+            .par_iter()
+            .map(|&(c, k, g)| {
+                let r = (|| {
+                    let curve = &curves[c];
+                    let fi = families
+                        .iter()
+                        .position(|f| f.period == curve.period)
+                        .unwrap_or(0);
+                    let speed = grid[g];
+                    let point = families[fi].cond.at(speed)?;
+                    let sol = walker.solve_on_segment_with_status(curve, k, speed)?;
+                    let iterations = sol.status.iterations();
+                    SpeedResult::solved(
+                        model,
+                        &point,
+                        PointStart::Curve(c),
+                        sol,
+                        iterations,
+                        opts.output_samples,
+                        |x| {
+                            (
+                                point_stability(&tracer, fi, speed, x),
+                                curve.period,
+                                Some(c),
+                            )
+                        },
+                    )
+                })();
+                progress();
+                r.map(|r| ((c, k, g), r))
+            })
+            .collect::<Result<_, SweepError>>()?;
+        // How many walks of the chunk still need each solution: the last one takes it.
+        let mut uses: HashMap<(usize, usize, usize), usize> = HashMap::new();
+        for (_, w) in &walks {
+            for &g in chunk {
+                if let Some(key) = on_curve(w, g) {
+                    *uses.entry(key).or_default() += 1;
                 }
-                GridMotion::NotPeriodic(td) => SpeedResult::unsolved(
-                    model,
-                    speed,
-                    PointStart::TimeIntegration,
-                    PointOutcome::NotPeriodic {
-                        time_domain: td.clone(),
-                    },
-                ),
-                GridMotion::Failed => SpeedResult::failed(
-                    model,
-                    speed,
-                    PointStart::Failed,
-                    PointFailure::NoSteadyState,
-                ),
-            });
+            }
         }
-        jumps.extend(w.jumps.iter().map(|j| DirectedJump {
-            direction: *d,
-            jump: j.clone(),
-        }));
-        let peak_dslr = (0..model.meshes.len())
+        for ((_, w), out) in walks.iter().zip(&mut outs) {
+            for &g in chunk {
+                let point = match on_curve(w, g) {
+                    Some(key) => {
+                        let left = uses.get_mut(&key).map(|n| {
+                            *n -= 1;
+                            *n
+                        });
+                        let taken = match left {
+                            Some(0) => solved.remove(&key),
+                            _ => solved.get(&key).cloned(),
+                        };
+                        // Not `None`: every grid speed on a curve is a task above.
+                        taken.unwrap_or_else(|| {
+                            unsolved_grid_point(model, grid[g], &GridMotion::Failed)
+                        })
+                    }
+                    None => unsolved_grid_point(model, grid[g], &w.grid[g]),
+                };
+                out.push(point)?;
+            }
+        }
+    }
+    let mut made = Vec::new();
+    for ((_, w), out) in walks.iter().zip(outs) {
+        let peak_dslr: Vec<(f64, f64)> = (0..model.meshes.len())
             .map(|j| {
                 w.visited
                     .iter()
@@ -470,20 +472,22 @@ pub(super) fn run(
             })
             .filter(|p| p.1.is_finite())
             .collect();
-        branches.push(Branch {
+        let (mut branch, mut records, held) = out.finish();
+        branch.peak_dslr = peak_dslr.clone();
+        records.peak_dslr = peak_dslr;
+        made.push((branch, records, held));
+    }
+    let mut jumps = Vec::new();
+    for (d, w) in &walks {
+        jumps.extend(w.jumps.iter().map(|j| DirectedJump {
             direction: *d,
-            points,
-            peak_dslr,
-        });
+            jump: j.clone(),
+        }));
     }
     if wants(Direction::Independent) {
-        branches.push(super::independent_branch(
-            model,
-            &families[0],
-            opts,
-            &tracer,
-            progress,
-        )?);
+        let mut out = BranchOut::new(Direction::Independent, sink, grid.len(), &wanted);
+        super::independent_points(model, &families[0], opts, &tracer, progress, &mut out)?;
+        made.push(out.finish());
     }
     let order = |d: Direction| {
         opts.directions
@@ -491,11 +495,59 @@ pub(super) fn run(
             .position(|&x| x == d)
             .unwrap_or(usize::MAX)
     };
-    branches.sort_by_key(|b| order(b.direction));
-    let histories = time_histories(model, &families, &branches, opts)?;
-    Ok(assemble(
-        model, &families, branches, histories, curves, jumps, &stability,
-    ))
+    made.sort_by_key(|(b, _, _)| order(b.direction));
+    finish(
+        model, &families, opts, sink, made, curves, jumps, &stability,
+    )
+}
+
+/// The point of a grid speed that no curve covers.
+fn unsolved_grid_point(model: &Model, speed_rpm: f64, motion: &GridMotion) -> SpeedResult {
+    match motion {
+        GridMotion::NotPeriodic(td) => SpeedResult::unsolved(
+            model,
+            speed_rpm,
+            PointStart::TimeIntegration,
+            PointOutcome::NotPeriodic {
+                time_domain: td.clone(),
+            },
+        ),
+        // A point on a curve without its solution stands for a failure.
+        GridMotion::Failed | GridMotion::OnCurve { .. } => SpeedResult::failed(
+            model,
+            speed_rpm,
+            PointStart::Failed,
+            PointFailure::NoSteadyState,
+        ),
+    }
+}
+
+/// The streamed sweep from its made branches (in the order of the case's directions): the
+/// time histories from the points held for them, the branches kept whole without a sink.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    model: &Model,
+    families: &[Family<'_>],
+    opts: &SweepOptions,
+    sink: Option<&dyn PointSink>,
+    made: Vec<super::MadeBranch>,
+    curves: Vec<Curve>,
+    jumps: Vec<DirectedJump>,
+    stability: &Option<(StabilityModel, FloquetMethod)>,
+) -> Result<StreamedSweep, SweepError> {
+    let histories = super::made_histories(model, families, opts, sink.is_some(), &made)?;
+    let (branches, records): (Vec<Branch>, Vec<BranchRecords>) =
+        made.into_iter().map(|(b, r, _)| (b, r)).unzip();
+    let (branches, records) = match sink {
+        Some(_) => (Vec::new(), records),
+        None => (branches, Vec::new()),
+    };
+    Ok(StreamedSweep {
+        result: assemble(
+            model, families, branches, histories, curves, jumps, stability,
+        ),
+        branches: records,
+    })
 }
 
 /// The sweep's result from its parts.
