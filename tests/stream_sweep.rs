@@ -274,6 +274,74 @@ fn long_traced_sweep_streams_its_grid_a_chunk_at_a_time() {
     let _ = std::fs::remove_dir_all(&b);
 }
 
+/// A plain rotor's long sweep (3 000 speeds, no mesh: the linear path) hands its points over
+/// a chunk at a time: the first point reaches the sink before the last speed is solved (made
+/// whole first, all 3 000 progress ticks would come before it), and the files are the held
+/// sweep's.
+#[test]
+fn long_plain_rotor_sweep_streams_a_chunk_at_a_time() {
+    let (model, mut opts) = load("plain_rotor");
+    assert!(model.meshes.is_empty());
+    let (lo, hi) = (
+        opts.speeds_rpm[0],
+        opts.speeds_rpm[opts.speeds_rpm.len() - 1],
+    );
+    let n = 3000;
+    opts.speeds_rpm = (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect();
+    let held = sweep::run(&model, &opts).expect("held sweep");
+    let a = temp_dir("long_plain_held");
+    write_sweep(&a, &held).expect("write_sweep");
+    let b = temp_dir("long_plain_streamed");
+    let branches = [(Direction::Independent, n)];
+    let writer = SweepWriter::new(&b, SweepLayout::of_model(&model, 0), &branches);
+    let ticks = AtomicUsize::new(0);
+    let ticks_at_first = AtomicUsize::new(usize::MAX);
+    struct First<'w> {
+        writer: &'w SweepWriter,
+        ticks: &'w AtomicUsize,
+        ticks_at_first: &'w AtomicUsize,
+    }
+    impl PointSink for First<'_> {
+        fn begin(&self, harmonics: usize, run_down: PointOrder) -> Result<(), SweepError> {
+            self.writer.begin(harmonics, run_down)
+        }
+        fn point(&self, direction: Direction, point: &SpeedResult) -> Result<(), SweepError> {
+            let now = self.ticks.load(Ordering::SeqCst);
+            let _ = self.ticks_at_first.compare_exchange(
+                usize::MAX,
+                now,
+                Ordering::SeqCst,
+                Ordering::SeqCst,
+            );
+            self.writer.point(direction, point)
+        }
+    }
+    let sink = First {
+        writer: &writer,
+        ticks: &ticks,
+        ticks_at_first: &ticks_at_first,
+    };
+    let progress = || {
+        ticks.fetch_add(1, Ordering::SeqCst);
+    };
+    let s = sweep::run_streamed(&model, &opts, &progress, &sink).expect("streamed sweep");
+    writer.finish(&s.result).expect("finish");
+    same_files(&a, &b);
+    let first = ticks_at_first.load(Ordering::SeqCst);
+    assert!(
+        first < n,
+        "the first point came after {first} of {n} solves"
+    );
+    assert_eq!(ticks.load(Ordering::SeqCst), n);
+    assert!(s.result.branches.is_empty());
+    assert_eq!(s.branches.len(), 1);
+    assert_eq!(s.branches[0].points.len(), n);
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
 /// A sink that passes the points on to a writer and fails at the `fail_at`-th one.
 struct Failing<'w> {
     writer: &'w SweepWriter,

@@ -1006,7 +1006,7 @@ pub fn run_with_progress(
     check_speeds(opts)?;
     // No gear mesh, no non-linear element: the harmonic balance is linear (a plain rotor).
     if model.meshes.is_empty() {
-        return linear::run(model, opts, progress);
+        return Ok(linear::run(model, opts, progress, None)?.result);
     }
     if is_traced(model, opts) {
         Ok(traced::run(model, opts, &opts.continuation, progress, None)?.result)
@@ -1019,8 +1019,7 @@ pub fn run_with_progress(
 /// [`PointRecord`] (and the few points whose time histories are asked for), so that a long
 /// stepped sweep holds a bounded amount of its results (docs/sweep.md, "Memory of long
 /// sweeps"). A traced sweep holds its curves (the walks need them whole) and hands the grid
-/// points over a chunk at a time; a plain rotor's sweep is made whole first, then handed to
-/// `sink` in the same order.
+/// points over a chunk at a time, as a plain rotor's sweep does.
 pub fn run_streamed(
     model: &Model,
     opts: &SweepOptions,
@@ -1028,30 +1027,13 @@ pub fn run_streamed(
     sink: &dyn PointSink,
 ) -> Result<StreamedSweep, SweepError> {
     check_speeds(opts)?;
-    if !model.meshes.is_empty() {
-        return if is_traced(model, opts) {
-            traced::run(model, opts, &opts.continuation, progress, Some(sink))
-        } else {
-            stepped(model, opts, progress, Some(sink))
-        };
+    if model.meshes.is_empty() {
+        linear::run(model, opts, progress, Some(sink))
+    } else if is_traced(model, opts) {
+        traced::run(model, opts, &opts.continuation, progress, Some(sink))
+    } else {
+        stepped(model, opts, progress, Some(sink))
     }
-    let mut result = run_with_progress(model, opts, progress)?;
-    sink.begin(result.harmonics, PointOrder::Descending)?;
-    for b in &result.branches {
-        if b.direction == Direction::Down {
-            b.points
-                .iter()
-                .rev()
-                .try_for_each(|p| sink.point(b.direction, p))?;
-        } else {
-            b.points
-                .iter()
-                .try_for_each(|p| sink.point(b.direction, p))?;
-        }
-    }
-    let branches = result.branches.iter().map(Branch::records).collect();
-    result.branches.clear();
-    Ok(StreamedSweep { result, branches })
 }
 
 /// The branches a sweep of `model` with `opts` gives, in the order of its result: the case's

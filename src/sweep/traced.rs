@@ -402,7 +402,8 @@ pub(super) fn run(
                         .unwrap_or(0);
                     let speed = grid[g];
                     let point = families[fi].cond.at(speed)?;
-                    let sol = walker.solve_on_segment_with_status(curve, k, speed)?;
+                    // `at` gives `problem_at`'s problem bit for bit: one condensation.
+                    let sol = walker.solve_on_segment_in(&point.problem, curve, k, speed)?;
                     let iterations = sol.status.iterations();
                     SpeedResult::solved(
                         model,

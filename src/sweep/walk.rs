@@ -293,6 +293,25 @@ impl<'a, 'm> Walker<'a, 'm> {
         k: usize,
         speed_rpm: f64,
     ) -> Result<crate::hb::PointSolution, SweepError> {
+        let fi = self
+            .family_index(curve.period)
+            .ok_or(SweepError::UnknownPeriod {
+                curve: curve.id,
+                period: curve.period,
+            })?;
+        let p = self.tracer.families[fi].problem(speed_rpm)?;
+        self.solve_on_segment_in(&p, curve, k, speed_rpm)
+    }
+
+    /// [`Self::solve_on_segment_with_status`] on the curve family's problem `p` at
+    /// `speed_rpm`, made by the caller (who needs it for the point's values too).
+    pub fn solve_on_segment_in(
+        &self,
+        p: &crate::hb::HarmonicProblem,
+        curve: &Curve,
+        k: usize,
+        speed_rpm: f64,
+    ) -> Result<crate::hb::PointSolution, SweepError> {
         let (a, b) = (&curve.points[k], &curve.points[k + 1]);
         let span = b.speed_rpm - a.speed_rpm;
         let t = if span != 0.0 {
@@ -306,20 +325,13 @@ impl<'a, 'm> Walker<'a, 'm> {
             .zip(b.coefficients())
             .map(|(x, y)| x + t * (y - x))
             .collect();
-        let fi = self
-            .family_index(curve.period)
-            .ok_or(SweepError::UnknownPeriod {
-                curve: curve.id,
-                period: curve.period,
-            })?;
-        let p = self.tracer.families[fi].problem(speed_rpm)?;
-        let mut ws = crate::hb::Workspace::new(&p);
+        let mut ws = crate::hb::Workspace::new(p);
         let local = crate::hb::NewtonOptions {
             homotopy: None,
             fixed_point: None,
             ..self.tracer.settings.newton
         };
-        Ok(crate::hb::solve_point(&p, Some(&guess), &local, &mut ws)?)
+        Ok(crate::hb::solve_point(p, Some(&guess), &local, &mut ws)?)
     }
 
     /// Stable segments of period-`period` curves that contain `speed_rpm`, with the solution
