@@ -602,20 +602,53 @@ impl<'a> Runner<'a> {
     }
 }
 
+/// Poincaré samples of the journal of a bearing in radial clearance, for [`classify`].
+#[derive(Debug, Clone, Copy)]
+pub struct JournalSamples<'a> {
+    /// The journal's ux(t_k) and uy(t_k) at the kept period starts (m).
+    pub displacement_m: [&'a [f64]; 2],
+    /// The bearing's radial clearance c (m): the length the journal's tolerance is relative
+    /// to.
+    pub radial_clearance_m: f64,
+}
+
 /// Periodicity of Poincaré samples (F, p per mesh and period) at tolerance `tol` |W| (and
-/// `tol` |W| / k on p): the smallest n <= min(max_subharmonic, K / 2) for which, within every
-/// residue class k mod n, all samples lie within the tolerance of each other (their range,
-/// not only neighbours k and k - n: a slow drift or modulation whose period-to-period change is
-/// small but whose range is not is no repeat).
+/// `tol` |W| / k on p), and of the journals of the bearings in radial clearance (ux, uy per
+/// period) at `tol` c: the smallest n <= min(max_subharmonic, K / 2) for which, within every
+/// residue class k mod n, all samples of every series lie within its tolerance of each
+/// other (their range, not only neighbours k and k - n: a slow drift or modulation whose
+/// period-to-period change is small but whose range is not is no repeat). All series hold
+/// the same K samples.
+///
+/// The journals are judged too because a journal can carry a period-2 motion of its own
+/// that the mesh hardly sees: a whirl across the line of action, x alternating in sign every
+/// period, leaves the mesh force, which depends on x only through even terms, repeating every
+/// period (cases/clearance.toml above 8 200 rpm). Their tolerance is relative to the
+/// clearance, the length on which the bearing's law changes (the race is at |u| = c): it is
+/// 1e-8 m for a 10 um clearance, of the order of the mesh's `tol` |W| / k (4e-9 m for
+/// Kubo's pair), and it does not shrink to the integration noise for a journal that barely
+/// moves, as a tolerance relative to the journal's own reach would.
 pub fn classify(
     force_n: &[Vec<f64>],
     displacement_m: &[Vec<f64>],
     static_load_n: &[f64],
     stiffness_n_per_m: &[f64],
+    journals: &[JournalSamples<'_>],
     tol: f64,
     max_subharmonic: usize,
 ) -> Periodicity {
-    let k = force_n.first().map_or(0, |f| f.len());
+    // Every series with the largest range within a residue class that is still a repeat.
+    let mut series: Vec<(&[f64], f64)> = Vec::with_capacity(2 * force_n.len() + 2 * journals.len());
+    for j in 0..force_n.len() {
+        let w = static_load_n[j].abs();
+        series.push((&force_n[j], tol * w));
+        series.push((&displacement_m[j], tol * w / stiffness_n_per_m[j]));
+    }
+    for journal in journals {
+        let t = tol * journal.radial_clearance_m;
+        series.extend(journal.displacement_m.iter().map(|&u| (u, t)));
+    }
+    let k = series.first().map_or(0, |(v, _)| v.len());
     let max_n = max_subharmonic.min(k / 2);
     let range = |v: &[f64], n: usize, r: usize| {
         let (lo, hi) = v
@@ -627,15 +660,7 @@ pub fn classify(
             });
         hi - lo
     };
-    let repeats = |n: usize| {
-        (0..n).all(|r| {
-            (0..force_n.len()).all(|j| {
-                let w = static_load_n[j].abs();
-                range(&force_n[j], n, r) <= tol * w
-                    && range(&displacement_m[j], n, r) <= tol * w / stiffness_n_per_m[j]
-            })
-        })
-    };
+    let repeats = |n: usize| (0..n).all(|r| series.iter().all(|&(v, t)| range(v, n, r) <= t));
     match (1..=max_n).find(|&n| repeats(n)) {
         Some(1) => Periodicity::Period1,
         Some(n) => Periodicity::PeriodN(n),
@@ -708,15 +733,32 @@ fn run_point(
     let loads = sys.static_loads_n().to_vec();
     let stiff: Vec<f64> = model.meshes.iter().map(|x| x.stiffness_n_per_m).collect();
     let mut run = Runner::new(sys, model, opts, y0, None)?;
+    // The journals of the bearings in radial clearance (the order of `sys.clearances`) are
+    // judged with the meshes, relative to their clearance: a journal's period-n motion may
+    // hardly show in the mesh force (see [`classify`]).
+    let clearance_m: Vec<f64> = model
+        .clearance_bearings()
+        .map(|(_, _, law)| law.clearance_m)
+        .collect();
+    // Every journal's [ux, uy] at the start of the next period (m).
+    let journals_now = |run: &mut Runner<'_>| -> Vec<[f64; 2]> {
+        if clearance_m.is_empty() {
+            return Vec::new();
+        }
+        run.sync();
+        sys.clearance_displacements_m(&run.y)
+    };
     // Transient.
     let mut hist_a: Vec<Vec<f64>> = vec![Vec::new(); m];
     let mut hist_p: Vec<Vec<f64>> = vec![Vec::new(); m];
+    let mut hist_u: Vec<Vec<[f64; 2]>> = Vec::new();
     // A plain rotor (no mesh) has no mesh force to judge by: the coordinates (first half of
     // the state) at the period ends stand in, relative to the largest of them.
     let mut hist_x: Vec<Vec<f64>> = Vec::new();
     let mut k = 0;
     let mut settled = false;
     while k < opts.max_transient_periods {
+        hist_u.push(journals_now(&mut run));
         let r = run.period(k, None)?;
         for j in 0..m {
             hist_a[j].push(r.max_uniform[j]);
@@ -743,13 +785,20 @@ fn run_point(
                                 .map(|(a, b)| (a - b).abs() / x_scale)
                                 .fold(0.0, f64::max);
                         }
-                        (0..m)
+                        let mesh = (0..m)
                             .map(|j| {
                                 let a = (hist_a[j][i] - hist_a[j][i - n]).abs();
                                 let p = (hist_p[j][i] - hist_p[j][i - n]).abs();
                                 a.max(p) / loads[j].abs()
                             })
-                            .fold(0.0, f64::max)
+                            .fold(0.0, f64::max);
+                        // Relative to their clearance (none without bearings in clearance).
+                        hist_u[i]
+                            .iter()
+                            .zip(&hist_u[i - n])
+                            .zip(&clearance_m)
+                            .map(|((u, v), c)| (u[0] - v[0]).abs().max((u[1] - v[1]).abs()) / c)
+                            .fold(mesh, f64::max)
                     })
                     .collect()
             };
@@ -804,10 +853,15 @@ fn run_point(
     let mut pf = vec![Vec::new(); m];
     let mut pp = vec![Vec::new(); m];
     let mut pv = vec![Vec::new(); m];
+    let mut pu: Vec<[Vec<f64>; 2]> = vec![[Vec::new(), Vec::new()]; clearance_m.len()];
     // The DTE and mean force are always needed for the summary, so the uniform samples are
     // always recorded; `record` only decides whether they are returned.
     let mut kept_x: Vec<Vec<f64>> = Vec::new();
     for i in 0..opts.periods_keep {
+        for (samples, u) in pu.iter_mut().zip(journals_now(&mut run)) {
+            samples[0].push(u[0]);
+            samples[1].push(u[1]);
+        }
         let r = run.period(transient + i, Some(&mut rec))?;
         progress(transient + i + 1, transient + opts.periods_keep);
         if m == 0 {
@@ -834,15 +888,26 @@ fn run_point(
             &series,
             &vec![scale; n_coord],
             &vec![1.0; n_coord],
+            // The coordinates already hold the journals.
+            &[],
             opts.period_tolerance,
             opts.max_subharmonic,
         )
     } else {
+        let journals: Vec<JournalSamples<'_>> = pu
+            .iter()
+            .zip(&clearance_m)
+            .map(|([ux, uy], &c)| JournalSamples {
+                displacement_m: [ux, uy],
+                radial_clearance_m: c,
+            })
+            .collect();
         classify(
             &pf,
             &pp,
             &loads,
             &stiff,
+            &journals,
             opts.period_tolerance,
             opts.max_subharmonic,
         )
@@ -1320,24 +1385,33 @@ mod tests {
         let k = [1e8];
         let p1 = vec![vec![5.0; 12]];
         let d = vec![vec![0.0; 12]];
-        assert_eq!(classify(&p1, &d, &w, &k, 1e-3, 8), Periodicity::Period1);
+        assert_eq!(
+            classify(&p1, &d, &w, &k, &[], 1e-3, 8),
+            Periodicity::Period1
+        );
         let p2 = vec![(0..12)
             .map(|i| if i % 2 == 0 { 1.0 } else { 9.0 })
             .collect()];
-        assert_eq!(classify(&p2, &d, &w, &k, 1e-3, 8), Periodicity::PeriodN(2));
+        assert_eq!(
+            classify(&p2, &d, &w, &k, &[], 1e-3, 8),
+            Periodicity::PeriodN(2)
+        );
         let p3 = vec![(0..12).map(|i| (i % 3) as f64).collect()];
-        assert_eq!(classify(&p3, &d, &w, &k, 1e-3, 8), Periodicity::PeriodN(3));
+        assert_eq!(
+            classify(&p3, &d, &w, &k, &[], 1e-3, 8),
+            Periodicity::PeriodN(3)
+        );
         let chaos = vec![(0..12)
             .map(|i| ((i * i) % 7) as f64 + i as f64 * 0.37)
             .collect()];
         assert_eq!(
-            classify(&chaos, &d, &w, &k, 1e-3, 8),
+            classify(&chaos, &d, &w, &k, &[], 1e-3, 8),
             Periodicity::NotPeriodic
         );
         // A slow drift: steps of 5e-4 W (below the 1e-3 W tolerance), range 5.5e-3 W (above).
         let drift = vec![(0..12).map(|i| 5.0 + 0.05 * i as f64).collect()];
         assert_eq!(
-            classify(&drift, &d, &w, &k, 1e-3, 8),
+            classify(&drift, &d, &w, &k, &[], 1e-3, 8),
             Periodicity::NotPeriodic
         );
     }
