@@ -27,8 +27,11 @@ const MAX_N: usize = 8;
 /// Kept periods in the synthetic histories (as SimOptions::periods_keep).
 const K: usize = 24;
 
+/// One mesh's Poincaré samples F(t_k) (N) and p(t_k) (m), with its W (N) and k (N/m).
+type MeshSamples = (Vec<Vec<f64>>, Vec<Vec<f64>>, [f64; 1], [f64; 1]);
+
 /// A Kubo-like mesh whose Poincaré samples repeat every period: F = W, p = W / k.
-fn steady_mesh() -> (Vec<Vec<f64>>, Vec<Vec<f64>>, [f64; 1], [f64; 1]) {
+fn steady_mesh() -> MeshSamples {
     let (w, k) = (1147.5, 2.6e8);
     (vec![vec![w; K]], vec![vec![w / k; K]], [w], [k])
 }

@@ -12,14 +12,21 @@
 //!   at t_k is a valid start of the next speed of a stepped sweep);
 //!   per period k and mesh j: A_k = max F_j over the period's uniform samples,
 //!                            P_k = F_j(t_k)                     (Poincaré sample)
+//!   per period k and bearing b in radial clearance c_b: U_k = (ux_b(t_k), uy_b(t_k))
 //!   settled at k when, for some n in 1..=N_sub and every i in k-2n+1..=k,
-//!       max(|A_i - A_{i-n}|, |P_i - P_{i-n}|) <= settle_tolerance |W_j|
+//!       max(|A_i - A_{i-n}|, |P_i - P_{i-n}|) <= settle_tolerance |W_j|  and
+//!       max |U_i - U_{i-n}| (per component) <= settle_tolerance c_b
 //!   (or after max_transient_periods: "not settled"), then keep K periods.
-//!   classification over the K kept Poincaré samples (F_j(t_k), p_j(t_k)):
+//!   classification over the K kept Poincaré samples (F_j(t_k), p_j(t_k); U_b(t_k)):
 //!       smallest n <= min(N_sub, K/2) such that within every class k mod n the range of F is
-//!       <= tol |W_j| and that of p <= tol |W_j| / k_j  ->  Period1 (n = 1) or PeriodN(n),
+//!       <= tol |W_j|, that of p <= tol |W_j| / k_j and those of ux_b and uy_b <= tol c_b
+//!       ->  Period1 (n = 1) or PeriodN(n),
 //!       none  ->  NotPeriodic (within the window: quasi-periodic, chaotic, or unsettled).
 //! ```
+//!
+//! The journals are judged because their period can differ from the mesh's: a whirl across
+//! the line of action that changes sign every period leaves the mesh force period-1
+//! ([`classify`]); their tolerance is relative to the clearance, the length of their law.
 //!
 //! The settle test on both the per-period maximum and the Poincaré sample accepts a period-n
 //! response as settled (a chaotic one never is); 2n consecutive repeats are asked for so that a
