@@ -11,7 +11,7 @@
 use gearsim::case;
 use gearsim::model::Model;
 use gearsim::sim::analysis::{steady_response, SimOptions};
-use gearsim::sim::model::{initial_state_from_hb, Hysteresis};
+use gearsim::sim::model::{initial_state_from_hb, GearedSystem, Hysteresis};
 use gearsim::sweep::{self, SweepOptions};
 use std::path::Path;
 
@@ -35,19 +35,31 @@ fn dft(x: &[f64], h: usize) -> Vec<f64> {
     out
 }
 
-#[test]
-fn recorded_journals_are_the_harmonic_balance_journal_coordinates() {
+/// cases/clearance.toml swept from `start_rpm` to `stop_rpm` (its own step).
+fn clearance_case(start_rpm: f64, stop_rpm: f64) -> (Model, SweepOptions) {
     let mut text = CASE.to_string();
     for (from, to) in [
-        ("speed_start_rpm = 4000.0", "speed_start_rpm = 6200.0"),
-        ("speed_stop_rpm = 8000.0", "speed_stop_rpm = 6200.0"),
+        (
+            "speed_start_rpm = 4000.0",
+            format!("speed_start_rpm = {start_rpm:.1}"),
+        ),
+        (
+            "speed_stop_rpm = 8000.0",
+            format!("speed_stop_rpm = {stop_rpm:.1}"),
+        ),
     ] {
         assert!(text.contains(from));
-        text = text.replacen(from, to, 1);
+        text = text.replacen(from, &to, 1);
     }
     let loaded = case::parse(&text, Path::new("clearance.toml")).unwrap();
     let model = Model::from_case(&loaded).unwrap();
     let opts = SweepOptions::from_analysis(&loaded.case().analysis);
+    (model, opts)
+}
+
+#[test]
+fn recorded_journals_are_the_harmonic_balance_journal_coordinates() {
+    let (model, opts) = clearance_case(6200.0, 6200.0);
     let result = sweep::run(&model, &opts).unwrap();
     let p = &result.branches[0].points[0];
     let contact = p.values().unwrap().bearings[0].clearance.unwrap();
@@ -100,4 +112,58 @@ fn recorded_journals_are_the_harmonic_balance_journal_coordinates() {
     // 2e-3 keeps a margin and stays far inside the landing's 5 % match tolerance; journals
     // in another frame or order (or the permanent-contact guess) are off by order one.
     assert!(relative < 2e-3, "{relative}");
+}
+
+/// cases/clearance.toml above its period doubling (8 177.5 rpm in the harmonic balance): the
+/// period-1 solution the run-up follows loses stability to a whirl of the pinion journal
+/// across the line of action (ux changing sign every mesh period). The model is symmetric
+/// under x -> -x, so a landing that integrates from the symmetric solution keeps ux = 0 and
+/// settles back onto it; before, the sweep then reported no stable periodic motion at every
+/// speed. The landing now restarts once from its final state nudged off an unstable
+/// solution, and lands on the stable period-2 branch. Checked against an independent time
+/// integration from rest with the journal moved off the line of action (its own start, not
+/// the sweep's): the same DSLR.
+#[test]
+fn a_landing_that_stays_on_a_symmetric_unstable_solution_is_nudged_off_it() {
+    let (model, opts) = clearance_case(8400.0, 8800.0);
+    let result = sweep::run(&model, &opts).unwrap();
+    for b in &result.branches {
+        for p in &b.points {
+            assert_eq!(
+                (p.status().name(), p.period()),
+                ("converged", Some(2)),
+                "{} rpm, {}",
+                p.speed_rpm,
+                b.direction.name()
+            );
+        }
+    }
+    let p = &result.branches[0].points[0];
+    assert_eq!(p.speed_rpm, 8400.0);
+    let hb = p.values().unwrap().meshes[0].dslr_max;
+
+    // The independent reference: from rest, the pinion journal 1e-6 m (a tenth of the
+    // clearance) across the line of action; about 280 periods to reach the whirl.
+    let (_, bearing, _) = model.clearance_bearings().next().expect("one bearing");
+    let mut y0 = GearedSystem::static_state(&model).unwrap();
+    y0[bearing.dof_x] += 1e-6;
+    let sim = SimOptions {
+        max_transient_periods: 1000,
+        ..SimOptions::default()
+    };
+    let td = steady_response(&model, 8400.0, &sim, Some(y0)).unwrap();
+    assert_eq!(
+        td.summary.periodicity.order(),
+        2,
+        "{:?}",
+        td.summary.periodicity
+    );
+    let td_dslr = td.summary.meshes[0].dslr_max;
+    println!("8 400 rpm, period-2 DSLR: sweep {hb}, time integration {td_dslr}");
+    assert!(
+        (hb - td_dslr).abs() <= 1e-3 * td_dslr,
+        "DSLR: sweep {hb}, time integration {td_dslr}"
+    );
+    // The symmetric period-1 solution it left is far off: the check tells them apart.
+    assert!(hb > 1.55 && hb < 1.6, "{hb}");
 }

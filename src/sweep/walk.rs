@@ -245,6 +245,27 @@ fn coefficient_distance(a: &[f64], b: &[f64]) -> f64 {
     d / n
 }
 
+/// Relative size of the nudge off an unstable periodic solution ([`nudged_off`]).
+const NUDGE: f64 = 1e-3;
+
+/// The time-domain state `y` = [x, v] moved off where it stands: every coordinate of x by
+/// up to NUDGE of the largest |x_i|, every one of v by up to NUDGE of the largest |v_i|, in a
+/// fixed pattern of signs and sizes (the same run gives the same result), so that every
+/// mode, symmetric or not, is disturbed.
+fn nudged_off(y: &[f64]) -> Vec<f64> {
+    let n = y.len() / 2;
+    let mut out = y.to_vec();
+    for half in [0..n, n..y.len()] {
+        let scale = y[half.clone()].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for i in half {
+            // Golden-ratio sequence in [-1, 1): no two coordinates moved alike.
+            let pattern = 2.0 * ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 1.0;
+            out[i] += NUDGE * scale * pattern;
+        }
+    }
+    out
+}
+
 /// Time-domain options of the landings: the stability model's damping form and enough
 /// samples for the harmonics of the longest period followed.
 pub fn landing_options(harmonics: usize, max_period: usize) -> SimOptions {
@@ -399,6 +420,8 @@ impl<'a, 'm> Walker<'a, 'm> {
         let from_speed = from.speed_rpm;
         let mut state = from.state.clone();
         let mut first = true;
+        // Whether the integration at this grid speed was restarted off an unstable solution.
+        let mut nudged = false;
         // After speeds without periodic motion, the landing on a curve leaves that region:
         // a jump from its last speed.
         let mut region_end: Option<Landing> = None;
@@ -439,7 +462,11 @@ impl<'a, 'm> Walker<'a, 'm> {
             // The first integration starts from the lost solution (a long transient may be
             // needed to leave it); inside a region without periodic motion each speed starts
             // from the last one's final state, already on the attractor.
-            let sim = if first { &self.sim } else { &self.sim_step };
+            let sim = if first || nudged {
+                &self.sim
+            } else {
+                &self.sim_step
+            };
             first = false;
             let response = match steady_response(self.model, speed, sim, Some(y0)) {
                 Ok(r) => r,
@@ -461,6 +488,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                 Some(end) => (end, NOT_PERIODIC_END),
                 None => (&from, cause),
             };
+            let mut on_unstable = false;
             if let Some((n, fi, x_td, polished)) = self.periodic_solution(&response, n, speed)? {
                 // A known stable solution? Compared with the steady state itself, and with the
                 // harmonic balance solved from it (which removes what is left of the transient).
@@ -497,7 +525,9 @@ impl<'a, 'm> Walker<'a, 'm> {
                 if let Some(x) = polished
                     .filter(|p| settled || coefficient_distance(&x_td, p) <= MATCH_TOLERANCE)
                 {
-                    if self.tracer.floquet(fi, speed, &x).is_none_or(|f| f.stable) {
+                    let stable = self.tracer.floquet(fi, speed, &x).is_none_or(|f| f.stable);
+                    on_unstable = settled && !stable;
+                    if stable {
                         let id = curves.len();
                         let curve = self.trace_both_ways(id, fi, speed, x)?;
                         let k = curve
@@ -522,6 +552,17 @@ impl<'a, 'm> Walker<'a, 'm> {
                     }
                 }
             }
+            // Settled on a solution the Floquet analysis calls unstable: the integration
+            // started on it and never left, which only a symmetric model does (a journal in
+            // clearance on the line of action: the motion off it is never excited). A real
+            // rig's imperfections would; so does one restart from the final state nudged off
+            // the solution (`nudged_off`), before the speed counts as without periodic motion.
+            if on_unstable && !nudged {
+                nudged = true;
+                state = Some(nudged_off(&response.final_state));
+                continue;
+            }
+            nudged = false;
             let entering = region_end.is_none()
                 && (gi == 0 || !matches!(out[order[gi - 1]], GridMotion::NotPeriodic(_)));
             if entering && cause != START {
