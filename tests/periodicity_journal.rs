@@ -101,6 +101,26 @@ fn the_journal_tolerance_is_relative_to_the_clearance() {
     assert_eq!(verdict_with_journal(&ux, &uy, 2e-5), Periodicity::Period1);
 }
 
+/// A clearance far smaller than the race's deflection under load (c = 1e-8 m, the journal
+/// pressed out to uy = -4.3e-7 m): the journal's small period-to-period changes (here a
+/// bounded 1e-10 m jitter, as of a journal held on its race) are judged against its
+/// displacement, not against 1e-3 c = 1e-11 m, which would call it not periodic.
+#[test]
+fn a_journal_pressed_far_beyond_a_tiny_clearance_is_judged_against_its_displacement() {
+    let ux = vec![0.0; K];
+    let uy: Vec<f64> = (0..K)
+        .map(|i| -4.3e-7 + 1e-10 * ((i as f64 * 0.618_033_988_75).fract() - 0.5))
+        .collect();
+    assert_eq!(verdict_with_journal(&ux, &uy, 1e-8), Periodicity::Period1);
+    // The same jitter about a journal inside its clearance (uy small against c) is judged
+    // against c: 1e-10 m is 1e-2 of a 1e-8 m clearance, no repeat.
+    let inside: Vec<f64> = uy.iter().map(|v| v + 4.3e-7 - 2e-9).collect();
+    assert_eq!(
+        verdict_with_journal(&ux, &inside, 1e-8),
+        Periodicity::NotPeriodic
+    );
+}
+
 /// The journal's recorded ux (m) at the period starts t_k (every `spp`-th uniform sample).
 fn recorded_poincare(history: &[f64], spp: usize) -> Vec<f64> {
     history.iter().step_by(spp).copied().collect()

@@ -644,8 +644,8 @@ pub fn write_sweep(dir: &Path, result: &SweepResult) -> Result<Vec<PathBuf>, Out
 ///
 /// Every table lists the first branch's points in ascending speed, then the next branch's.
 /// The first branch's rows go straight to the files when it is made in ascending speed; the
-/// others (and a first run-down) go to a [`RowSpool`] each, appended (reversed for a run-down)
-/// when the sweep is done. Dropped before `finish` (the sweep failed), it leaves no file.
+/// others (and a first run-down made in descending speed) go to a [`RowSpool`] each, appended
+/// (reversed for a run-down made in descending speed) when the sweep is done. Dropped before `finish` (the sweep failed), it leaves no file.
 pub struct SweepWriter {
     dir: PathBuf,
     layout: Mutex<SweepLayout>,

@@ -609,6 +609,18 @@ impl<'a> Runner<'a> {
     }
 }
 
+/// The length a journal's period-to-period changes are judged against (m): its radial
+/// clearance `c`, or the largest |ux|, |uy| of its `samples` where the journal stands farther
+/// out (pressed into its race by a load that deflects the race by more than c: a clearance
+/// much smaller than that deflection would otherwise put the tolerance at the level of the
+/// small changes of a journal held on its race).
+fn journal_scale_m(c: f64, samples: [&[f64]; 2]) -> f64 {
+    samples
+        .iter()
+        .flat_map(|u| u.iter())
+        .fold(c, |a, &v| a.max(v.abs()))
+}
+
 /// Poincaré samples of the journal of a bearing in radial clearance, for [`classify`].
 #[derive(Debug, Clone, Copy)]
 pub struct JournalSamples<'a> {
@@ -634,7 +646,9 @@ pub struct JournalSamples<'a> {
 /// clearance, the length on which the bearing's law changes (the race is at |u| = c): it is
 /// 1e-8 m for a 10 um clearance, of the order of the mesh's `tol` |W| / k (4e-9 m for
 /// Kubo's pair), and it does not shrink to the integration noise for a journal that barely
-/// moves, as a tolerance relative to the journal's own reach would.
+/// moves, as a tolerance relative to the journal's own reach would; where the journal stands
+/// farther out than c (a clearance much smaller than the race's deflection under load) it
+/// is relative to the journal's largest |ux|, |uy| instead.
 pub fn classify(
     force_n: &[Vec<f64>],
     displacement_m: &[Vec<f64>],
@@ -652,7 +666,7 @@ pub fn classify(
         series.push((&displacement_m[j], tol * w / stiffness_n_per_m[j]));
     }
     for journal in journals {
-        let t = tol * journal.radial_clearance_m;
+        let t = tol * journal_scale_m(journal.radial_clearance_m, journal.displacement_m);
         series.extend(journal.displacement_m.iter().map(|&u| (u, t)));
     }
     let k = series.first().map_or(0, |(v, _)| v.len());
@@ -804,7 +818,10 @@ fn run_point(
                             .iter()
                             .zip(&hist_u[i - n])
                             .zip(&clearance_m)
-                            .map(|((u, v), c)| (u[0] - v[0]).abs().max((u[1] - v[1]).abs()) / c)
+                            .map(|((u, v), &c)| {
+                                let scale = journal_scale_m(c, [&u[..], &v[..]]);
+                                (u[0] - v[0]).abs().max((u[1] - v[1]).abs()) / scale
+                            })
                             .fold(mesh, f64::max)
                     })
                     .collect()

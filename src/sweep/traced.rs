@@ -399,7 +399,10 @@ pub(super) fn run(
                     let fi = families
                         .iter()
                         .position(|f| f.period == curve.period)
-                        .unwrap_or(0);
+                        .ok_or(SweepError::UnknownPeriod {
+                            curve: curve.id,
+                            period: curve.period,
+                        })?;
                     let speed = grid[g];
                     let point = families[fi].cond.at(speed)?;
                     // `at` gives `problem_at`'s problem bit for bit: one condensation.
