@@ -25,6 +25,17 @@ fn load(name: &str) -> (Model, SweepOptions) {
     (model, opts)
 }
 
+/// The case's speed range swept at `n` equally spaced speeds.
+fn respace(opts: &mut SweepOptions, n: usize) {
+    let (lo, hi) = (
+        opts.speeds_rpm[0],
+        opts.speeds_rpm[opts.speeds_rpm.len() - 1],
+    );
+    opts.speeds_rpm = (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect();
+}
+
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("gearsim_stream_{tag}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -218,14 +229,8 @@ impl PointSink for Recording<'_> {
 fn long_traced_sweep_streams_its_grid_a_chunk_at_a_time() {
     let (model, mut opts) = load("kubo");
     assert!(opts.continuation.enabled);
-    let (lo, hi) = (
-        opts.speeds_rpm[0],
-        opts.speeds_rpm[opts.speeds_rpm.len() - 1],
-    );
     let n = 2144;
-    opts.speeds_rpm = (0..n)
-        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
-        .collect();
+    respace(&mut opts, n);
     opts.time_history_speeds_rpm = vec![11_000.0];
     let held = sweep::run(&model, &opts).expect("held sweep");
     let a = temp_dir("long_traced_held");
@@ -282,14 +287,8 @@ fn long_traced_sweep_streams_its_grid_a_chunk_at_a_time() {
 fn long_plain_rotor_sweep_streams_a_chunk_at_a_time() {
     let (model, mut opts) = load("plain_rotor");
     assert!(model.meshes.is_empty());
-    let (lo, hi) = (
-        opts.speeds_rpm[0],
-        opts.speeds_rpm[opts.speeds_rpm.len() - 1],
-    );
     let n = 3000;
-    opts.speeds_rpm = (0..n)
-        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
-        .collect();
+    respace(&mut opts, n);
     let held = sweep::run(&model, &opts).expect("held sweep");
     let a = temp_dir("long_plain_held");
     write_sweep(&a, &held).expect("write_sweep");
