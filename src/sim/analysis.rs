@@ -15,18 +15,20 @@
 //!   per period k and bearing b in radial clearance c_b: U_k = (ux_b(t_k), uy_b(t_k))
 //!   settled at k when, for some n in 1..=N_sub and every i in k-2n+1..=k,
 //!       max(|A_i - A_{i-n}|, |P_i - P_{i-n}|) <= settle_tolerance |W_j|  and
-//!       max |U_i - U_{i-n}| (per component) <= settle_tolerance c_b
+//!       max |U_i - U_{i-n}| (per component) <= settle_tolerance L_b,
+//!       L_b = max(c_b, |ux_b|, |uy_b|)            (the journal's length, [`classify`])
 //!   (or after max_transient_periods: "not settled"), then keep K periods.
 //!   classification over the K kept Poincaré samples (F_j(t_k), p_j(t_k); U_b(t_k)):
 //!       smallest n <= min(N_sub, K/2) such that within every class k mod n the range of F is
-//!       <= tol |W_j|, that of p <= tol |W_j| / k_j and those of ux_b and uy_b <= tol c_b
+//!       <= tol |W_j|, that of p <= tol |W_j| / k_j and those of ux_b and uy_b <= tol L_b
 //!       ->  Period1 (n = 1) or PeriodN(n),
 //!       none  ->  NotPeriodic (within the window: quasi-periodic, chaotic, or unsettled).
 //! ```
 //!
 //! The journals are judged because their period can differ from the mesh's: a whirl across
 //! the line of action that changes sign every period leaves the mesh force period-1
-//! ([`classify`]); their tolerance is relative to the clearance, the length of their law.
+//! ([`classify`]); their tolerance is relative to the clearance, the length of their law
+//! (or to the journal's displacement where a load presses it farther out than c).
 //!
 //! The settle test on both the per-period maximum and the Poincaré sample accepts a period-n
 //! response as settled (a chaotic one never is); 2n consecutive repeats are asked for so that a
@@ -627,7 +629,7 @@ pub struct JournalSamples<'a> {
     /// The journal's ux(t_k) and uy(t_k) at the kept period starts (m).
     pub displacement_m: [&'a [f64]; 2],
     /// The bearing's radial clearance c (m): the length the journal's tolerance is relative
-    /// to.
+    /// to (the journal's largest |ux|, |uy| where that is larger).
     pub radial_clearance_m: f64,
 }
 

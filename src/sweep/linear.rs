@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use super::{
     checked_values, observed_dofs, output_sample_count, structure_values, BranchOut, Direction,
     PointOrder, PointOutcome, PointSink, PointStart, PointValues, SpeedResult, StreamedSweep,
-    SweepError, SweepOptions, SweepResult, VALUE_CHUNK,
+    SweepError, SweepOptions, SweepResult, GRID_CHUNK,
 };
 use crate::condense::Condensation;
 use crate::model::Model;
@@ -32,7 +32,7 @@ pub(super) fn run(
         sink.begin(cond.harmonics(), PointOrder::Ascending)?;
     }
     let mut out = BranchOut::new(Direction::Independent, sink, opts.speeds_rpm.len(), &[]);
-    for speeds in opts.speeds_rpm.chunks(4 * VALUE_CHUNK) {
+    for speeds in opts.speeds_rpm.chunks(GRID_CHUNK) {
         let points = speeds
             .par_iter()
             .map(|&speed| -> Result<SpeedResult, SweepError> {

@@ -1180,7 +1180,7 @@ fn independent_points(
     progress: &(dyn Fn() + Sync),
     out: &mut BranchOut<'_>,
 ) -> Result<(), SweepError> {
-    for speeds in opts.speeds_rpm.chunks(4 * VALUE_CHUNK) {
+    for speeds in opts.speeds_rpm.chunks(GRID_CHUNK) {
         let points: Vec<SpeedResult> = speeds
             .par_iter()
             .map(|&speed| -> Result<SpeedResult, SweepError> {
@@ -1476,6 +1476,11 @@ impl std::borrow::Borrow<hb::HarmonicProblem> for WalkPoint<'_> {
 /// Solved points of a stepped branch whose values are made together (in parallel), and so the
 /// most speed points a branch holds at once.
 const VALUE_CHUNK: usize = 256;
+
+/// Speeds solved together (in parallel) and then handed on, where every speed is solved on
+/// its own (an independent branch, a plain rotor, a traced sweep's grid): the most points
+/// such a sweep holds at once.
+const GRID_CHUNK: usize = 4 * VALUE_CHUNK;
 
 /// Samples per period for outputs: enough to resolve the highest harmonic well.
 fn output_sample_count(harmonics: usize, asked: usize) -> usize {

@@ -384,7 +384,7 @@ pub(super) fn run(
         _ => None,
     };
     let speeds: Vec<usize> = (0..grid.len()).collect();
-    for chunk in speeds.chunks(4 * super::VALUE_CHUNK) {
+    for chunk in speeds.chunks(super::GRID_CHUNK) {
         let mut tasks: Vec<(usize, usize, usize)> = walks
             .iter()
             .flat_map(|(_, w)| chunk.iter().filter_map(|&g| on_curve(w, g)))
