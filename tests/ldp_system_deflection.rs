@@ -97,6 +97,9 @@ fn rigid_or_zero_support_and_no_torsion_is_todays_analysis_bit_for_bit() {
                     "{name}: {f}"
                 );
             }
+            // Temporary output of this comparison only.
+            let _ = std::fs::remove_dir_all(&da);
+            let _ = std::fs::remove_dir_all(&db);
         }
         // Aligned and unmodified the spur face carries a uniform load: K_Hbeta = 1.
         if name == "spur" {
@@ -547,4 +550,5 @@ fn system_deflection_columns_are_written() {
     ] {
         assert!(header.split(',').any(|h| h == c), "{c} in {header}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
