@@ -207,7 +207,19 @@ pub struct Continuation<'a, E> {
     /// The last few linearisations: [`Continuation::point_at`] asks again for the tangent of
     /// a point whose tangent was just computed (the bisections of `locate`).
     linearised: Vec<Linearisation>,
+    /// R and J at the last point a corrector converged to: the tangent there asks for them
+    /// again ([`Continuation::linearise`]), and the corrector's last residual evaluation
+    /// made exactly these numbers.
+    at_solution: Option<SolutionJacobian>,
     built: usize,
+}
+
+/// R (m) and J at one (parameter, coefficients).
+struct SolutionJacobian {
+    parameter: f64,
+    coeffs: Vec<f64>,
+    residual: Vec<f64>,
+    jacobian: Vec<f64>,
 }
 
 /// R (m), J and R_lambda at one (parameter, coefficients), with the problem's reference
@@ -271,6 +283,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             ws: None,
             cache: Vec::new(),
             linearised: Vec::new(),
+            at_solution: None,
             built: 0,
         })
     }
@@ -335,9 +348,19 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         let p = self.problem(parameter)?;
         let n = x.len();
         let mut ws = self.workspace(&p);
-        let mut r = vec![0.0; n];
-        let mut jac = vec![0.0; n * n];
-        let res = p.residual(x, &mut r, Some(&mut jac), &mut ws);
+        let (r, jac, res) = match self
+            .at_solution
+            .take()
+            .filter(|s| s.parameter == parameter && s.coeffs == x)
+        {
+            Some(s) => (s.residual, s.jacobian, Ok(())),
+            None => {
+                let mut r = vec![0.0; n];
+                let mut jac = vec![0.0; n * n];
+                let res = p.residual(x, &mut r, Some(&mut jac), &mut ws);
+                (r, jac, res)
+            }
+        };
         let delta = Self::difference_step(parameter, self.scales.parameter);
         let p2 = self.problem(parameter + delta)?;
         let mut r2 = vec![0.0; n];
@@ -486,28 +509,57 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 Err(e) => return Err(e),
             };
             let mut ws = self.workspace(&p);
+            // Plain Newton: a prediction one step away is within Newton's quadratic reach
+            // of the curve, or it is past a fold / too far. Then a full Newton step does not
+            // reduce ||R||, and the remedy is the speed set free (below) or a shorter step,
+            // not a line search: a globalised Newton spent ~130 residuals on each such
+            // prediction before giving up (issue 14's two-stage sweep: 28 of them, 3 585
+            // residuals, against 3 per successful corrector, which never backtracked).
             let opts = NewtonOptions {
                 max_iterations: self.opts.max_corrector_iterations,
                 relative_tolerance: self.opts.tolerance,
+                min_step: 1.0,
+                levenberg_attempts: 0,
                 homotopy: None,
                 fixed_point: None,
                 ..NewtonOptions::default()
             };
             let sol = solve_point(&p, Some(x), &opts, &mut ws);
-            self.ws = Some(ws);
-            let sol = sol?;
-            return Ok(match sol.status {
+            let sol = match sol {
+                Ok(sol) => sol,
+                Err(e) => {
+                    self.ws = Some(ws);
+                    return Err(e.into());
+                }
+            };
+            let found = match sol.status {
                 super::PointStatus::Converged {
                     iterations,
                     relative_residual,
-                } => Some((parameter, sol.coeffs, iterations, relative_residual)),
+                } => {
+                    // Newton's buffers hold R and J at its last iterate, the solution
+                    // (plain Newton: every accepted step was evaluated with its Jacobian).
+                    let nn = sol.coeffs.len();
+                    self.at_solution = Some(SolutionJacobian {
+                        parameter,
+                        coeffs: sol.coeffs.clone(),
+                        residual: ws.r[..nn].to_vec(),
+                        jacobian: ws.jac[..nn * nn].to_vec(),
+                    });
+                    Some((parameter, sol.coeffs, iterations, relative_residual))
+                }
                 _ => None,
-            });
+            };
+            self.ws = Some(ws);
+            return Ok(found);
         }
         // Bordered Newton on (x without x_fixed, lambda) with the chord R_lambda.
         let mut lambda = parameter;
         let mut x = x.to_vec();
         let mut lu = DenseLu::new(n);
+        // The residual writes every entry of R and J: one pair of buffers for all iterations.
+        let mut r = vec![0.0; n];
+        let mut jac = vec![0.0; n * n];
         for iteration in 0..=self.opts.max_corrector_iterations {
             // A corrector that wanders to an impossible parameter (a speed <= 0) has failed.
             let p = match self.problem(lambda) {
@@ -516,8 +568,6 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 Err(e) => return Err(e),
             };
             let mut ws = self.workspace(&p);
-            let mut r = vec![0.0; n];
-            let mut jac = vec![0.0; n * n];
             let res = p.residual(&x, &mut r, Some(&mut jac), &mut ws);
             self.ws = Some(ws);
             if res.is_err() {
@@ -525,6 +575,12 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             }
             let rel = p.relative_norm(&r);
             if rel <= self.opts.tolerance {
+                self.at_solution = Some(SolutionJacobian {
+                    parameter: lambda,
+                    coeffs: x.clone(),
+                    residual: r,
+                    jacobian: jac,
+                });
                 return Ok(Some((lambda, x, iteration, rel)));
             }
             if iteration == self.opts.max_corrector_iterations {

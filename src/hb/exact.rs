@@ -40,6 +40,8 @@ pub struct ExactScratch {
     table: Vec<Complex64>,
     /// Two-sided dp/dtheta coefficients i m c_m (gap damping).
     dc: Vec<Complex64>,
+    /// sum over the intervals of slope x E_I(j), j = -H..2H (index j + H).
+    slope_table: Vec<Complex64>,
 }
 
 /// p(theta) and dp/dtheta of the two-sided coefficients c (index m + H).
@@ -58,15 +60,40 @@ fn evaluate(c: &[Complex64], h: usize, theta: f64) -> (f64, f64) {
     (p, dp)
 }
 
-/// Root of p(theta) - level in [a, b] (a sign change), by Newton safeguarded by bisection.
-fn refine(c: &[Complex64], h: usize, level: f64, a: f64, b: f64, fa: f64) -> f64 {
+/// Root of p(theta) - level in [a, b] (a sign change: `fa`, `fb` the values at the ends), by
+/// Newton from the chord's root, safeguarded by bisection. It stops when a Newton step
+/// moves by round-off or the bracket has shrunk to round-off. (A zero Newton step at a
+/// bracket end used to fall through to bisection, which then halved the sample interval
+/// to round-off: about 35 evaluations instead of 3 for such a root.)
+fn refine(c: &[Complex64], h: usize, level: f64, a: f64, b: f64, fa: f64, fb: f64) -> f64 {
+    refine_counted(c, h, level, a, b, fa, fb).0
+}
+
+/// [`refine`] and the number of evaluations of the series it made.
+fn refine_counted(
+    c: &[Complex64],
+    h: usize,
+    level: f64,
+    a: f64,
+    b: f64,
+    fa: f64,
+    fb: f64,
+) -> (f64, usize) {
     let (mut lo, mut hi, mut flo) = (a, b, fa);
-    let mut x = 0.5 * (a + b);
+    let mut evaluations = 0;
+    // The samples are 1 / (16 H) of a period apart, so p is nearly linear between them.
+    let chord = a + (b - a) * (fa / (fa - fb));
+    let mut x = if chord > a && chord < b {
+        chord
+    } else {
+        0.5 * (a + b)
+    };
     for _ in 0..60 {
         let (f, df) = evaluate(c, h, x);
+        evaluations += 1;
         let f = f - level;
         if f == 0.0 {
-            return x;
+            return (x, evaluations);
         }
         if (f < 0.0) == (flo < 0.0) {
             lo = x;
@@ -74,17 +101,26 @@ fn refine(c: &[Complex64], h: usize, level: f64, a: f64, b: f64, fa: f64) -> f64
         } else {
             hi = x;
         }
-        let newton = x - f / df;
-        x = if df != 0.0 && newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
-        if hi - lo <= 4.0 * f64::EPSILON * (1.0 + x.abs()) {
+        let round_off = 4.0 * f64::EPSILON * (1.0 + x.abs());
+        if df != 0.0 {
+            let newton = x - f / df;
+            // Converged: a step of round-off (which may fall on a bracket end: x itself
+            // just became one) is taken and the root is found.
+            if (newton - x).abs() <= round_off {
+                x = newton;
+                break;
+            }
+            if newton > lo && newton < hi {
+                x = newton;
+                continue;
+            }
+        }
+        x = 0.5 * (lo + hi);
+        if hi - lo <= round_off {
             break;
         }
     }
-    x.clamp(a, b)
+    (x.clamp(a, b), evaluations)
 }
 
 /// Phases (rad, ascending within [0, 2 pi)) where the series with two-sided coefficients `c`
@@ -108,6 +144,7 @@ pub fn crossings(c: &[Complex64], samples: &[f64], level: f64, out: &mut Vec<f64
                 s as f64 * step,
                 (s + 1) as f64 * step,
                 fa,
+                fb,
             ));
         }
     }
@@ -174,6 +211,8 @@ pub fn harmonics(
     }
     cr.push(two_pi);
     cr.sort_by(f64::total_cmp);
+    scratch.slope_table.clear();
+    scratch.slope_table.resize(3 * h + 1, zero);
     let mut start_at = f64::NAN;
     for w in 1..cr.len() {
         let (a, b) = (cr[w - 1], cr[w]);
@@ -196,24 +235,30 @@ pub fn harmonics(
         // E_I(j) for j = -H..2H (index j + H), once per interval.
         interval_table(a, b, h, &scratch.ea, &scratch.eb, &mut scratch.table);
         let table = &scratch.table;
-        for (nn, g) in g_two.iter_mut().enumerate() {
-            // E(n) sits at index n + H; E(n - m) for m = -H..H at n + H - m = n + 2H - (m + H).
-            let mut v = table[nn + h] * offset;
-            if slope != 0.0 {
-                let mut s = zero;
-                for (m, cm) in c.iter().enumerate() {
-                    s += cm * table[nn + 2 * h - m];
-                }
-                v += s * slope;
-            }
-            *g += v;
+        for (g, e) in g_two.iter_mut().zip(&table[h..]) {
+            *g += e * offset;
         }
-        if let Some(gam) = gamma.as_deref_mut() {
-            if slope != 0.0 {
-                for (nn, g) in gam.iter_mut().enumerate() {
-                    *g += table[nn + h] * slope;
-                }
+        // The slopes' part is one convolution with the slope-weighted sum of the tables
+        // (below), instead of one per interval.
+        if slope != 0.0 {
+            for (w, e) in scratch.slope_table.iter_mut().zip(table) {
+                *w += e * slope;
             }
+        }
+    }
+    // S(j) = sum_I s_r E_I(j): G_n += sum_m c_m S(n - m), with S(n - m) for m = -H..H at
+    // index n + H - m = n + 2H - (m + H); Gamma_n = S(n).
+    let weighted = &scratch.slope_table;
+    for (nn, g) in g_two.iter_mut().enumerate() {
+        let mut v = zero;
+        for (m, cm) in c.iter().enumerate() {
+            v += cm * weighted[nn + 2 * h - m];
+        }
+        *g += v;
+    }
+    if let Some(gam) = gamma.as_deref_mut() {
+        for (g, w) in gam.iter_mut().zip(&weighted[h..]) {
+            *g = *w;
         }
     }
 }
@@ -262,6 +307,7 @@ pub fn add_gap_damping(
         eb,
         table,
         dc,
+        ..
     } = scratch;
     let ends = c_w * inv_two_pi;
     for w in 1..crossings.len() {
@@ -341,6 +387,56 @@ fn interval_table(
 mod tests {
     use super::*;
     use crate::hb::fourier::FourierWorkspace;
+
+    /// Every crossing of a 20-harmonic series, at many levels, is found to round-off in a
+    /// few evaluations: Newton from the chord converges quadratically and stops at its
+    /// round-off step. (A zero Newton step that fell on a bracket end used to fall through to
+    /// bisection of the whole sample interval: 30-40 evaluations for such a root.)
+    #[test]
+    fn crossings_are_refined_to_round_off_in_a_few_evaluations() {
+        let h = 20;
+        let mut c = vec![Complex64::new(0.0, 0.0); 2 * h + 1];
+        c[h] = Complex64::new(1e-6, 0.0);
+        for k in 1..=h {
+            let kf = k as f64;
+            let x = Complex64::new((1.3 * kf).sin(), (0.7 * kf).cos()) * (1e-5 / (kf * kf));
+            c[h + k] = x;
+            c[h - k] = x.conj();
+        }
+        let n = 16 * (h + 1);
+        let step = 2.0 * std::f64::consts::PI / n as f64;
+        let samples: Vec<f64> = (0..n).map(|s| value(&c, s as f64 * step)).collect();
+        let (lowest, highest) = samples
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, u), &v| {
+                (l.min(v), u.max(v))
+            });
+        let (mut roots, mut most) = (0, 0);
+        for i in 1..40 {
+            let level = lowest + (highest - lowest) * i as f64 / 40.0;
+            for s in 0..n {
+                let (fa, fb) = (samples[s] - level, samples[(s + 1) % n] - level);
+                if fa * fb >= 0.0 {
+                    continue;
+                }
+                let (a, b) = (s as f64 * step, (s + 1) as f64 * step);
+                let (x, evaluations) = refine_counted(&c, h, level, a, b, fa, fb);
+                // The root to round-off: |p(x) - level| within a few ulps of the series'
+                // terms times the slope's share of an ulp of x.
+                let (p, dp) = evaluate(&c, h, x);
+                assert!(
+                    (p - level).abs() <= 1e-19 + 8.0 * f64::EPSILON * x.abs() * dp.abs(),
+                    "level {level}: p(x) - level = {}",
+                    p - level
+                );
+                assert!(x >= a && x <= b);
+                roots += 1;
+                most = most.max(evaluations);
+            }
+        }
+        assert!(roots > 60, "{roots} crossings");
+        assert!(most <= 6, "{most} evaluations for one crossing");
+    }
 
     fn dead_zone(k: f64, b: f64) -> Pieces {
         Pieces::new(&[-b, b], &[k * b, 0.0, -k * b], &[0.0, -k, 0.0])

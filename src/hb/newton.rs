@@ -394,7 +394,7 @@ fn iterate(
             }
         }
         // Levenberg-Marquardt fallback.
-        if accepted.is_none() {
+        if accepted.is_none() && opts.levenberg_attempts > 0 {
             normal_equations(&b.jac, &b.r, n, &mut b.normal, &mut b.gradient);
             let dmax = (0..n).fold(0.0f64, |s, i| s.max(b.normal[i * n + i]));
             let mut mu = 1e-3;
