@@ -136,6 +136,42 @@ impl FourierWorkspace {
         }
     }
 
+    /// Runs `f` with a workspace for (`harmonics`, `samples`) kept by the calling thread
+    /// between calls (a few sizes at a time), for callers that transform once per speed
+    /// point and would otherwise allocate and zero a workspace each time. The numbers are
+    /// those of a fresh workspace: the plans are the planner's same plans, and every
+    /// transform writes the whole buffer before it runs (scratch is only scratch). A nested
+    /// call gets a workspace of its own.
+    pub fn with_cached<R>(
+        harmonics: usize,
+        samples: usize,
+        f: impl FnOnce(&mut FourierWorkspace) -> R,
+    ) -> R {
+        /// Sizes kept per thread: a sweep uses one or two (the AFT's N and the output's).
+        const KEPT: usize = 4;
+        thread_local! {
+            static CACHE: std::cell::RefCell<Vec<FourierWorkspace>> =
+                const { std::cell::RefCell::new(Vec::new()) };
+        }
+        let cached = CACHE.with(|cache| {
+            let mut cache = cache.borrow_mut();
+            let at = cache
+                .iter()
+                .position(|w| w.harmonics == harmonics && w.samples == samples);
+            at.map(|i| cache.swap_remove(i))
+        });
+        let mut ws = cached.unwrap_or_else(|| Self::new(harmonics, samples));
+        let out = f(&mut ws);
+        CACHE.with(|cache| {
+            let mut cache = cache.borrow_mut();
+            if cache.len() >= KEPT {
+                cache.remove(0);
+            }
+            cache.push(ws);
+        });
+        out
+    }
+
     /// Highest harmonic H this workspace was planned for.
     pub fn harmonics(&self) -> usize {
         self.harmonics
@@ -150,8 +186,12 @@ impl FourierWorkspace {
     pub fn synthesize(&mut self, coeffs: &[f64], out: &mut [f64]) {
         debug_assert_eq!(coeffs.len(), 2 * self.harmonics + 1);
         debug_assert_eq!(out.len(), self.samples);
+        // Bins 0..=H are written below; only the padding above H (overwritten by the
+        // previous in-place transform) needs zeroing.
         let zero = Complex64::new(0.0, 0.0);
-        self.buffer.iter_mut().for_each(|z| *z = zero);
+        self.buffer[self.harmonics + 1..]
+            .iter_mut()
+            .for_each(|z| *z = zero);
         self.buffer[0] = Complex64::new(coeffs[0], 0.0);
         for k in 1..=self.harmonics {
             self.buffer[k] = Complex64::new(coeffs[2 * k - 1], coeffs[2 * k]);

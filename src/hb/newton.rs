@@ -307,7 +307,16 @@ fn complete_trial(problem: &HarmonicProblem, ws: &mut Workspace, b: &mut NewtonB
 /// the rows k in ascending order (the same rounding as the column-by-column products), row
 /// by row of J so that the inner loop runs over contiguous memory; J^T J is symmetric and
 /// its lower triangle is the mirror of the upper one (a b = b a exactly).
-fn normal_equations(jac: &[f64], r: &[f64], n: usize, normal: &mut [f64], gradient: &mut [f64]) {
+fn normal_equations(
+    jac: &[f64],
+    r: &[f64],
+    n: usize,
+    normal: &mut Vec<f64>,
+    gradient: &mut Vec<f64>,
+) {
+    // Sized on first use (the workspace leaves them empty); zeroed below in any case.
+    normal.resize(n * n, 0.0);
+    gradient.resize(n, 0.0);
     normal[..n * n].iter_mut().for_each(|v| *v = 0.0);
     gradient[..n].iter_mut().for_each(|v| *v = 0.0);
     for k in 0..n {

@@ -152,19 +152,30 @@ pub fn mesh_time_history(
     let c = coeffs;
     let mut dc = vec![0.0; nh];
     fourier::derivative(c, w, &mut dc);
-    let mut f = FourierWorkspace::new(h, samples);
     let mut p = vec![0.0; samples];
     let mut v = vec![0.0; samples];
-    f.synthesize(c, &mut p);
-    f.synthesize(&dc, &mut v);
-    let mut elastic: Vec<f64> = p.iter().map(|&pi| law.elastic_force_n(pi)).collect();
-    if mesh.stiffness_variation_n_per_m.len() == nh {
-        let mut dk = vec![0.0; samples];
-        f.synthesize(&mesh.stiffness_variation_n_per_m, &mut dk);
-        for ((e, &pi), dki) in elastic.iter_mut().zip(&p).zip(dk) {
-            *e = force.elastic_force_n(pi, dki);
+    let varying = mesh.stiffness_variation_n_per_m.len() == nh;
+    let mut dk = if varying {
+        vec![0.0; samples]
+    } else {
+        Vec::new()
+    };
+    // One workspace per thread, not one per call: this runs for every point of a sweep.
+    FourierWorkspace::with_cached(h, samples, |f| {
+        f.synthesize(c, &mut p);
+        f.synthesize(&dc, &mut v);
+        if varying {
+            f.synthesize(&mesh.stiffness_variation_n_per_m, &mut dk);
         }
-    }
+    });
+    let elastic: Vec<f64> = if varying {
+        p.iter()
+            .zip(&dk)
+            .map(|(&pi, &dki)| force.elastic_force_n(pi, dki))
+            .collect()
+    } else {
+        p.iter().map(|&pi| law.elastic_force_n(pi)).collect()
+    };
     let mesh_force: Vec<f64> = p
         .iter()
         .zip(v.iter())

@@ -335,7 +335,9 @@ impl HarmonicProblem {
         self.check_dimensions()?;
         check_len("coeffs", self.unknown_count(), coeffs.len())?;
         check_finite_real("coeffs", coeffs)?;
-        let mut ws = Workspace::new(self);
+        // Only the force buffers: the Newton and homotopy buffers of a full workspace (three
+        // n x n matrices and two LU factorisations) would be allocated and zeroed for nothing.
+        let mut ws = Workspace::for_forces(self);
         self.evaluate_nonlinear(coeffs, &mut ws, false);
         let h = self.harmonics;
         Ok((0..self.coordinate_count())
@@ -361,7 +363,8 @@ impl HarmonicProblem {
             let coordinates = element.coordinates();
             let q = coordinates.len();
             let len = element.block_len(h);
-            let block = &mut ws.blocks[offset..offset + len];
+            // A forces-only workspace has no blocks: they are sliced only when wanted.
+            let block = with_jacobian.then(|| &mut ws.blocks[offset..offset + len]);
             element.evaluate(
                 coeffs,
                 h,
@@ -370,7 +373,7 @@ impl HarmonicProblem {
                 ElementOutput {
                     harmonics: &mut ws.g_element[..q * (h + 1)],
                     mean_slope: &mut ws.slope_element[..q],
-                    block: with_jacobian.then_some(block),
+                    block,
                 },
             );
             for (a, &c) in coordinates.iter().enumerate() {
@@ -416,37 +419,42 @@ impl HarmonicProblem {
     /// its force on coordinate c_a, columns: the coefficients of coordinate c_b) scattered
     /// with A_k, the real 2x2 form of alpha_k[i, c_a], into rows of every coordinate i and
     /// the columns of c_b.
+    ///
+    /// The matrix is not zeroed first: the first contribution to each column block stores
+    /// 0.0 + v (the same value, sign of zero included, as adding v to a zeroed entry) and only
+    /// the columns of coordinates that no element acts on are zeroed, so J is the same to the
+    /// bit as with zeroing and accumulating, without a pass over all n^2 entries.
     fn assemble_jacobian(&self, ws: &Workspace, jac: &mut [f64]) {
         let h = self.harmonics;
         let nh = fourier::coefficient_count(h);
         let m = self.coordinate_count();
         let n = m * nh;
-        jac.iter_mut().for_each(|v| *v = 0.0);
+        let acted_on = |e: usize, c: usize| {
+            self.elements[..e]
+                .iter()
+                .any(|el| el.coordinates().contains(&c))
+        };
+        for cb in (0..m).filter(|&c| !acted_on(self.elements.len(), c)) {
+            for r in 0..n {
+                jac[r * n + cb * nh..r * n + (cb + 1) * nh].fill(0.0);
+            }
+        }
         let mut offset = 0;
-        for element in &self.elements {
+        for (e, element) in self.elements.iter().enumerate() {
             let coordinates = element.coordinates();
             let width = coordinates.len() * nh;
             let block = &ws.blocks[offset..offset + width * width];
             offset += width * width;
             for i in 0..m {
-                let row = i * nh;
                 for (a, &ca) in coordinates.iter().enumerate() {
-                    let a0 = self.receptance[0][i * m + ca].re;
                     for (bb, &cb) in coordinates.iter().enumerate() {
-                        let (col, b_col) = (cb * nh, bb * nh);
-                        let b_row = |r: usize| (a * nh + r) * width + b_col;
-                        for c in 0..nh {
-                            jac[row * n + col + c] += a0 * block[b_row(0) + c];
-                        }
-                        for k in 1..=h {
-                            let alpha = self.receptance[k][i * m + ca];
-                            let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
-                            let (br, bi) = (b_row(2 * k - 1), b_row(2 * k));
-                            for c in 0..nh {
-                                let (x, y) = (block[br + c], block[bi + c]);
-                                jac[rr * n + col + c] += alpha.re * x - alpha.im * y;
-                                jac[ri * n + col + c] += alpha.im * x + alpha.re * y;
-                            }
+                        // Entry order of the sum: elements, then a, then bb (as the loops).
+                        let first = a == 0 && !coordinates[..bb].contains(&cb) && !acted_on(e, cb);
+                        let sub = &block[a * nh * width + bb * nh..];
+                        if first {
+                            self.scatter_block::<true>(jac, i, ca, cb, sub, width);
+                        } else {
+                            self.scatter_block::<false>(jac, i, ca, cb, sub, width);
                         }
                     }
                 }
@@ -455,6 +463,50 @@ impl HarmonicProblem {
         for d in 0..n {
             jac[d * n + d] += 1.0;
         }
+    }
+
+    /// Adds A_k[i, ca] (x) B (B: the nh x nh part of an element block starting at `sub`, row
+    /// stride `width`) into the rows of coordinate i and the columns of coordinate cb of
+    /// `jac`; with `FIRST` the entries are stored as 0.0 + v instead of added to.
+    fn scatter_block<const FIRST: bool>(
+        &self,
+        jac: &mut [f64],
+        i: usize,
+        ca: usize,
+        cb: usize,
+        sub: &[f64],
+        width: usize,
+    ) {
+        let h = self.harmonics;
+        let nh = fourier::coefficient_count(h);
+        let m = self.coordinate_count();
+        let n = m * nh;
+        let (row, col) = (i * nh, cb * nh);
+        let a0 = self.receptance[0][i * m + ca].re;
+        for c in 0..nh {
+            accumulate::<FIRST>(&mut jac[row * n + col + c], a0 * sub[c]);
+        }
+        for k in 1..=h {
+            let alpha = self.receptance[k][i * m + ca];
+            let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
+            let (br, bi) = ((2 * k - 1) * width, 2 * k * width);
+            for c in 0..nh {
+                let (x, y) = (sub[br + c], sub[bi + c]);
+                accumulate::<FIRST>(&mut jac[rr * n + col + c], alpha.re * x - alpha.im * y);
+                accumulate::<FIRST>(&mut jac[ri * n + col + c], alpha.im * x + alpha.re * y);
+            }
+        }
+    }
+}
+
+/// `dst += v`, or for the first contribution to an entry that was not zeroed `dst = 0.0 + v`
+/// (not `v`: 0.0 + (-0.0) is +0.0, as in a zeroed entry).
+#[inline(always)]
+fn accumulate<const FIRST: bool>(dst: &mut f64, v: f64) {
+    if FIRST {
+        *dst = 0.0 + v;
+    } else {
+        *dst += v;
     }
 }
 
@@ -541,12 +593,48 @@ impl Workspace {
             jac_trial: vec![0.0; n * n],
             step: vec![0.0; n],
             lu: DenseLu::new(n),
-            normal: vec![0.0; n * n],
-            gradient: vec![0.0; n],
+            // The Levenberg-Marquardt and homotopy buffers are sized on first use (most
+            // points converge without either; each would be n x n zeroed for nothing).
+            normal: Vec::new(),
+            gradient: Vec::new(),
             quasi: DenseLu::new(coordinates),
             rhs: vec![zc; coordinates],
             nu: vec![zc; coordinates * (h + 1)],
-            homotopy: HomotopyBuffers::new(n),
+            homotopy: HomotopyBuffers::default(),
+        }
+    }
+
+    /// Only the buffers of the force evaluation (`evaluate_nonlinear` without Jacobian
+    /// blocks) for `problem`: no Newton, describing-function or homotopy buffers. For a
+    /// one-off evaluation, never handed out (its `block_len` of 0 would make
+    /// [`Self::ensure`] re-plan it for any problem with elements).
+    fn for_forces(problem: &HarmonicProblem) -> Self {
+        let (widest, _) = element_sizes(problem);
+        let (m, h) = (problem.coordinate_count(), problem.harmonics);
+        let zc = Complex64::new(0.0, 0.0);
+        Self {
+            coordinates: m,
+            block_len: 0,
+            scratch: ElementScratch::new(h, problem.time_samples),
+            g_element: vec![zc; widest * (h + 1)],
+            slope_element: vec![0.0; widest],
+            g_harm: vec![zc; m * (h + 1)],
+            mean_slope: vec![0.0; m],
+            blocks: Vec::new(),
+            x: Vec::new(),
+            r: Vec::new(),
+            jac: Vec::new(),
+            x_trial: Vec::new(),
+            r_trial: Vec::new(),
+            jac_trial: Vec::new(),
+            step: Vec::new(),
+            lu: DenseLu::new(0),
+            normal: Vec::new(),
+            gradient: Vec::new(),
+            quasi: DenseLu::new(0),
+            rhs: Vec::new(),
+            nu: Vec::new(),
+            homotopy: HomotopyBuffers::default(),
         }
     }
 
