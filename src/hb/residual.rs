@@ -335,14 +335,25 @@ impl HarmonicProblem {
         self.check_dimensions()?;
         check_len("coeffs", self.unknown_count(), coeffs.len())?;
         check_finite_real("coeffs", coeffs)?;
-        // Only the force buffers: the Newton and homotopy buffers of a full workspace (three
-        // n x n matrices and two LU factorisations) would be allocated and zeroed for nothing.
-        let mut ws = Workspace::for_forces(self);
+        // Only the force buffers (the Newton and homotopy buffers of a full workspace, three
+        // n x n matrices and two LU factorisations, would be allocated and zeroed for
+        // nothing), kept by the thread between calls: this runs once per speed point. The
+        // evaluation does not depend on what the buffers held (see `residual`).
+        thread_local! {
+            static FORCES: std::cell::RefCell<Option<Workspace>> =
+                const { std::cell::RefCell::new(None) };
+        }
+        let mut ws = FORCES
+            .with(|kept| kept.borrow_mut().take())
+            .filter(|ws| ws.fits_forces(self))
+            .unwrap_or_else(|| Workspace::for_forces(self));
         self.evaluate_nonlinear(coeffs, &mut ws, false);
         let h = self.harmonics;
-        Ok((0..self.coordinate_count())
+        let g = (0..self.coordinate_count())
             .map(|j| ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)].to_vec())
-            .collect())
+            .collect();
+        FORCES.with(|kept| *kept.borrow_mut() = Some(ws));
+        Ok(g)
     }
 
     /// Fills `ws.g_harm` (G_k, one-sided, per coordinate, summed over the elements) and, if
@@ -636,6 +647,15 @@ impl Workspace {
             nu: Vec::new(),
             homotopy: HomotopyBuffers::default(),
         }
+    }
+
+    /// Whether the force buffers (those of [`Self::for_forces`]) fit `problem`.
+    fn fits_forces(&self, problem: &HarmonicProblem) -> bool {
+        let (widest, _) = element_sizes(problem);
+        self.coordinates == problem.coordinate_count()
+            && self.scratch.fourier.harmonics() == problem.harmonics
+            && self.scratch.fourier.samples() == problem.time_samples
+            && self.slope_element.len() >= widest
     }
 
     /// Re-plans if `problem` has another (m, H, N) or other element sizes than this

@@ -358,23 +358,25 @@ impl StabilityModel {
         let two_pi = 2.0 * std::f64::consts::PI;
         let h = (nc - 1) / 2;
         let samples = crate::hb::fourier::default_sample_count(h);
-        let mut fws = crate::hb::fourier::FourierWorkspace::new(h, samples);
         let mut p_t = vec![0.0; samples];
         let mut two: Vec<Vec<Complex64>> = Vec::with_capacity(m);
         let mut bounds = vec![0.0, two_pi];
-        for (j, law) in laws.iter().enumerate() {
-            let cj = &coeffs[j * nc..(j + 1) * nc];
-            let mut c = Vec::new();
-            exact::two_sided(cj, &mut c);
-            let kinks = law.kinks_m();
-            if !kinks.is_empty() {
-                fws.synthesize(cj, &mut p_t);
-                for kink in kinks {
-                    exact::crossings(&c, &p_t, kink, &mut bounds);
+        // The thread's kept workspace: this runs once per speed point.
+        crate::hb::fourier::FourierWorkspace::with_cached(h, samples, |fws| {
+            for (j, law) in laws.iter().enumerate() {
+                let cj = &coeffs[j * nc..(j + 1) * nc];
+                let mut c = Vec::new();
+                exact::two_sided(cj, &mut c);
+                let kinks = law.kinks_m();
+                if !kinks.is_empty() {
+                    fws.synthesize(cj, &mut p_t);
+                    for kink in kinks {
+                        exact::crossings(&c, &p_t, kink, &mut bounds);
+                    }
                 }
+                two.push(c);
             }
-            two.push(c);
-        }
+        });
         // Bearings in clearance: the orbit's two-sided series and the contact changes
         // r(theta) = c.
         let orbits: Vec<[Vec<Complex64>; 2]> = bearings
