@@ -292,6 +292,31 @@ mod tests {
         }
     }
 
+    /// The kept workspace gives the samples of a fresh one bit for bit, also after it was
+    /// used for other coefficients and from inside a nested call (which gets its own).
+    #[test]
+    fn kept_workspace_synthesizes_as_a_fresh_one() {
+        let h = 4;
+        let n = default_sample_count(h);
+        let a: Vec<f64> = (0..2 * h + 1).map(|i| (i as f64 * 0.7).cos()).collect();
+        let b: Vec<f64> = (0..2 * h + 1).map(|i| 1.0 / (1.0 + i as f64)).collect();
+        let mut want = vec![0.0; n];
+        FourierWorkspace::new(h, n).synthesize(&a, &mut want);
+        let (mut first, mut nested, mut again) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        FourierWorkspace::with_cached(h, n, |ws| {
+            ws.synthesize(&b, &mut first);
+            FourierWorkspace::with_cached(h, n, |inner| inner.synthesize(&a, &mut nested));
+            ws.synthesize(&a, &mut again);
+        });
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&nested), bits(&want));
+        assert_eq!(bits(&again), bits(&want));
+        // And the cached one is not stuck on one size.
+        let mut small = vec![0.0; 16];
+        FourierWorkspace::with_cached(2, 16, |ws| ws.synthesize(&a[..5], &mut small));
+        assert!((small[0] - direct_sample(&a[..5], 0.0)).abs() < 1e-12);
+    }
+
     #[test]
     fn pair_analysis_separates_two_real_signals() {
         let h = 3;

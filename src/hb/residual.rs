@@ -823,6 +823,101 @@ mod tests {
         }
     }
 
+    /// The Jacobian assembled without zeroing equals, bit for bit, the plain assembly (J
+    /// zeroed, every element's block accumulated, identity added) written out here: with two
+    /// meshes on coordinate 0, a bearing in clearance on coordinates 1-2 and 0 again (two
+    /// elements share a column block, one element has two coordinates) and coordinate 3 free
+    /// of any element, starting from a buffer full of NaN so that an entry left unwritten
+    /// shows.
+    #[test]
+    fn jacobian_without_zeroing_equals_the_accumulated_one_bit_for_bit() {
+        use crate::elements::bearing::RadialClearance;
+        let (h, m) = (3, 4);
+        let nh = 2 * h + 1;
+        let n = m * nh;
+        let dead_zone = |k: f64, b: f64| MeshLaw::DeadZone {
+            stiffness_n_per_m: k,
+            half_backlash_m: b,
+        };
+        let bearing = |coordinates| {
+            NonlinearElement::Bearing(super::super::clearance::BearingContact {
+                coordinates,
+                law: RadialClearance {
+                    stiffness_n_per_m: 2.5,
+                    clearance_m: 0.05,
+                },
+            })
+        };
+        let elements = vec![
+            one_mesh(dead_zone(3.0, 0.4), 0.0, Vec::new()),
+            bearing([1, 2]),
+            one_mesh(dead_zone(1.5, 0.2), 0.7, Vec::new()),
+            bearing([2, 0]),
+        ];
+        let zc = Complex64::new(0.0, 0.0);
+        let receptance: Vec<Vec<Complex64>> = (0..=h)
+            .map(|k| {
+                (0..m * m)
+                    .map(|e| {
+                        let im = if k == 0 { 0.0 } else { 0.1 * (e as f64 - 3.0) };
+                        Complex64::new(0.2 + 0.05 * (e * (k + 1)) as f64, im)
+                    })
+                    .collect()
+            })
+            .collect();
+        let problem =
+            HarmonicProblem::new(h, elements, 1.3, receptance, vec![vec![zc; m]; h + 1]).unwrap();
+        let coeffs: Vec<f64> = (0..n).map(|i| 0.3 * ((i as f64) * 0.9).sin()).collect();
+        let mut ws = Workspace::new(&problem);
+        let mut r = vec![0.0; n];
+        let mut jac = vec![f64::NAN; n * n];
+        problem
+            .residual(&coeffs, &mut r, Some(&mut jac), &mut ws)
+            .unwrap();
+        // The plain assembly from the blocks the evaluation left in the workspace.
+        let mut want = vec![0.0; n * n];
+        let mut offset = 0;
+        for element in &problem.elements {
+            let coordinates = element.coordinates();
+            let width = coordinates.len() * nh;
+            let block = &ws.blocks[offset..offset + width * width];
+            offset += width * width;
+            for i in 0..m {
+                for (a, &ca) in coordinates.iter().enumerate() {
+                    for (bb, &cb) in coordinates.iter().enumerate() {
+                        for rr in 0..nh {
+                            // Row rr of the harmonics of coordinate i: alpha_k[i, ca] times
+                            // the block's rows of harmonic k, as a real 2 x 2 form.
+                            let k = (rr + 1) / 2;
+                            let alpha = problem.receptance[k][i * m + ca];
+                            for c in 0..nh {
+                                let at = |r: usize| block[(a * nh + r) * width + bb * nh + c];
+                                let v = if k == 0 {
+                                    alpha.re * at(0)
+                                } else if rr % 2 == 1 {
+                                    alpha.re * at(rr) - alpha.im * at(rr + 1)
+                                } else {
+                                    alpha.im * at(rr - 1) + alpha.re * at(rr)
+                                };
+                                want[(i * nh + rr) * n + cb * nh + c] += v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for d in 0..n {
+            want[d * n + d] += 1.0;
+        }
+        for (e, (got, want)) in jac.iter().zip(&want).enumerate() {
+            assert_eq!(got.to_bits(), want.to_bits(), "entry {e}: {got} vs {want}");
+        }
+        // The free coordinate's columns are the identity's.
+        assert!((0..n)
+            .all(|row| (3 * nh..4 * nh)
+                .all(|c| jac[row * n + c] == if row == c { 1.0 } else { 0.0 })));
+    }
+
     /// Without backlash the parametric term dk(t) p(t) is a product of two trigonometric
     /// polynomials: its harmonics are a convolution in closed form, which the AFT must give
     /// to round-off (N > 3H: no aliasing).
