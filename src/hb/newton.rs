@@ -314,19 +314,26 @@ fn normal_equations(
     normal: &mut Vec<f64>,
     gradient: &mut Vec<f64>,
 ) {
-    // Sized on first use (the workspace leaves them empty); zeroed below in any case.
+    // Sized on first use (the workspace leaves them empty). Not zeroed: row k = 0 stores
+    // 0.0 + a b (the value, sign of zero included, of adding to a zeroed entry), the other
+    // rows add, and the lower triangle is only ever the mirror written below.
     normal.resize(n * n, 0.0);
     gradient.resize(n, 0.0);
-    normal[..n * n].iter_mut().for_each(|v| *v = 0.0);
-    gradient[..n].iter_mut().for_each(|v| *v = 0.0);
     for k in 0..n {
         let row = &jac[k * n..(k + 1) * n];
         for i in 0..n {
             let a = row[i];
-            gradient[i] += a * r[k];
             let out = &mut normal[i * n + i..(i + 1) * n];
-            for (o, &b) in out.iter_mut().zip(&row[i..]) {
-                *o += a * b;
+            if k == 0 {
+                gradient[i] = 0.0 + a * r[k];
+                for (o, &b) in out.iter_mut().zip(&row[i..]) {
+                    *o = 0.0 + a * b;
+                }
+            } else {
+                gradient[i] += a * r[k];
+                for (o, &b) in out.iter_mut().zip(&row[i..]) {
+                    *o += a * b;
+                }
             }
         }
     }
