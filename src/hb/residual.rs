@@ -888,7 +888,7 @@ mod tests {
                         for rr in 0..nh {
                             // Row rr of the harmonics of coordinate i: alpha_k[i, ca] times
                             // the block's rows of harmonic k, as a real 2 x 2 form.
-                            let k = (rr + 1) / 2;
+                            let k = rr.div_ceil(2);
                             let alpha = problem.receptance[k][i * m + ca];
                             for c in 0..nh {
                                 let at = |r: usize| block[(a * nh + r) * width + bb * nh + c];
