@@ -335,12 +335,25 @@ impl HarmonicProblem {
         self.check_dimensions()?;
         check_len("coeffs", self.unknown_count(), coeffs.len())?;
         check_finite_real("coeffs", coeffs)?;
-        let mut ws = Workspace::new(self);
+        // Only the force buffers (the Newton and homotopy buffers of a full workspace, three
+        // n x n matrices and two LU factorisations, would be allocated and zeroed for
+        // nothing), kept by the thread between calls: this runs once per speed point. The
+        // evaluation does not depend on what the buffers held (see `residual`).
+        thread_local! {
+            static FORCES: std::cell::RefCell<Option<Workspace>> =
+                const { std::cell::RefCell::new(None) };
+        }
+        let mut ws = FORCES
+            .with(|kept| kept.borrow_mut().take())
+            .filter(|ws| ws.fits_forces(self))
+            .unwrap_or_else(|| Workspace::for_forces(self));
         self.evaluate_nonlinear(coeffs, &mut ws, false);
         let h = self.harmonics;
-        Ok((0..self.coordinate_count())
+        let g = (0..self.coordinate_count())
             .map(|j| ws.g_harm[j * (h + 1)..(j + 1) * (h + 1)].to_vec())
-            .collect())
+            .collect();
+        FORCES.with(|kept| *kept.borrow_mut() = Some(ws));
+        Ok(g)
     }
 
     /// Fills `ws.g_harm` (G_k, one-sided, per coordinate, summed over the elements) and, if
@@ -361,7 +374,8 @@ impl HarmonicProblem {
             let coordinates = element.coordinates();
             let q = coordinates.len();
             let len = element.block_len(h);
-            let block = &mut ws.blocks[offset..offset + len];
+            // A forces-only workspace has no blocks: they are sliced only when wanted.
+            let block = with_jacobian.then(|| &mut ws.blocks[offset..offset + len]);
             element.evaluate(
                 coeffs,
                 h,
@@ -370,7 +384,7 @@ impl HarmonicProblem {
                 ElementOutput {
                     harmonics: &mut ws.g_element[..q * (h + 1)],
                     mean_slope: &mut ws.slope_element[..q],
-                    block: with_jacobian.then_some(block),
+                    block,
                 },
             );
             for (a, &c) in coordinates.iter().enumerate() {
@@ -416,37 +430,42 @@ impl HarmonicProblem {
     /// its force on coordinate c_a, columns: the coefficients of coordinate c_b) scattered
     /// with A_k, the real 2x2 form of alpha_k[i, c_a], into rows of every coordinate i and
     /// the columns of c_b.
+    ///
+    /// The matrix is not zeroed first: the first contribution to each column block stores
+    /// 0.0 + v (the same value, sign of zero included, as adding v to a zeroed entry) and only
+    /// the columns of coordinates that no element acts on are zeroed, so J is the same to the
+    /// bit as with zeroing and accumulating, without a pass over all n^2 entries.
     fn assemble_jacobian(&self, ws: &Workspace, jac: &mut [f64]) {
         let h = self.harmonics;
         let nh = fourier::coefficient_count(h);
         let m = self.coordinate_count();
         let n = m * nh;
-        jac.iter_mut().for_each(|v| *v = 0.0);
+        let acted_on = |e: usize, c: usize| {
+            self.elements[..e]
+                .iter()
+                .any(|el| el.coordinates().contains(&c))
+        };
+        for cb in (0..m).filter(|&c| !acted_on(self.elements.len(), c)) {
+            for r in 0..n {
+                jac[r * n + cb * nh..r * n + (cb + 1) * nh].fill(0.0);
+            }
+        }
         let mut offset = 0;
-        for element in &self.elements {
+        for (e, element) in self.elements.iter().enumerate() {
             let coordinates = element.coordinates();
             let width = coordinates.len() * nh;
             let block = &ws.blocks[offset..offset + width * width];
             offset += width * width;
             for i in 0..m {
-                let row = i * nh;
                 for (a, &ca) in coordinates.iter().enumerate() {
-                    let a0 = self.receptance[0][i * m + ca].re;
                     for (bb, &cb) in coordinates.iter().enumerate() {
-                        let (col, b_col) = (cb * nh, bb * nh);
-                        let b_row = |r: usize| (a * nh + r) * width + b_col;
-                        for c in 0..nh {
-                            jac[row * n + col + c] += a0 * block[b_row(0) + c];
-                        }
-                        for k in 1..=h {
-                            let alpha = self.receptance[k][i * m + ca];
-                            let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
-                            let (br, bi) = (b_row(2 * k - 1), b_row(2 * k));
-                            for c in 0..nh {
-                                let (x, y) = (block[br + c], block[bi + c]);
-                                jac[rr * n + col + c] += alpha.re * x - alpha.im * y;
-                                jac[ri * n + col + c] += alpha.im * x + alpha.re * y;
-                            }
+                        // Entry order of the sum: elements, then a, then bb (as the loops).
+                        let first = a == 0 && !coordinates[..bb].contains(&cb) && !acted_on(e, cb);
+                        let sub = &block[a * nh * width + bb * nh..];
+                        if first {
+                            self.scatter_block::<true>(jac, i, ca, cb, sub, width);
+                        } else {
+                            self.scatter_block::<false>(jac, i, ca, cb, sub, width);
                         }
                     }
                 }
@@ -455,6 +474,50 @@ impl HarmonicProblem {
         for d in 0..n {
             jac[d * n + d] += 1.0;
         }
+    }
+
+    /// Adds A_k[i, ca] (x) B (B: the nh x nh part of an element block starting at `sub`, row
+    /// stride `width`) into the rows of coordinate i and the columns of coordinate cb of
+    /// `jac`; with `FIRST` the entries are stored as 0.0 + v instead of added to.
+    fn scatter_block<const FIRST: bool>(
+        &self,
+        jac: &mut [f64],
+        i: usize,
+        ca: usize,
+        cb: usize,
+        sub: &[f64],
+        width: usize,
+    ) {
+        let h = self.harmonics;
+        let nh = fourier::coefficient_count(h);
+        let m = self.coordinate_count();
+        let n = m * nh;
+        let (row, col) = (i * nh, cb * nh);
+        let a0 = self.receptance[0][i * m + ca].re;
+        for c in 0..nh {
+            accumulate::<FIRST>(&mut jac[row * n + col + c], a0 * sub[c]);
+        }
+        for k in 1..=h {
+            let alpha = self.receptance[k][i * m + ca];
+            let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
+            let (br, bi) = ((2 * k - 1) * width, 2 * k * width);
+            for c in 0..nh {
+                let (x, y) = (sub[br + c], sub[bi + c]);
+                accumulate::<FIRST>(&mut jac[rr * n + col + c], alpha.re * x - alpha.im * y);
+                accumulate::<FIRST>(&mut jac[ri * n + col + c], alpha.im * x + alpha.re * y);
+            }
+        }
+    }
+}
+
+/// `dst += v`, or for the first contribution to an entry that was not zeroed `dst = 0.0 + v`
+/// (not `v`: 0.0 + (-0.0) is +0.0, as in a zeroed entry).
+#[inline(always)]
+fn accumulate<const FIRST: bool>(dst: &mut f64, v: f64) {
+    if FIRST {
+        *dst = 0.0 + v;
+    } else {
+        *dst += v;
     }
 }
 
@@ -541,13 +604,58 @@ impl Workspace {
             jac_trial: vec![0.0; n * n],
             step: vec![0.0; n],
             lu: DenseLu::new(n),
-            normal: vec![0.0; n * n],
-            gradient: vec![0.0; n],
+            // The Levenberg-Marquardt and homotopy buffers are sized on first use (most
+            // points converge without either; each would be n x n zeroed for nothing).
+            normal: Vec::new(),
+            gradient: Vec::new(),
             quasi: DenseLu::new(coordinates),
             rhs: vec![zc; coordinates],
             nu: vec![zc; coordinates * (h + 1)],
-            homotopy: HomotopyBuffers::new(n),
+            homotopy: HomotopyBuffers::default(),
         }
+    }
+
+    /// Only the buffers of the force evaluation (`evaluate_nonlinear` without Jacobian
+    /// blocks) for `problem`: no Newton, describing-function or homotopy buffers. For a
+    /// one-off evaluation, never handed out (its `block_len` of 0 would make
+    /// [`Self::ensure`] re-plan it for any problem with elements).
+    fn for_forces(problem: &HarmonicProblem) -> Self {
+        let (widest, _) = element_sizes(problem);
+        let (m, h) = (problem.coordinate_count(), problem.harmonics);
+        let zc = Complex64::new(0.0, 0.0);
+        Self {
+            coordinates: m,
+            block_len: 0,
+            scratch: ElementScratch::new(h, problem.time_samples),
+            g_element: vec![zc; widest * (h + 1)],
+            slope_element: vec![0.0; widest],
+            g_harm: vec![zc; m * (h + 1)],
+            mean_slope: vec![0.0; m],
+            blocks: Vec::new(),
+            x: Vec::new(),
+            r: Vec::new(),
+            jac: Vec::new(),
+            x_trial: Vec::new(),
+            r_trial: Vec::new(),
+            jac_trial: Vec::new(),
+            step: Vec::new(),
+            lu: DenseLu::new(0),
+            normal: Vec::new(),
+            gradient: Vec::new(),
+            quasi: DenseLu::new(0),
+            rhs: Vec::new(),
+            nu: Vec::new(),
+            homotopy: HomotopyBuffers::default(),
+        }
+    }
+
+    /// Whether the force buffers (those of [`Self::for_forces`]) fit `problem`.
+    fn fits_forces(&self, problem: &HarmonicProblem) -> bool {
+        let (widest, _) = element_sizes(problem);
+        self.coordinates == problem.coordinate_count()
+            && self.scratch.fourier.harmonics() == problem.harmonics
+            && self.scratch.fourier.samples() == problem.time_samples
+            && self.slope_element.len() >= widest
     }
 
     /// Re-plans if `problem` has another (m, H, N) or other element sizes than this
@@ -713,6 +821,101 @@ mod tests {
         for (a, b) in r1.iter().zip(&r2).chain(j1.iter().zip(&j2)) {
             assert!((a - b).abs() < 1e-13, "{a} vs {b}");
         }
+    }
+
+    /// The Jacobian assembled without zeroing equals, bit for bit, the plain assembly (J
+    /// zeroed, every element's block accumulated, identity added) written out here: with two
+    /// meshes on coordinate 0, a bearing in clearance on coordinates 1-2 and 0 again (two
+    /// elements share a column block, one element has two coordinates) and coordinate 3 free
+    /// of any element, starting from a buffer full of NaN so that an entry left unwritten
+    /// shows.
+    #[test]
+    fn jacobian_without_zeroing_equals_the_accumulated_one_bit_for_bit() {
+        use crate::elements::bearing::RadialClearance;
+        let (h, m) = (3, 4);
+        let nh = 2 * h + 1;
+        let n = m * nh;
+        let dead_zone = |k: f64, b: f64| MeshLaw::DeadZone {
+            stiffness_n_per_m: k,
+            half_backlash_m: b,
+        };
+        let bearing = |coordinates| {
+            NonlinearElement::Bearing(super::super::clearance::BearingContact {
+                coordinates,
+                law: RadialClearance {
+                    stiffness_n_per_m: 2.5,
+                    clearance_m: 0.05,
+                },
+            })
+        };
+        let elements = vec![
+            one_mesh(dead_zone(3.0, 0.4), 0.0, Vec::new()),
+            bearing([1, 2]),
+            one_mesh(dead_zone(1.5, 0.2), 0.7, Vec::new()),
+            bearing([2, 0]),
+        ];
+        let zc = Complex64::new(0.0, 0.0);
+        let receptance: Vec<Vec<Complex64>> = (0..=h)
+            .map(|k| {
+                (0..m * m)
+                    .map(|e| {
+                        let im = if k == 0 { 0.0 } else { 0.1 * (e as f64 - 3.0) };
+                        Complex64::new(0.2 + 0.05 * (e * (k + 1)) as f64, im)
+                    })
+                    .collect()
+            })
+            .collect();
+        let problem =
+            HarmonicProblem::new(h, elements, 1.3, receptance, vec![vec![zc; m]; h + 1]).unwrap();
+        let coeffs: Vec<f64> = (0..n).map(|i| 0.3 * ((i as f64) * 0.9).sin()).collect();
+        let mut ws = Workspace::new(&problem);
+        let mut r = vec![0.0; n];
+        let mut jac = vec![f64::NAN; n * n];
+        problem
+            .residual(&coeffs, &mut r, Some(&mut jac), &mut ws)
+            .unwrap();
+        // The plain assembly from the blocks the evaluation left in the workspace.
+        let mut want = vec![0.0; n * n];
+        let mut offset = 0;
+        for element in &problem.elements {
+            let coordinates = element.coordinates();
+            let width = coordinates.len() * nh;
+            let block = &ws.blocks[offset..offset + width * width];
+            offset += width * width;
+            for i in 0..m {
+                for (a, &ca) in coordinates.iter().enumerate() {
+                    for (bb, &cb) in coordinates.iter().enumerate() {
+                        for rr in 0..nh {
+                            // Row rr of the harmonics of coordinate i: alpha_k[i, ca] times
+                            // the block's rows of harmonic k, as a real 2 x 2 form.
+                            let k = rr.div_ceil(2);
+                            let alpha = problem.receptance[k][i * m + ca];
+                            for c in 0..nh {
+                                let at = |r: usize| block[(a * nh + r) * width + bb * nh + c];
+                                let v = if k == 0 {
+                                    alpha.re * at(0)
+                                } else if rr % 2 == 1 {
+                                    alpha.re * at(rr) - alpha.im * at(rr + 1)
+                                } else {
+                                    alpha.im * at(rr - 1) + alpha.re * at(rr)
+                                };
+                                want[(i * nh + rr) * n + cb * nh + c] += v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for d in 0..n {
+            want[d * n + d] += 1.0;
+        }
+        for (e, (got, want)) in jac.iter().zip(&want).enumerate() {
+            assert_eq!(got.to_bits(), want.to_bits(), "entry {e}: {got} vs {want}");
+        }
+        // The free coordinate's columns are the identity's.
+        assert!((0..n)
+            .all(|row| (3 * nh..4 * nh)
+                .all(|c| jac[row * n + c] == if row == c { 1.0 } else { 0.0 })));
     }
 
     /// Without backlash the parametric term dk(t) p(t) is a product of two trigonometric
