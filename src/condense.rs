@@ -104,6 +104,43 @@ struct BandGroup {
     /// Whether the spin enters the group (gyroscopic entries on a spinning shaft): then the
     /// spin over the frequency, hence the form, differs per harmonic.
     per_harmonic: bool,
+    /// Candidate pairings of the group's dof into forward and backward whirl
+    /// (`PoleResidue::new_split`): (x, y, +1) and (theta_y, theta_x, sigma) of every node, for
+    /// either sign sigma of the rotations; empty if the group's dof do not pair up so.
+    whirl_pairs: Vec<Vec<(usize, usize, f64)>>,
+}
+
+/// The whirl pairings of a group of block dof `list` (node-major, `DOF_PER_NODE` per node):
+/// every node's x with its y and theta_y with theta_x, for both signs of the rotations; none
+/// if a dof has no partner (an axial or torsional dof, or half of a pair missing).
+fn whirl_pairs(list: &[usize]) -> Vec<Vec<(usize, usize, f64)>> {
+    use crate::model::{Dof, DOF_PER_NODE};
+    let position = |node: usize, dof: Dof| {
+        list.iter()
+            .position(|&i| i == DOF_PER_NODE * node + dof.index())
+    };
+    let mut candidates = Vec::new();
+    for sigma in [-1.0, 1.0] {
+        let mut pairs = Vec::new();
+        for &i in list {
+            let (node, dof) = (i / DOF_PER_NODE, Dof::ALL[i % DOF_PER_NODE]);
+            let partner = match dof {
+                Dof::Ux => (Dof::Uy, 1.0),
+                Dof::Ry => (Dof::Rx, sigma),
+                Dof::Uy | Dof::Rx => continue,
+                Dof::Uz | Dof::Rz => return Vec::new(),
+            };
+            let (Some(p), Some(q)) = (position(node, dof), position(node, partner.0)) else {
+                return Vec::new();
+            };
+            pairs.push((p, q, partner.1));
+        }
+        if 2 * pairs.len() != list.len() {
+            return Vec::new();
+        }
+        candidates.push(pairs);
+    }
+    candidates
 }
 
 /// The groups of one shaft block and where each kept dof sits in them.
@@ -199,6 +236,7 @@ fn shaft_bands(
                 coupling_rows: Vec::new(),
                 use_forms: false,
                 per_harmonic: false,
+                whirl_pairs: whirl_pairs(list),
             }
         })
         .collect();
@@ -741,7 +779,15 @@ impl<'m> Condensation<'m> {
                                 } else {
                                     0.0
                                 };
-                                PoleResidue::new(group.order, &entries, beta)
+                                // The whirl split where the group has that structure
+                                // exactly (a quarter of the eigen-solution), else the whole.
+                                group
+                                    .whirl_pairs
+                                    .iter()
+                                    .find_map(|pairs| {
+                                        PoleResidue::new_split(group.order, &entries, beta, pairs)
+                                    })
+                                    .or_else(|| PoleResidue::new(group.order, &entries, beta))
                             })
                             .collect()
                     })
