@@ -350,6 +350,18 @@ impl BandedLu {
     /// NaN / infinite input entry, [`BandedError::Singular`] when a column has no non-zero pivot
     /// candidate, [`BandedError::NonFinitePivot`] / [`BandedError::NonFiniteFactor`] on overflow.
     pub fn factor(matrix: BandedMatrix) -> Result<Self, BandedError> {
+        Self::factor_reusing(matrix, Vec::new(), Vec::new())
+    }
+
+    /// [`BandedLu::factor`] keeping its pivot rows and reciprocal pivots in `pivots` and
+    /// `inv_diag` (resized to `n`; their content is overwritten): with the buffers of
+    /// [`BandedLu::into_buffers`], a factorisation per harmonic allocates nothing. The same
+    /// factors and errors as [`BandedLu::factor`].
+    pub fn factor_reusing(
+        matrix: BandedMatrix,
+        mut pivots: Vec<usize>,
+        mut inv_diag: Vec<Complex64>,
+    ) -> Result<Self, BandedError> {
         let BandedMatrix {
             n,
             kl,
@@ -373,8 +385,11 @@ impl BandedLu {
             data[j * ldab..j * ldab + kl].fill(ZERO);
         }
 
-        let mut pivots = vec![0; n];
-        let mut inv_diag = vec![ZERO; n];
+        // Every entry is written at its elimination step before it is read.
+        pivots.clear();
+        pivots.resize(n, 0);
+        inv_diag.clear();
+        inv_diag.resize(n, ZERO);
         // Last column reached by the row interchanges so far (the `JU` of zgbtf2).
         let mut ju = 0;
         for j in 0..n {
@@ -496,6 +511,22 @@ impl BandedLu {
         } = self;
         data.fill(ZERO);
         BandedMatrix { n, kl, ku, data }
+    }
+
+    /// Gives the storage back as [`BandedLu::into_matrix`] does, with the pivot buffers for
+    /// [`BandedLu::factor_reusing`].
+    pub fn into_buffers(self) -> (BandedMatrix, Vec<usize>, Vec<Complex64>) {
+        let BandedLu {
+            n,
+            kl,
+            ku,
+            mut data,
+            pivots,
+            inv_diag,
+            ..
+        } = self;
+        data.fill(ZERO);
+        (BandedMatrix { n, kl, ku, data }, pivots, inv_diag)
     }
 
     /// Solves `A x = b` in place (`b` of length `n` becomes `x`). Allocation-free.

@@ -284,33 +284,61 @@ struct HarmonicData {
     excitation: Vec<Complex64>,
 }
 
-/// Per-task buffers of the harmonic solves: the m x m LU of the Woodbury step, and per shaft
-/// and group the band storage (given back zeroed by each factorisation) and right-hand sides.
+/// One band group's storage and pivot buffers, lent to each of its factorisations and given
+/// back (zeroed) after the solve.
+struct BandBuffers {
+    matrix: BandedMatrix,
+    pivots: Vec<usize>,
+    inv_diag: Vec<Complex64>,
+}
+
+impl BandBuffers {
+    /// Zero-sized stand-in while the buffers are lent (allocates nothing).
+    fn lent() -> Self {
+        BandBuffers {
+            matrix: BandedMatrix::zeros(0, 0, 0),
+            pivots: Vec::new(),
+            inv_diag: Vec::new(),
+        }
+    }
+}
+
+/// Per-task buffers of the harmonic solves, so that a harmonic allocates only what it
+/// returns: the m x m LU of the Woodbury step and its small vectors and inverses, the
+/// structure results, and per shaft and group the band buffers and right-hand sides.
 struct HarmonicWorkspace {
     lu: DenseLu<Complex64>,
-    matrices: Vec<Vec<BandedMatrix>>,
+    bands: Vec<Vec<BandBuffers>>,
+    /// The band factors of the shaft being solved (emptied per shaft, capacity kept).
+    factors: Vec<Option<BandedLu>>,
     rhs: Vec<Vec<Vec<Complex64>>>,
     /// Modal coordinates of the pole-residue solves.
     modal: Vec<f64>,
+    structure: StructureResponse,
+    /// Mesh dynamic stiffness kappa_j, N/m (length m).
+    kappa: Vec<Complex64>,
+    /// Free response plus kinematic excitation at the mesh coordinates, m (length m).
+    drive: Vec<Complex64>,
+    /// kappa_j drive_j, N (length m).
+    kappa_drive: Vec<Complex64>,
+    /// Coupling correction of the observed responses (length observed).
+    correction: Vec<Complex64>,
+    /// (I + alpha_s kappa)^-1 and (I + kappa alpha_s)^-1, row-major m x m.
+    a_inv: Vec<Complex64>,
+    c_inv: Vec<Complex64>,
 }
 
 /// A [`HarmonicWorkspace`] lent by [`Condensation`]'s pool, returned to it on drop.
 struct PooledWorkspace<'a> {
-    ws: HarmonicWorkspace,
+    ws: Option<HarmonicWorkspace>,
     pool: &'a Mutex<Vec<HarmonicWorkspace>>,
 }
 
 impl Drop for PooledWorkspace<'_> {
     fn drop(&mut self) {
-        // An empty stand-in (no band or right-hand-side storage) takes the lent one's place.
-        let empty = HarmonicWorkspace {
-            lu: DenseLu::new(0),
-            matrices: Vec::new(),
-            rhs: Vec::new(),
-            modal: Vec::new(),
-        };
-        let ws = std::mem::replace(&mut self.ws, empty);
-        self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
+        if let Some(ws) = self.ws.take() {
+            self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
+        }
     }
 }
 
@@ -465,13 +493,32 @@ fn cz(re: f64) -> Complex64 {
 
 /// The inverse of a small complex matrix (row-major m x m, m = the mesh count, the size of
 /// `lu`), or `None` if it is singular or nearly so (see [`DenseLu::factor`]).
-fn invert_small(lu: &mut DenseLu<Complex64>, a: &[Complex64]) -> Option<Vec<Complex64>> {
-    // No meshes (a plain rotor): the 0 x 0 matrix, whose inverse is itself.
-    if a.is_empty() {
-        return Some(Vec::new());
+/// Factorises I + P in `lu` (n = m), P_ij = `product(i, j)`, and writes the inverse into
+/// `inverse` if one is asked for; false if the matrix is singular. No meshes (a plain rotor):
+/// the 0 x 0 matrix, which is its own inverse.
+fn factor_coupled(
+    lu: &mut DenseLu<Complex64>,
+    m: usize,
+    product: impl Fn(usize, usize) -> Complex64,
+    inverse: Option<&mut [Complex64]>,
+) -> bool {
+    if m == 0 {
+        return true;
     }
-    lu.matrix_mut().copy_from_slice(a);
-    lu.factor().then(|| lu.inverse())
+    let a = lu.matrix_mut();
+    for i in 0..m {
+        for j in 0..m {
+            a[i * m + j] = product(i, j);
+        }
+        a[i * m + i] += 1.0;
+    }
+    if !lu.factor() {
+        return false;
+    }
+    if let Some(inverse) = inverse {
+        lu.inverse_into(inverse);
+    }
+    true
 }
 
 fn matmul(
@@ -482,6 +529,20 @@ fn matmul(
     cols: usize,
 ) -> Vec<Complex64> {
     let mut c = vec![cz(0.0); rows * cols];
+    matmul_into(a, b, rows, inner, cols, &mut c);
+    c
+}
+
+/// [`matmul`] into `c` (length rows x cols, overwritten).
+fn matmul_into(
+    a: &[Complex64],
+    b: &[Complex64],
+    rows: usize,
+    inner: usize,
+    cols: usize,
+    c: &mut [Complex64],
+) {
+    c.fill(cz(0.0));
     for i in 0..rows {
         for k in 0..inner {
             let aik = a[i * inner + k];
@@ -490,7 +551,6 @@ fn matmul(
             }
         }
     }
-    c
 }
 
 impl<'m> Condensation<'m> {
@@ -915,7 +975,13 @@ impl<'m> Condensation<'m> {
             .into_par_iter()
             .map_init(
                 || self.pooled_workspace(),
-                |ws, k| self.harmonic(k, speed_rpm, path, recover, &mut ws.ws),
+                |ws, k| {
+                    let ws = ws
+                        .ws
+                        .as_mut()
+                        .expect("a pooled workspace is lent until drop");
+                    self.harmonic(k, speed_rpm, path, recover, ws)
+                },
             )
             .collect()
     }
@@ -992,7 +1058,7 @@ impl<'m> Condensation<'m> {
             .pop()
             .unwrap_or_else(|| self.workspace());
         PooledWorkspace {
-            ws,
+            ws: Some(ws),
             pool: &self.pool,
         }
     }
@@ -1002,16 +1068,21 @@ impl<'m> Condensation<'m> {
         let m = self.coordinates.len();
         HarmonicWorkspace {
             lu: DenseLu::new(m),
-            matrices: self
+            bands: self
                 .bands
                 .iter()
                 .map(|sb| {
                     sb.groups
                         .iter()
-                        .map(|g| BandedMatrix::zeros(g.order, g.bandwidth, g.bandwidth))
+                        .map(|g| BandBuffers {
+                            matrix: BandedMatrix::zeros(g.order, g.bandwidth, g.bandwidth),
+                            pivots: Vec::with_capacity(g.order),
+                            inv_diag: Vec::with_capacity(g.order),
+                        })
                         .collect()
                 })
                 .collect(),
+            factors: Vec::new(),
             rhs: self
                 .bands
                 .iter()
@@ -1023,6 +1094,13 @@ impl<'m> Condensation<'m> {
                 })
                 .collect(),
             modal: Vec::new(),
+            structure: self.structure_zeros(),
+            kappa: vec![cz(0.0); m],
+            drive: vec![cz(0.0); m],
+            kappa_drive: vec![cz(0.0); m],
+            correction: vec![cz(0.0); self.observed.len()],
+            a_inv: vec![cz(0.0); m * m],
+            c_inv: vec![cz(0.0); m * m],
         }
     }
 
@@ -1060,43 +1138,53 @@ impl<'m> Condensation<'m> {
                 }
             }
         }
+        match path {
+            BlockPath::Groups => self.structure_groups(k, w, spin, order, recover, ws)?,
+            BlockPath::WholeBlock => ws.structure = self.structure_whole_block(w, spin, order)?,
+        }
+        let HarmonicWorkspace {
+            lu,
+            structure,
+            kappa,
+            drive,
+            kappa_drive,
+            correction,
+            a_inv,
+            c_inv,
+            ..
+        } = ws;
         let StructureResponse {
             alpha_s,
             p_free,
             xw_obs,
             xf_obs,
-        } = match path {
-            BlockPath::Groups => self.structure_groups(k, w, spin, order, recover, ws)?,
-            BlockPath::WholeBlock => self.structure_whole_block(w, spin, order)?,
-        };
-        let kappa: Vec<Complex64> = self
-            .coordinates
-            .iter()
-            .map(|mesh| Complex64::new(mesh.stiffness_n_per_m, w * mesh.damping_n_s_per_m))
-            .collect();
-        // A = I + alpha_s kappa ; C = I + kappa alpha_s.
-        let mut a_mat = alpha_s.clone();
-        let mut c_mat = alpha_s.clone();
-        for i in 0..m {
-            for j in 0..m {
-                a_mat[i * m + j] = alpha_s[i * m + j] * kappa[j];
-                c_mat[i * m + j] = kappa[i] * alpha_s[i * m + j];
-            }
-            a_mat[i * m + i] += 1.0;
-            c_mat[i * m + i] += 1.0;
+        } = &*structure;
+        for (kappa, mesh) in kappa.iter_mut().zip(&self.coordinates) {
+            *kappa = Complex64::new(mesh.stiffness_n_per_m, w * mesh.damping_n_s_per_m);
         }
+        let kappa = &*kappa;
         let singular = || {
             ModelError::numerics(
                 "mesh condensation",
                 format!("singular coupled receptance at harmonic {k}, {speed_rpm} rpm"),
             )
         };
-        let a_inv = invert_small(&mut ws.lu, &a_mat).ok_or_else(singular)?;
-        let alpha = matmul(&a_inv, &alpha_s, m, m, m);
-        let drive: Vec<Complex64> = p_free.iter().zip(&e).map(|(a, b)| a + b).collect();
-        let plin = matmul(&a_inv, &drive, m, m, 1);
-        // Inverted without recovery too: the problem alone fails where `at` does.
-        let c_inv = invert_small(&mut ws.lu, &c_mat).ok_or_else(singular)?;
+        // A = I + alpha_s kappa ; C = I + kappa alpha_s.
+        let a_product = |i: usize, j: usize| alpha_s[i * m + j] * kappa[j];
+        if !factor_coupled(lu, m, a_product, Some(a_inv)) {
+            return Err(singular());
+        }
+        let alpha = matmul(a_inv, alpha_s, m, m, m);
+        for ((d, a), b) in drive.iter_mut().zip(p_free).zip(&e) {
+            *d = a + b;
+        }
+        let plin = matmul(a_inv, drive, m, m, 1);
+        // Factorised without recovery too (the problem alone fails where `at` does), but
+        // inverted only for the recovery, its one use.
+        let c_product = |i: usize, j: usize| kappa[i] * alpha_s[i * m + j];
+        if !factor_coupled(lu, m, c_product, recover.then_some(&mut c_inv[..])) {
+            return Err(singular());
+        }
         if !recover {
             return Ok(HarmonicData {
                 receptance: alpha,
@@ -1108,10 +1196,16 @@ impl<'m> Condensation<'m> {
                 excitation: e,
             });
         }
-        let xw_tilde = matmul(&xw_obs, &c_inv, n_obs, m, m);
-        let kd: Vec<Complex64> = kappa.iter().zip(&drive).map(|(a, b)| a * b).collect();
-        let corr = matmul(&xw_tilde, &kd, n_obs, m, 1);
-        let x_lin: Vec<Complex64> = xf_obs.iter().zip(&corr).map(|(a, b)| a - b).collect();
+        let xw_tilde = matmul(xw_obs, c_inv, n_obs, m, m);
+        for ((kd, a), b) in kappa_drive.iter_mut().zip(kappa).zip(&*drive) {
+            *kd = a * b;
+        }
+        matmul_into(&xw_tilde, kappa_drive, n_obs, m, 1, correction);
+        let x_lin: Vec<Complex64> = xf_obs
+            .iter()
+            .zip(&*correction)
+            .map(|(a, b)| a - b)
+            .collect();
         Ok(HarmonicData {
             receptance: alpha,
             linear_response: plin,
@@ -1271,15 +1365,21 @@ impl<'m> Condensation<'m> {
         order: Ratio,
         recover: bool,
         ws: &mut HarmonicWorkspace,
-    ) -> Result<StructureResponse, ModelError> {
+    ) -> Result<(), ModelError> {
         let m = self.coordinates.len();
-        let mut out = self.structure_zeros();
         let HarmonicWorkspace {
-            matrices,
+            bands: buffers,
+            factors,
             rhs,
             modal,
+            structure: out,
             ..
         } = ws;
+        // Zero as `structure_zeros` (the observed parts are written only with recovery).
+        out.alpha_s.fill(cz(0.0));
+        out.p_free.fill(cz(0.0));
+        out.xw_obs.fill(cz(0.0));
+        out.xf_obs.fill(cz(0.0));
         for (si, shaft) in self.model.shafts.iter().enumerate() {
             let r = shaft.dofs.clone();
             let bands = &self.bands[si];
@@ -1298,7 +1398,7 @@ impl<'m> Condensation<'m> {
             }
             let context = || shaft_context(shaft, w);
             let omega_s = shaft.speed_ratio * spin;
-            let mut factors = Vec::with_capacity(bands.groups.len());
+            factors.clear();
             let (mut pivot_min, mut pivot_max) = (f64::INFINITY, 0.0_f64);
             for (g, group) in bands.groups.iter().enumerate() {
                 // Beyond the frequencies its check covered the form is not used (far above
@@ -1321,18 +1421,22 @@ impl<'m> Condensation<'m> {
                     factors.push(None);
                     continue;
                 }
-                let mut d = std::mem::replace(&mut matrices[si][g], BandedMatrix::zeros(0, 0, 0));
-                if d.n() != group.order {
+                let BandBuffers {
+                    mut matrix,
+                    pivots,
+                    inv_diag,
+                } = std::mem::replace(&mut buffers[si][g], BandBuffers::lent());
+                if matrix.n() != group.order {
                     // The storage was not given back (an earlier solve in this workspace
                     // failed and returned early): start from fresh zeros.
-                    d = BandedMatrix::zeros(group.order, group.bandwidth, group.bandwidth);
+                    matrix = BandedMatrix::zeros(group.order, group.bandwidth, group.bandwidth);
                 }
-                let data = d.storage_mut();
+                let data = matrix.storage_mut();
                 // The expression of the whole-block path, entry by entry (same rounding).
                 for e in &group.entries {
                     data[e.index] = e.parts.dynamic_stiffness(w, omega_s);
                 }
-                let lu = BandedLu::factor(d)
+                let lu = BandedLu::factor_reusing(matrix, pivots, inv_diag)
                     .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
                 let (lo, hi) = lu.pivot_extremes();
                 pivot_min = pivot_min.min(lo);
@@ -1342,22 +1446,27 @@ impl<'m> Condensation<'m> {
             if pivot_max > 0.0 {
                 check_pivots(pivot_min / pivot_max, context)?;
             }
-            for (g, lu) in factors.into_iter().enumerate() {
+            for (g, lu) in factors.drain(..).enumerate() {
                 let Some(lu) = lu else { continue };
                 // A group without load has the zero response: no solve needed.
                 if rhs[g].iter().any(|z| *z != cz(0.0)) {
                     lu.solve_many_in_place(&mut rhs[g], m + 1)
                         .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
                 }
-                matrices[si][g] = lu.into_matrix();
+                let (matrix, pivots, inv_diag) = lu.into_buffers();
+                buffers[si][g] = BandBuffers {
+                    matrix,
+                    pivots,
+                    inv_diag,
+                };
             }
             let at = |i: usize, c: usize| {
                 place(i)
                     .map(|(g, a)| rhs[g][c * bands.groups[g].order + a])
                     .unwrap_or_default()
             };
-            self.gather_shaft(&r, at, recover, &mut out);
+            self.gather_shaft(&r, at, recover, out);
         }
-        Ok(out)
+        Ok(())
     }
 }

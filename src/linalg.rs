@@ -82,6 +82,8 @@ pub struct DenseLu<T: LuScalar> {
     matrix: Vec<T>,
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
+    /// One column of the inverse, solved for in [`DenseLu::inverse_into`].
+    column: Vec<T>,
     scratch: MemBuffer,
     factored: bool,
 }
@@ -99,6 +101,7 @@ impl<T: LuScalar> DenseLu<T> {
             matrix: vec![T::zero_impl(); n * n],
             perm: vec![0; n],
             perm_inv: vec![0; n],
+            column: vec![T::zero_impl(); n],
             scratch: MemBuffer::new(scratch),
             factored: false,
         }
@@ -167,9 +170,20 @@ impl<T: LuScalar> DenseLu<T> {
     /// # Panics
     /// As [`DenseLu::solve`].
     pub fn inverse(&mut self) -> Vec<T> {
+        let mut inverse = vec![T::zero_impl(); self.n * self.n];
+        self.inverse_into(&mut inverse);
+        inverse
+    }
+
+    /// A^-1 row-major into `inverse` (length n^2), by n solves, without allocating: the same
+    /// numbers as [`DenseLu::inverse`].
+    ///
+    /// # Panics
+    /// As [`DenseLu::solve`], or if `inverse` is not of length n^2.
+    pub fn inverse_into(&mut self, inverse: &mut [T]) {
         let n = self.n;
-        let mut inverse = vec![T::zero_impl(); n * n];
-        let mut column = vec![T::zero_impl(); n];
+        assert_eq!(inverse.len(), n * n, "DenseLu::inverse_into: output length");
+        let mut column = std::mem::take(&mut self.column);
         for j in 0..n {
             column.iter_mut().for_each(|v| *v = T::zero_impl());
             column[j] = T::one_impl();
@@ -178,7 +192,7 @@ impl<T: LuScalar> DenseLu<T> {
                 inverse[i * n + j] = column[i];
             }
         }
-        inverse
+        self.column = column;
     }
 }
 
