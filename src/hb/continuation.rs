@@ -509,16 +509,18 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 Err(e) => return Err(e),
             };
             let mut ws = self.workspace(&p);
-            // Plain Newton: a prediction one step away is within Newton's quadratic reach
-            // of the curve, or it is past a fold / too far. Then a full Newton step does not
-            // reduce ||R||, and the remedy is the speed set free (below) or a shorter step,
-            // not a line search: a globalised Newton spent ~130 residuals on each such
-            // prediction before giving up (issue 14's two-stage sweep: 28 of them, 3 585
-            // residuals, against 3 per successful corrector, which never backtracked).
+            // Newton with backtracking but without the Levenberg-Marquardt fallback: a
+            // prediction one step away is within reach of the curve, or it is past a fold /
+            // too far, and then the remedy is the speed set free (below) or a shorter step,
+            // not a damped least-squares search. With it, each hopeless prediction cost ~130
+            // residuals before the corrector gave up (issue 14's two-stage sweep: 28 of
+            // them, 3 585 residuals, a third of the sweep's); now ~14. The line search is
+            // kept: a correction that needs a backtrack converges as before (without it,
+            // such a step went to the bordered corrector instead of being halved, and a
+            // trace could cut across the corner where two copies of a period-2 curve meet).
             let opts = NewtonOptions {
                 max_iterations: self.opts.max_corrector_iterations,
                 relative_tolerance: self.opts.tolerance,
-                min_step: 1.0,
                 levenberg_attempts: 0,
                 homotopy: None,
                 fixed_point: None,
@@ -538,7 +540,8 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                     relative_residual,
                 } => {
                     // Newton's buffers hold R and J at its last iterate, the solution
-                    // (plain Newton: every accepted step was evaluated with its Jacobian).
+                    // (every accepted step is evaluated with its Jacobian, a backtracked
+                    // one when it is accepted: `complete_trial`).
                     let nn = sol.coeffs.len();
                     self.at_solution = Some(SolutionJacobian {
                         parameter,
@@ -770,7 +773,11 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 let x_p: Vec<f64> = (0..n)
                     .map(|i| current.coeffs[i] + step * current.tangent[i] * xs)
                     .collect();
-                let corrected = self.correct(b, &x_p, &probe, &r_lambda)?;
+                // A correction that had to let the speed move off the bound is no point on
+                // it: the step is shortened instead.
+                let corrected = self
+                    .correct(b, &x_p, &probe, &r_lambda)?
+                    .filter(|&(lambda, ..)| lambda == b);
                 let with_tangent = match corrected {
                     Some((lambda, x, iterations, rel)) => {
                         match self.tangent(lambda, &x, Some(&current.tangent), 1.0) {
