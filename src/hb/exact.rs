@@ -256,7 +256,7 @@ pub fn harmonics(
         }
         *g += v;
     }
-    if let Some(gam) = gamma.as_deref_mut() {
+    if let Some(gam) = gamma {
         for (g, w) in gam.iter_mut().zip(&weighted[h..]) {
             *g = *w;
         }
