@@ -54,6 +54,7 @@ pub mod modal;
 pub mod model;
 pub mod optimize;
 pub mod output;
+pub mod parallel;
 pub mod report;
 pub mod sim;
 pub mod stability;

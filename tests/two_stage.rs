@@ -89,3 +89,51 @@ fn harmonic_balance_matches_the_time_integration_of_both_stages() {
         "no speed with tooth separation: the check would miss the dead zone"
     );
 }
+
+/// A landing among several stable solutions stops integrating once the motion has stayed
+/// within 2 % of one of them, and ten times nearer it than any other, for eight periods
+/// (docs/continuation.md, "Landing early"): it must land where the whole integration does. With
+/// `landing = "time_integration"` every landing is integrated until it settles (no early
+/// stop, no single-candidate shortcut); the case's two fold jumps land on a curve where
+/// two stable solutions coexist, so both paths are exercised.
+#[test]
+fn landing_early_lands_where_the_whole_integration_does() {
+    let sweep_with = |landing| {
+        let (loaded, model, _) = two_stage(|c| c.analysis.continuation.landing = landing);
+        let mut opts = SweepOptions::from_analysis(&loaded.case().analysis);
+        opts.time_history_speeds_rpm.clear();
+        sweep::run(&model, &opts).unwrap()
+    };
+    let early = sweep_with(gearsim::case::Landing::Auto);
+    let whole = sweep_with(gearsim::case::Landing::TimeIntegration);
+    // Every jump: direction, speeds (rpm, exactly) and the curve landed on.
+    let landed = |r: &sweep::SweepResult| -> Vec<(Direction, f64, f64, Option<usize>)> {
+        r.jumps
+            .iter()
+            .map(|j| {
+                let to = j.jump.to_speed_rpm;
+                (j.direction, j.jump.from_speed_rpm, to, j.jump.to_curve)
+            })
+            .collect()
+    };
+    assert!(
+        early
+            .jumps
+            .iter()
+            .filter(|j| j.jump.cause == "fold")
+            .count()
+            >= 2,
+        "{:?}",
+        early.jumps
+    );
+    assert_eq!(landed(&early), landed(&whole));
+    for (a, b) in early.branches.iter().zip(&whole.branches) {
+        for (m, _) in early.mesh_names.iter().enumerate() {
+            let (xs, ys) = (a.dslr_max_series(m), b.dslr_max_series(m));
+            assert_eq!(xs.len(), ys.len());
+            for ((s, x), (_, y)) in xs.iter().zip(ys) {
+                assert!((x - y).abs() <= 1e-9 * y.abs(), "{s} rpm: {x} against {y}");
+            }
+        }
+    }
+}

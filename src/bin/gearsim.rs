@@ -158,6 +158,9 @@ impl std::fmt::Display for Incomplete {
 
 impl std::error::Error for Incomplete {}
 
+/// Stack of the pool's threads (bytes): a Linux main thread's default, 8 MiB.
+const MAIN_STACK_BYTES: usize = 8 << 20;
+
 fn main() {
     // Rust ignores SIGPIPE, so `gearsim sweep case.toml | head` made println! panic once
     // `head` had closed the pipe. Restoring the default action ends the process quietly
@@ -168,7 +171,12 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    if let Err(e) = run() {
+    // Every command's parallel work starts inside rayon's pool (gearsim::parallel): with its
+    // threads' stacks as large as a main thread's, since the command now runs on one.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .stack_size(MAIN_STACK_BYTES)
+        .build_global();
+    if let Err(e) = gearsim::parallel::in_pool(run) {
         if let Some(i) = e.downcast_ref::<Incomplete>() {
             eprintln!("incomplete: {i}");
             std::process::exit(2);

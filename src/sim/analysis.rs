@@ -744,6 +744,25 @@ type PointRun = (
     Stats,
 );
 
+/// A test the transient is put to after each of its periods ([`steady_response_watched`]).
+pub struct TransientWatch<'w> {
+    /// Whole periods of the mesh displacements the test is given (at least 1): the longest
+    /// period it looks for.
+    pub periods: usize,
+    /// Given every mesh's p (m) at the uniform samples of the transient's last periods (up to
+    /// `periods` of them, whole periods, the last ending at a period boundary: phase 0 of
+    /// every excitation), true to stop the integration there.
+    pub stop: &'w mut dyn FnMut(&[Vec<f64>]) -> bool,
+}
+
+/// How a watched steady response ended.
+pub enum Watched {
+    /// The watch stopped the transient after this many periods: no kept window, no summary.
+    Stopped { transient_periods: usize },
+    /// The transient ran its course (settled or at its limit): the whole steady response.
+    Steady(Box<SteadyResponse>),
+}
+
 fn run_point(
     model: &Model,
     sys: &GearedSystem,
@@ -752,6 +771,24 @@ fn run_point(
     record: bool,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<PointRun, SimError> {
+    match run_point_watched(model, sys, y0, opts, record, progress, None)? {
+        Ok(run) => Ok(run),
+        // Without a watch nothing stops the transient early.
+        Err(_) => unreachable!("an unwatched transient stopped early"),
+    }
+}
+
+/// [`run_point`] with the transient put to `watch` after every period: Err(the periods
+/// integrated) if it stopped the integration.
+fn run_point_watched(
+    model: &Model,
+    sys: &GearedSystem,
+    y0: Vec<f64>,
+    opts: &SimOptions,
+    record: bool,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    mut watch: Option<&mut TransientWatch<'_>>,
+) -> Result<Result<PointRun, usize>, SimError> {
     let m = sys.mesh_count();
     let loads = sys.static_loads_n().to_vec();
     let stiff: Vec<f64> = model.meshes.iter().map(|x| x.stiffness_n_per_m).collect();
@@ -780,9 +817,41 @@ fn run_point(
     let mut hist_x: Vec<Vec<f64>> = Vec::new();
     let mut k = 0;
     let mut settled = false;
+    // The watch's samples: only the mesh displacements are kept, at most its periods' worth.
+    let mut watched = Recording {
+        p: vec![Vec::new(); m],
+        dp: vec![Vec::new(); m],
+        f: vec![Vec::new(); m],
+        dte: vec![Vec::new(); m],
+        ..Default::default()
+    };
     while k < opts.max_transient_periods {
         hist_u.push(journals_now(&mut run));
-        let r = run.period(k, None)?;
+        let r = run.period(k, watch.is_some().then_some(&mut watched))?;
+        if let Some(w) = watch.as_deref_mut() {
+            let keep = w.periods.max(1) * opts.samples_per_period;
+            let Recording {
+                p,
+                dp,
+                f,
+                dte,
+                time_s,
+                ..
+            } = &mut watched;
+            for v in p
+                .iter_mut()
+                .chain(dp.iter_mut())
+                .chain(f.iter_mut())
+                .chain(dte.iter_mut())
+            {
+                let excess = v.len().saturating_sub(keep);
+                v.drain(..excess);
+            }
+            time_s.clear();
+            if (w.stop)(&watched.p) {
+                return Ok(Err(k + 1));
+            }
+        }
         for j in 0..m {
             hist_a[j].push(r.max_uniform[j]);
             hist_p[j].push(r.poincare[j].0);
@@ -983,7 +1052,7 @@ fn run_point(
         rec = Recording::default();
     }
     run.sync();
-    Ok((
+    Ok(Ok((
         PointSummary {
             periodicity,
             started_from: String::new(),
@@ -996,7 +1065,7 @@ fn run_point(
         extra,
         run.y,
         run.stats,
-    ))
+    )))
 }
 
 /// The coordinates of a state [x, v] (its first half).
@@ -1076,6 +1145,33 @@ pub fn steady_response_observed(
     initial: Option<Vec<f64>>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SteadyResponse, SimError> {
+    match steady_response_inner(model, speed_rpm, opts, initial, progress, None)? {
+        Watched::Steady(r) => Ok(*r),
+        Watched::Stopped { .. } => unreachable!("an unwatched transient stopped early"),
+    }
+}
+
+/// [`steady_response`] with the transient put to `watch` after every period: the sweep's
+/// landings stop integrating once the motion is all but on one of the stable solutions
+/// they know (docs/continuation.md, "Landing early").
+pub fn steady_response_watched(
+    model: &Model,
+    speed_rpm: f64,
+    opts: &SimOptions,
+    initial: Option<Vec<f64>>,
+    watch: &mut TransientWatch<'_>,
+) -> Result<Watched, SimError> {
+    steady_response_inner(model, speed_rpm, opts, initial, &|_, _| {}, Some(watch))
+}
+
+fn steady_response_inner(
+    model: &Model,
+    speed_rpm: f64,
+    opts: &SimOptions,
+    initial: Option<Vec<f64>>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    watch: Option<&mut TransientWatch<'_>>,
+) -> Result<Watched, SimError> {
     opts.validate()?;
     let sys = GearedSystem::with_options(model, speed_rpm, &opts.model_options())?;
     let (y0, from) = match initial {
@@ -1086,7 +1182,10 @@ pub fn steady_response_observed(
     let y0 = sys.state_of(y0);
     check_initial(&sys, &y0)?;
     let (mut summary, rec, extra, final_state, stats) =
-        run_point(model, &sys, y0, opts, true, progress)?;
+        match run_point_watched(model, &sys, y0, opts, true, progress, watch)? {
+            Ok(run) => run,
+            Err(transient_periods) => return Ok(Watched::Stopped { transient_periods }),
+        };
     summary.started_from = from.to_string();
     let period = sys.period_s();
     let dt = period / opts.samples_per_period as f64;
@@ -1120,7 +1219,7 @@ pub fn steady_response_observed(
             displacement,
         })
         .collect();
-    Ok(SteadyResponse {
+    Ok(Watched::Steady(Box::new(SteadyResponse {
         probes,
         speed_rpm,
         period_s: period,
@@ -1132,7 +1231,7 @@ pub fn steady_response_observed(
         journal_displacement_m: rec.journal,
         final_state,
         stats,
-    })
+    })))
 }
 
 /// The initial state of a run at `speed_rpm` without a previous state (see [`Start`]).
@@ -1404,6 +1503,47 @@ pub fn speed_ramp_observed(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The watch sees, after every transient period, the mesh p at the uniform samples of up
+    /// to its last `periods` whole periods, the same samples an unwatched run integrates (the
+    /// recording does not change the steps), and stopping it ends the run there.
+    #[test]
+    fn a_watched_transient_shows_its_last_periods_and_stops_when_told() {
+        let loaded = crate::case::load("cases/light_pair.toml".as_ref()).unwrap();
+        let model = Model::from_case(&loaded).unwrap();
+        let opts = SimOptions {
+            samples_per_period: 64,
+            ..SimOptions::default()
+        };
+        let mut lengths = Vec::new();
+        let mut last = Vec::new();
+        let mut stop = |p: &[Vec<f64>]| {
+            lengths.push(p[0].len());
+            last = p[0].clone();
+            lengths.len() == 5
+        };
+        let mut watch = TransientWatch {
+            periods: 2,
+            stop: &mut stop,
+        };
+        let r = steady_response_watched(&model, 6000.0, &opts, None, &mut watch).unwrap();
+        assert!(matches!(
+            r,
+            Watched::Stopped {
+                transient_periods: 5
+            }
+        ));
+        assert_eq!(lengths, [64, 128, 128, 128, 128]);
+        // The same motion unwatched: its kept periods 4 and 5 are the watch's last samples.
+        let unwatched = SimOptions {
+            min_transient_periods: 3,
+            max_transient_periods: 3,
+            periods_keep: 2,
+            ..opts
+        };
+        let r = steady_response(&model, 6000.0, &unwatched, None).unwrap();
+        assert_eq!(r.meshes[0].relative_displacement_m, last);
+    }
 
     #[test]
     fn classification_finds_the_smallest_period() {

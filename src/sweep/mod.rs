@@ -1003,6 +1003,15 @@ pub fn run_with_progress(
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),
 ) -> Result<SweepResult, SweepError> {
+    crate::parallel::in_pool(|| run_in_pool(model, opts, progress))
+}
+
+/// [`run_with_progress`] on a worker of the pool.
+fn run_in_pool(
+    model: &Model,
+    opts: &SweepOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SweepResult, SweepError> {
     check_speeds(opts)?;
     // No gear mesh, no non-linear element: the harmonic balance is linear (a plain rotor).
     if model.meshes.is_empty() {
@@ -1021,6 +1030,16 @@ pub fn run_with_progress(
 /// sweeps"). A traced sweep holds its curves (the walks need them whole) and hands the grid
 /// points over a chunk at a time, as a plain rotor's sweep does.
 pub fn run_streamed(
+    model: &Model,
+    opts: &SweepOptions,
+    progress: &(dyn Fn() + Sync),
+    sink: &dyn PointSink,
+) -> Result<StreamedSweep, SweepError> {
+    crate::parallel::in_pool(|| run_streamed_in_pool(model, opts, progress, sink))
+}
+
+/// [`run_streamed`] on a worker of the pool.
+fn run_streamed_in_pool(
     model: &Model,
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),

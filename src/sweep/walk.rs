@@ -33,7 +33,7 @@ use super::curves::{Curve, CurveEnd, CurveOrigin, PointKind, Tracer};
 use super::SweepError;
 use crate::hb::fourier;
 use crate::model::Model;
-use crate::sim::analysis::{steady_response, SimOptions, Start};
+use crate::sim::analysis::{steady_response, steady_response_watched, SimOptions, Start, Watched};
 use crate::sim::model::{initial_state_from_hb_period, Hysteresis};
 
 /// What the sweep is doing at one grid speed.
@@ -146,6 +146,133 @@ pub enum WalkStart {
     OnCurve(usize, usize, isize),
     /// From a state of the time-domain model ([x, v] at phase 0) at the first grid speed.
     State(Vec<f64>),
+}
+
+/// A stable solution known at a landing's speed: a segment of a traced curve, solved there.
+struct Known {
+    period: usize,
+    curve: usize,
+    segment: usize,
+    /// Harmonic-balance coefficients (period-`period` layout) of the meshes' p.
+    coeffs: Vec<f64>,
+}
+
+/// Relative coefficient distance to one known stable solution within which a landing's
+/// integration is on it (2 %, inside MATCH_TOLERANCE, at which a settled steady state is
+/// taken for a known solution: the integration and the balance differ by about 1 % there,
+/// docs/continuation.md, "Landing early").
+const LANDING_NEAR: f64 = 0.02;
+
+/// How many times farther than the nearest every other known solution must be.
+const LANDING_APART: f64 = 10.0;
+
+/// Consecutive periods the integration must stay within LANDING_NEAR of the same known
+/// solution, and LANDING_APART times closer to it than to any other, to be on it.
+const LANDING_HELD: usize = 8;
+
+/// The test a landing's transient is put to after each period: has it reached one of the
+/// known stable solutions?
+struct LandingWatch<'k> {
+    known: &'k [Known],
+    /// Per known solution, its harmonics (of its own fundamental) and the samples per period.
+    harmonics: Vec<usize>,
+    samples_per_period: usize,
+    meshes: usize,
+    /// The nearest known solution after the last period, and for how many periods in a
+    /// row it has been near and apart.
+    nearest: Option<usize>,
+    held: usize,
+    /// The known solution reached.
+    on: Option<usize>,
+}
+
+impl<'k> LandingWatch<'k> {
+    fn new(walker: &Walker<'_, '_>, known: &'k [Known]) -> Self {
+        let harmonics = known
+            .iter()
+            .map(|c| {
+                walker
+                    .family_index(c.period)
+                    .map_or(0, |fi| walker.tracer.families[fi].harmonics())
+            })
+            .collect();
+        LandingWatch {
+            known,
+            harmonics,
+            samples_per_period: walker.sim.samples_per_period,
+            meshes: walker.model.meshes.len(),
+            nearest: None,
+            held: 0,
+            on: None,
+        }
+    }
+
+    /// True once the last LANDING_HELD periods have each been within LANDING_NEAR of the
+    /// same known solution, and LANDING_APART times closer to it than to any other (the
+    /// solution is then `on`).
+    fn reached(&mut self, p: &[Vec<f64>]) -> bool {
+        let mut distances = Vec::with_capacity(self.known.len());
+        for (i, c) in self.known.iter().enumerate() {
+            let count = c.period * self.samples_per_period;
+            let histories = p.iter().map(|v| &v[..]);
+            let Some(x) = last_periods_coefficients(histories, count, self.harmonics[i]) else {
+                return false;
+            };
+            // The last periods start a whole number of periods (of the excitation) after a
+            // start of the solution's own period, unknown: every shift is tried.
+            let d = (0..c.period)
+                .map(|shift| {
+                    coefficient_distance(&x, &shifted(&c.coeffs, self.meshes, shift, c.period))
+                })
+                .fold(f64::INFINITY, f64::min);
+            distances.push(d);
+        }
+        let Some((i, d)) = distances
+            .iter()
+            .copied()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            return false;
+        };
+        let apart = distances
+            .iter()
+            .enumerate()
+            .all(|(k, &e)| k == i || e >= LANDING_APART * d);
+        if d <= LANDING_NEAR && apart && self.nearest == Some(i) {
+            self.held += 1;
+        } else {
+            self.held = usize::from(d <= LANDING_NEAR && apart);
+        }
+        self.nearest = Some(i);
+        if self.held >= LANDING_HELD {
+            self.on = Some(i);
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// Mesh-major coefficients `x` of a period-`period` solution moved `shift` excitation
+/// periods on in time: harmonic k (of the fundamental / period) turned by 2 pi k shift /
+/// period.
+fn shifted(x: &[f64], meshes: usize, shift: usize, period: usize) -> Vec<f64> {
+    if shift % period == 0 {
+        return x.to_vec();
+    }
+    let nc = x.len() / meshes.max(1);
+    let mut out = x.to_vec();
+    for j in 0..meshes {
+        for k in 1..=(nc - 1) / 2 {
+            let angle = 2.0 * std::f64::consts::PI * (k * shift) as f64 / period as f64;
+            let c = Complex64::new(x[j * nc + 2 * k - 1], x[j * nc + 2 * k])
+                * Complex64::from_polar(1.0, angle);
+            out[j * nc + 2 * k - 1] = c.re;
+            out[j * nc + 2 * k] = c.im;
+        }
+    }
+    out
 }
 
 /// Everything the walks need.
@@ -435,16 +562,26 @@ impl<'a, 'm> Walker<'a, 'm> {
             // A single stable solution known at this speed (of any period followed) is where
             // the jump lands, unless every landing is to be integrated: the time integration
             // decides between several, or when there is none.
+            let mut known: Vec<Known> = Vec::new();
             if first && !self.always_integrate && from.curve.is_some() {
-                let mut stable = Vec::new();
                 let mut period = 1;
                 while period <= self.max_period {
-                    for (cid, k, _) in self.candidates(curves, period, speed)? {
-                        stable.push((cid, k));
+                    for (curve, segment, coeffs) in self.candidates(curves, period, speed)? {
+                        known.push(Known {
+                            period,
+                            curve,
+                            segment,
+                            coeffs,
+                        });
                     }
                     period *= 2;
                 }
-                if let [(cid, k)] = stable[..] {
+                if let [Known {
+                    curve: cid,
+                    segment: k,
+                    ..
+                }] = known[..]
+                {
                     return Ok(self.land_on(
                         curves,
                         cid,
@@ -468,7 +605,53 @@ impl<'a, 'm> Walker<'a, 'm> {
                 &self.sim_step
             };
             first = false;
-            let response = match steady_response(self.model, speed, sim, Some(y0)) {
+            // Several stable solutions known here: the integration from the lost one stops
+            // as soon as it is all but on one of them (`LandingWatch`).
+            let watched =
+                if known.len() > 1 && !self.model.bearings.iter().any(|b| b.clearance.is_some()) {
+                    let mut watch = LandingWatch::new(self, &known);
+                    let r = {
+                        let mut stop = |p: &[Vec<f64>]| watch.reached(p);
+                        let mut w = crate::sim::analysis::TransientWatch {
+                            periods: self.max_period,
+                            stop: &mut stop,
+                        };
+                        steady_response_watched(self.model, speed, sim, Some(y0), &mut w)
+                    };
+                    // The watch stops the integration only once it names a known solution.
+                    match r.map(|r| (r, watch.on)) {
+                        Ok((Watched::Stopped { .. }, Some(i))) => {
+                            let Known {
+                                curve: cid,
+                                segment: k,
+                                ..
+                            } = known[i];
+                            return Ok(self.land_on(
+                                curves,
+                                cid,
+                                k,
+                                sigma,
+                                &from,
+                                speed,
+                                cause,
+                                jumps,
+                                &mut out[order[gi]],
+                                gi + 1,
+                            ));
+                        }
+                        Ok((Watched::Steady(r), _)) => Ok(*r),
+                        Ok((Watched::Stopped { .. }, None)) => Err(
+                            crate::sim::model::SimError::Model(crate::error::ModelError::input(
+                                "landing",
+                                "the landing's watch stopped without a solution".to_string(),
+                            )),
+                        ),
+                        Err(e) => Err(e),
+                    }
+                } else {
+                    steady_response(self.model, speed, sim, Some(y0))
+                };
+            let response = match watched {
                 Ok(r) => r,
                 Err(_) => {
                     out[order[gi]] = GridMotion::Failed;
@@ -968,6 +1151,97 @@ impl<'a, 'm> Walker<'a, 'm> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Samples of a mesh p over `periods` excitation periods of `spp` samples, from
+    /// mesh-major coefficients of fundamental (excitation) / `period`: a0 + sum of
+    /// re_k cos - im_k sin (the layout `last_periods_coefficients` reads).
+    fn samples_of(c: &[f64], period: usize, spp: usize, periods: usize) -> Vec<f64> {
+        let n = period * spp;
+        (0..periods * spp)
+            .map(|j| {
+                let mut v = c[0];
+                for k in 1..=(c.len() - 1) / 2 {
+                    let a = 2.0 * std::f64::consts::PI * (k * j) as f64 / n as f64;
+                    v += c[2 * k - 1] * a.cos() - c[2 * k] * a.sin();
+                }
+                v
+            })
+            .collect()
+    }
+
+    /// A period-4 solution read off a window that starts one excitation period later is the
+    /// solution shifted by one period: harmonic k turned by 2 pi k / 4 (a turn the wrong way
+    /// round gives other coefficients for k = 1, 3).
+    #[test]
+    fn a_window_one_period_later_reads_the_shifted_solution() {
+        let (spp, period, h) = (32, 4, 5);
+        let c: Vec<f64> = (0..2 * h + 1)
+            .map(|i| 1.0 / (1.0 + i as f64) - 0.3)
+            .collect();
+        let p = samples_of(&c, period, spp, 8);
+        let read = |end: usize| last_periods_coefficients([&p[..end]].into_iter(), period * spp, h);
+        let c0 = read(period * spp).unwrap();
+        let c1 = read((period + 1) * spp).unwrap();
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        assert!(close(&c0, &c), "{c0:?}");
+        assert!(close(&shifted(&c0, 1, 1, period), &c1), "{c1:?}");
+        assert!(!close(&shifted(&c0, 1, 3, period), &c1));
+        assert!(close(&shifted(&c0, 1, period, period), &c0));
+    }
+
+    /// The landing's watch on a transient that closes in on solution A: it stops in the
+    /// LANDING_HELD-th period after the motion came within LANDING_NEAR of A (and far
+    /// from B), and names A; it never stops while the motion stays 3 % away, nor between two
+    /// known solutions that are the same (not apart).
+    #[test]
+    fn the_landing_watch_stops_once_the_motion_has_stayed_on_one_known_solution() {
+        let (spp, h) = (32, 3);
+        let a = vec![1.0, 0.5, -0.2, 0.1, 0.05, 0.02, -0.01];
+        let b = vec![1.0, -0.4, 0.3, 0.1, 0.0, 0.0, 0.02];
+        let known = |coeffs: [&Vec<f64>; 2]| -> Vec<Known> {
+            coeffs
+                .iter()
+                .enumerate()
+                .map(|(i, c)| Known {
+                    period: 1,
+                    curve: i,
+                    segment: 0,
+                    coeffs: c.to_vec(),
+                })
+                .collect()
+        };
+        let watch = |known: &[Known]| -> Vec<bool> {
+            let mut w = LandingWatch {
+                known,
+                harmonics: vec![h; known.len()],
+                samples_per_period: spp,
+                meshes: 1,
+                nearest: None,
+                held: 0,
+                on: None,
+            };
+            let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+            // Away from A by 0.2 |A| e^(-i/2) along its first harmonic after period i.
+            let mut calls = Vec::new();
+            for i in 0..40 {
+                let mut x = a.clone();
+                x[1] += 0.2 * norm * (-(i as f64) / 2.0).exp();
+                calls.push(w.reached(&[samples_of(&x, 1, spp, 1)]));
+                if *calls.last().unwrap() {
+                    assert_eq!(w.on, Some(0));
+                    break;
+                }
+            }
+            calls
+        };
+        let calls = watch(&known([&a, &b]));
+        // Distance 0.2 e^(-i/2) <= 0.02 from i = 5 (0.0164) on: near for periods 5..=12.
+        assert_eq!(calls.len(), 5 + LANDING_HELD, "{calls:?}");
+        assert!(calls.last().unwrap());
+        assert!(!watch(&known([&a, &a])).iter().any(|&c| c));
+        let off: Vec<f64> = a.iter().map(|x| x * 1.03).collect();
+        assert!(!watch(&known([&off, &b])).iter().any(|&c| c));
+    }
 
     /// A landing's period test on a mesh and a journal in clearance: the mesh p repeats every
     /// period but for a 5e-4 remnant of period-2 content, the journal's orbit carries most of
