@@ -115,6 +115,40 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
 
+    // Issue 14's target: the two-stage reducer at 300 speeds x 10 harmonics per mesh
+    // (cases/two_stage.toml with `speed_step_rpm = 46.82`, `harmonics = 10`), traced and
+    // stepped, on one thread. Kubo's traced sweep on one thread (above) is the same run's
+    // baseline for the ratio.
+    let loaded = case::load(Path::new("cases/two_stage.toml"))
+        .expect("shipped case loads")
+        .edit(|c| {
+            c.analysis.speed_step_rpm = 46.82;
+            c.analysis.harmonics = 10;
+        })
+        .expect("edited case is valid");
+    let two_stage = Model::from_case(&loaded).expect("model builds");
+    let mut ts_opts = SweepOptions::from_analysis(&loaded.case().analysis);
+    ts_opts.time_history_speeds_rpm.clear();
+    assert_eq!(ts_opts.speeds_rpm.len(), 300);
+    let mut ts_stepped = ts_opts.clone();
+    ts_stepped.continuation.enabled = false;
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool builds");
+    let mut g = c.benchmark_group("two_stage_300_speeds_10_harmonics");
+    g.sample_size(10);
+    g.bench_function("kubo_traced_1_thread_baseline", |b| {
+        b.iter(|| one.install(|| run(&model, &opts).expect("sweep runs")))
+    });
+    g.bench_function("traced_1_thread", |b| {
+        b.iter(|| one.install(|| run(&two_stage, &ts_opts).expect("sweep runs")))
+    });
+    g.bench_function("stepped_1_thread", |b| {
+        b.iter(|| one.install(|| run(&two_stage, &ts_stepped).expect("sweep runs")))
+    });
+    g.finish();
+
     // Issue 11: one condensation of Kubo (10 harmonics) at a speed, observing the bearing
     // dof: the unit of work the continuation asks for (and twice per linearisation, for the
     // forward-difference speed derivative); docs/sweep.md, "Speed".
