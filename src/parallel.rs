@@ -7,6 +7,13 @@
 //! of a 1.2 s two-stage sweep (docs/sweep.md, "Speed, sixth session"). Started from inside the
 //! pool, a parallel iterator runs its first part on the calling worker without waking
 //! anyone, and the others' work is stolen as before: the results are the same.
+//!
+//! The command line runs each command this way, on a pool whose threads have a main thread's
+//! 8 MiB stacks. The library's entry points do not: a sweep wrapped by the library itself
+//! would, called from several threads at once (a Python program releases its lock for each),
+//! have its workers pick up the other callers' whole sweeps while they wait inside their own,
+//! and would run on the pool's 2 MiB default stacks. An embedder that runs one sweep at a
+//! time wraps it in [`in_pool`] (or `ThreadPool::install`) for the same saving.
 
 /// Runs `op` on a worker thread of rayon's global pool, unless the calling thread already is
 /// one (then it runs in place), and returns its result.

@@ -997,17 +997,10 @@ pub fn run(model: &Model, opts: &SweepOptions) -> Result<SweepResult, SweepError
 }
 
 /// [`run`], calling `progress` as work completes (from several threads; a progress bar
-/// counts speed points with it).
+/// counts speed points with it). Called from a thread outside rayon's pool, every parallel
+/// step hands its work to the pool and waits; [`crate::parallel::in_pool`] around the call
+/// runs the sweep on a worker instead, as the command line does.
 pub fn run_with_progress(
-    model: &Model,
-    opts: &SweepOptions,
-    progress: &(dyn Fn() + Sync),
-) -> Result<SweepResult, SweepError> {
-    crate::parallel::in_pool(|| run_in_pool(model, opts, progress))
-}
-
-/// [`run_with_progress`] on a worker of the pool.
-fn run_in_pool(
     model: &Model,
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),
@@ -1030,16 +1023,6 @@ fn run_in_pool(
 /// sweeps"). A traced sweep holds its curves (the walks need them whole) and hands the grid
 /// points over a chunk at a time, as a plain rotor's sweep does.
 pub fn run_streamed(
-    model: &Model,
-    opts: &SweepOptions,
-    progress: &(dyn Fn() + Sync),
-    sink: &dyn PointSink,
-) -> Result<StreamedSweep, SweepError> {
-    crate::parallel::in_pool(|| run_streamed_in_pool(model, opts, progress, sink))
-}
-
-/// [`run_streamed`] on a worker of the pool.
-fn run_streamed_in_pool(
     model: &Model,
     opts: &SweepOptions,
     progress: &(dyn Fn() + Sync),

@@ -89,6 +89,11 @@ pub struct Jump {
     pub to_curve: Option<usize>,
     /// Why: fold, period_doubling, neimark_sacker, end.
     pub cause: String,
+    /// Mesh periods the landing integrated in the time domain at the speed it landed (0:
+    /// the single stable solution known there; not written to jumps.csv, whose figures do
+    /// not depend on how the landing was found).
+    #[serde(default)]
+    pub landing_periods: usize,
 }
 
 /// One sweep direction over the grid.
@@ -129,6 +134,11 @@ struct Landing {
     curve: Option<usize>,
     speed_rpm: f64,
     state: Option<Vec<f64>>,
+    /// The curve point (curve, index) left, whose harmonic-balance state the integration
+    /// starts from: made only when a landing integrates (a recovery of every dof, about as
+    /// costly as 35 condensations on the two-stage reducer), not where the single stable
+    /// solution known at the next speed is where it lands.
+    point: Option<(usize, usize)>,
 }
 
 /// How a landing ended.
@@ -173,23 +183,29 @@ const LANDING_HELD: usize = 8;
 /// The test a landing's transient is put to after each period: has it reached one of the
 /// known stable solutions?
 struct LandingWatch<'k> {
+    /// The stable solutions known at the speed, the motion may land on.
     known: &'k [Known],
+    /// The unstable solutions known there (the saddles between the stable ones' basins): the
+    /// motion must be as far from them as from the other stable ones.
+    repellers: &'k [Known],
     /// Per known solution, its harmonics (of its own fundamental) and the samples per period.
     harmonics: Vec<usize>,
     samples_per_period: usize,
     meshes: usize,
-    /// The nearest known solution after the last period, and for how many periods in a
-    /// row it has been near and apart.
+    /// The nearest known solution after the last period, for how many periods in a row it
+    /// has been near and apart, and its distance at the first of them.
     nearest: Option<usize>,
     held: usize,
+    held_from: f64,
     /// The known solution reached.
     on: Option<usize>,
 }
 
 impl<'k> LandingWatch<'k> {
-    fn new(walker: &Walker<'_, '_>, known: &'k [Known]) -> Self {
+    fn new(walker: &Walker<'_, '_>, known: &'k [Known], repellers: &'k [Known]) -> Self {
         let harmonics = known
             .iter()
+            .chain(repellers)
             .map(|c| {
                 walker
                     .family_index(c.period)
@@ -198,21 +214,24 @@ impl<'k> LandingWatch<'k> {
             .collect();
         LandingWatch {
             known,
+            repellers,
             harmonics,
             samples_per_period: walker.sim.samples_per_period,
             meshes: walker.model.meshes.len(),
             nearest: None,
             held: 0,
+            held_from: f64::INFINITY,
             on: None,
         }
     }
 
     /// True once the last LANDING_HELD periods have each been within LANDING_NEAR of the
-    /// same known solution, and LANDING_APART times closer to it than to any other (the
-    /// solution is then `on`).
+    /// same known stable solution, LANDING_APART times closer to it than to any other known
+    /// solution, stable or not, and the motion is no farther from it than at the first of
+    /// them (not receding: a ringing that carries it away waits); the solution is then `on`.
     fn reached(&mut self, p: &[Vec<f64>]) -> bool {
-        let mut distances = Vec::with_capacity(self.known.len());
-        for (i, c) in self.known.iter().enumerate() {
+        let mut distances = Vec::with_capacity(self.known.len() + self.repellers.len());
+        for (i, c) in self.known.iter().chain(self.repellers).enumerate() {
             let count = c.period * self.samples_per_period;
             let histories = p.iter().map(|v| &v[..]);
             let Some(x) = last_periods_coefficients(histories, count, self.harmonics[i]) else {
@@ -227,7 +246,7 @@ impl<'k> LandingWatch<'k> {
                 .fold(f64::INFINITY, f64::min);
             distances.push(d);
         }
-        let Some((i, d)) = distances
+        let Some((i, d)) = distances[..self.known.len()]
             .iter()
             .copied()
             .enumerate()
@@ -239,13 +258,17 @@ impl<'k> LandingWatch<'k> {
             .iter()
             .enumerate()
             .all(|(k, &e)| k == i || e >= LANDING_APART * d);
-        if d <= LANDING_NEAR && apart && self.nearest == Some(i) {
+        let near = d <= LANDING_NEAR && apart;
+        if near && self.nearest == Some(i) && self.held > 0 {
             self.held += 1;
+        } else if near {
+            self.held = 1;
+            self.held_from = d;
         } else {
-            self.held = usize::from(d <= LANDING_NEAR && apart);
+            self.held = 0;
         }
         self.nearest = Some(i);
-        if self.held >= LANDING_HELD {
+        if self.held >= LANDING_HELD && d <= self.held_from {
             self.on = Some(i);
             true
         } else {
@@ -490,12 +513,51 @@ impl<'a, 'm> Walker<'a, 'm> {
         period: usize,
         speed_rpm: f64,
     ) -> Result<Vec<(usize, usize, Vec<f64>)>, SweepError> {
+        self.segment_solutions(curves, period, speed_rpm, true)
+    }
+
+    /// The solutions known at `speed_rpm`, of every period followed: the stable ones if
+    /// `stable`, else the unstable ones.
+    fn known_solutions(
+        &self,
+        curves: &[Curve],
+        speed_rpm: f64,
+        stable: bool,
+    ) -> Result<Vec<Known>, SweepError> {
+        let mut known = Vec::new();
+        let mut period = 1;
+        while period <= self.max_period {
+            for (curve, segment, coeffs) in
+                self.segment_solutions(curves, period, speed_rpm, stable)?
+            {
+                known.push(Known {
+                    period,
+                    curve,
+                    segment,
+                    coeffs,
+                });
+            }
+            period *= 2;
+        }
+        Ok(known)
+    }
+
+    /// Segments of period-`period` curves that contain `speed_rpm`, with the solution there:
+    /// the stable ones (both ends stable) if `stable`, else the others (an end unstable).
+    fn segment_solutions(
+        &self,
+        curves: &[Curve],
+        period: usize,
+        speed_rpm: f64,
+        stable: bool,
+    ) -> Result<Vec<(usize, usize, Vec<f64>)>, SweepError> {
         let mut out = Vec::new();
         for c in curves.iter().filter(|c| c.period == period) {
             for k in 0..c.points.len().saturating_sub(1) {
                 let (a, b) = (&c.points[k], &c.points[k + 1]);
                 let (lo, hi) = (a.speed_rpm.min(b.speed_rpm), a.speed_rpm.max(b.speed_rpm));
-                if speed_rpm < lo || speed_rpm > hi || a.is_unstable() || b.is_unstable() {
+                let unstable = a.is_unstable() || b.is_unstable();
+                if speed_rpm < lo || speed_rpm > hi || unstable == stable {
                     continue;
                 }
                 if let Some(x) = self.solve_on_segment(c, k, speed_rpm)? {
@@ -546,36 +608,23 @@ impl<'a, 'm> Walker<'a, 'm> {
     ) -> Result<Outcome, SweepError> {
         let from_speed = from.speed_rpm;
         let mut state = from.state.clone();
+        let mut lost_point = from.point;
         let mut first = true;
         // Whether the integration at this grid speed was restarted off an unstable solution.
         let mut nudged = false;
         // After speeds without periodic motion, the landing on a curve leaves that region:
         // a jump from its last speed.
         let mut region_end: Option<Landing> = None;
+        // Periods integrated at the current speed, for the jump's record.
+        let mut integrated = 0;
         while gi < order.len() {
             let speed = self.grid[order[gi]];
-            let Some(y0) = state.take() else {
-                out[order[gi]] = GridMotion::Failed;
-                gi += 1;
-                continue;
-            };
             // A single stable solution known at this speed (of any period followed) is where
             // the jump lands, unless every landing is to be integrated: the time integration
             // decides between several, or when there is none.
             let mut known: Vec<Known> = Vec::new();
             if first && !self.always_integrate && from.curve.is_some() {
-                let mut period = 1;
-                while period <= self.max_period {
-                    for (curve, segment, coeffs) in self.candidates(curves, period, speed)? {
-                        known.push(Known {
-                            period,
-                            curve,
-                            segment,
-                            coeffs,
-                        });
-                    }
-                    period *= 2;
-                }
+                known = self.known_solutions(curves, speed, true)?;
                 if let [Known {
                     curve: cid,
                     segment: k,
@@ -590,12 +639,21 @@ impl<'a, 'm> Walker<'a, 'm> {
                         &from,
                         speed,
                         cause,
+                        integrated,
                         jumps,
                         &mut out[order[gi]],
                         gi + 1,
                     ));
                 }
             }
+            let lost = lost_point
+                .take()
+                .and_then(|(c, i)| self.solution_state(curves, c, i));
+            let Some(y0) = state.take().or(lost) else {
+                out[order[gi]] = GridMotion::Failed;
+                gi += 1;
+                continue;
+            };
             // The first integration starts from the lost solution (a long transient may be
             // needed to leave it); inside a region without periodic motion each speed starts
             // from the last one's final state, already on the attractor.
@@ -609,7 +667,8 @@ impl<'a, 'm> Walker<'a, 'm> {
             // as soon as it is all but on one of them (`LandingWatch`).
             let watched =
                 if known.len() > 1 && !self.model.bearings.iter().any(|b| b.clearance.is_some()) {
-                    let mut watch = LandingWatch::new(self, &known);
+                    let repellers = self.known_solutions(curves, speed, false)?;
+                    let mut watch = LandingWatch::new(self, &known, &repellers);
                     let r = {
                         let mut stop = |p: &[Vec<f64>]| watch.reached(p);
                         let mut w = crate::sim::analysis::TransientWatch {
@@ -620,7 +679,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                     };
                     // The watch stops the integration only once it names a known solution.
                     match r.map(|r| (r, watch.on)) {
-                        Ok((Watched::Stopped { .. }, Some(i))) => {
+                        Ok((Watched::Stopped { transient_periods }, Some(i))) => {
                             let Known {
                                 curve: cid,
                                 segment: k,
@@ -634,25 +693,26 @@ impl<'a, 'm> Walker<'a, 'm> {
                                 &from,
                                 speed,
                                 cause,
+                                transient_periods,
                                 jumps,
                                 &mut out[order[gi]],
                                 gi + 1,
                             ));
                         }
                         Ok((Watched::Steady(r), _)) => Ok(*r),
-                        Ok((Watched::Stopped { .. }, None)) => Err(
-                            crate::sim::model::SimError::Model(crate::error::ModelError::input(
-                                "landing",
-                                "the landing's watch stopped without a solution".to_string(),
-                            )),
-                        ),
+                        Ok((Watched::Stopped { .. }, None)) => {
+                            unreachable!("the landing's watch stops only on a named solution")
+                        }
                         Err(e) => Err(e),
                     }
                 } else {
                     steady_response(self.model, speed, sim, Some(y0))
                 };
             let response = match watched {
-                Ok(r) => r,
+                Ok(r) => {
+                    integrated = r.summary.transient_periods + sim.periods_keep;
+                    r
+                }
                 Err(_) => {
                     out[order[gi]] = GridMotion::Failed;
                     gi += 1;
@@ -699,6 +759,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                         &from,
                         speed,
                         cause,
+                        integrated,
                         jumps,
                         &mut out[order[gi]],
                         gi + 1,
@@ -728,6 +789,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                             &from,
                             speed,
                             cause,
+                            integrated,
                             jumps,
                             &mut out[order[gi]],
                             gi + 1,
@@ -755,6 +817,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                     from_curve: from.curve,
                     to_curve: None,
                     cause: cause.to_string(),
+                    landing_periods: integrated,
                 });
             }
             out[order[gi]] = GridMotion::NotPeriodic(summary);
@@ -763,6 +826,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                 curve: None,
                 speed_rpm: speed,
                 state: None,
+                point: None,
             });
             gi += 1;
         }
@@ -782,6 +846,7 @@ impl<'a, 'm> Walker<'a, 'm> {
         from: &Landing,
         speed_rpm: f64,
         cause: &str,
+        integrated_periods: usize,
         jumps: &mut Vec<Jump>,
         cell: &mut GridMotion,
         next: usize,
@@ -796,6 +861,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                 from_curve: from.curve,
                 to_curve: Some(cid),
                 cause: cause.to_string(),
+                landing_periods: integrated_periods,
             });
         }
         *cell = GridMotion::OnCurve {
@@ -807,18 +873,25 @@ impl<'a, 'm> Walker<'a, 'm> {
 
     /// The landing that starts from point i of curve c (its harmonic-balance state).
     fn landing_from(&self, curves: &[Curve], c: usize, i: usize) -> Landing {
-        let p = &curves[c].points[i];
         Landing {
             curve: Some(c),
-            speed_rpm: p.speed_rpm,
-            state: initial_state_from_hb_period(
-                self.model,
-                p.speed_rpm,
-                p.coefficients(),
-                curves[c].period as u64,
-            )
-            .ok(),
+            speed_rpm: curves[c].points[i].speed_rpm,
+            state: None,
+            point: Some((c, i)),
         }
+    }
+
+    /// The time-domain state [x, v] at phase 0 of point i of curve c's harmonic-balance
+    /// solution (None if it cannot be made).
+    fn solution_state(&self, curves: &[Curve], c: usize, i: usize) -> Option<Vec<f64>> {
+        let p = &curves[c].points[i];
+        initial_state_from_hb_period(
+            self.model,
+            p.speed_rpm,
+            p.coefficients(),
+            curves[c].period as u64,
+        )
+        .ok()
     }
 
     /// The periodic solution a steady response of period `n` settled on: its period (reduced
@@ -999,6 +1072,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                     curve: None,
                     speed_rpm: self.grid[order[0]],
                     state: Some(y),
+                    point: None,
                 };
                 match self.land(curves, from, &order, 0, sigma, &mut out, &mut jumps, START)? {
                     Outcome::OnCurve(c, i, d, g) => {
@@ -1192,7 +1266,7 @@ mod tests {
     /// The landing's watch on a transient that closes in on solution A: it stops in the
     /// LANDING_HELD-th period after the motion came within LANDING_NEAR of A (and far
     /// from B), and names A; it never stops while the motion stays 3 % away, nor between two
-    /// known solutions that are the same (not apart).
+    /// known solutions that are the same (not apart), nor next to an unstable one.
     #[test]
     fn the_landing_watch_stops_once_the_motion_has_stayed_on_one_known_solution() {
         let (spp, h) = (32, 3);
@@ -1210,14 +1284,16 @@ mod tests {
                 })
                 .collect()
         };
-        let watch = |known: &[Known]| -> Vec<bool> {
+        let watch_with = |known: &[Known], repellers: &[Known]| -> Vec<bool> {
             let mut w = LandingWatch {
                 known,
-                harmonics: vec![h; known.len()],
+                repellers,
+                harmonics: vec![h; known.len() + repellers.len()],
                 samples_per_period: spp,
                 meshes: 1,
                 nearest: None,
                 held: 0,
+                held_from: f64::INFINITY,
                 on: None,
             };
             let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -1234,6 +1310,7 @@ mod tests {
             }
             calls
         };
+        let watch = |known: &[Known]| watch_with(known, &[]);
         let calls = watch(&known([&a, &b]));
         // Distance 0.2 e^(-i/2) <= 0.02 from i = 5 (0.0164) on: near for periods 5..=12.
         assert_eq!(calls.len(), 5 + LANDING_HELD, "{calls:?}");
@@ -1241,6 +1318,30 @@ mod tests {
         assert!(!watch(&known([&a, &a])).iter().any(|&c| c));
         let off: Vec<f64> = a.iter().map(|x| x * 1.03).collect();
         assert!(!watch(&known([&off, &b])).iter().any(|&c| c));
+        // An unstable solution 0.1 % from A (A at its fold, the saddle beside it): the watch
+        // waits until the motion is ten times nearer A than the saddle (0.2 e^(-i/2) <=
+        // 1e-4 from i = 16 on), then LANDING_HELD periods more.
+        let saddle: Vec<f64> = a.iter().map(|x| x * 1.001).collect();
+        let calls = watch_with(&known([&a, &b]), &known([&saddle, &b])[..1]);
+        assert_eq!(calls.len(), 16 + LANDING_HELD, "{calls:?}");
+        // A motion that recedes from A while near it (a ringing) is not taken as landed.
+        let mut w = LandingWatch {
+            known: &known([&a, &b]),
+            repellers: &[],
+            harmonics: vec![h; 2],
+            samples_per_period: spp,
+            meshes: 1,
+            nearest: None,
+            held: 0,
+            held_from: f64::INFINITY,
+            on: None,
+        };
+        let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for i in 0..40 {
+            let mut x = a.clone();
+            x[1] += 0.001 * norm * (1.0 + 0.1 * i as f64);
+            assert!(!w.reached(&[samples_of(&x, 1, spp, 1)]), "period {i}");
+        }
     }
 
     /// A landing's period test on a mesh and a journal in clearance: the mesh p repeats every
