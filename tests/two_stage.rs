@@ -129,7 +129,7 @@ fn landing_early_lands_where_the_whole_integration_does() {
     assert_eq!(landed(&early), landed(&whole));
     // Most fold landings find a single stable solution and integrate nothing; those among
     // several are integrated, and the watch stops each in at most half the periods the whole
-    // integration takes to settle (11 of 182 and 42 of 131 when written).
+    // integration takes to settle (11 of 182 and 43 of 131 when written).
     let folds = |r: &sweep::SweepResult| -> Vec<usize> {
         r.jumps
             .iter()
@@ -139,17 +139,17 @@ fn landing_early_lands_where_the_whole_integration_does() {
     };
     let (early_periods, whole_periods) = (folds(&early), folds(&whole));
     eprintln!("fold landings: {early_periods:?} periods early, {whole_periods:?} whole");
-    let watched: Vec<(usize, usize)> = early_periods
-        .iter()
-        .zip(&whole_periods)
-        .filter(|(&e, _)| e > 0)
-        .map(|(&e, &w)| (e, w))
-        .collect();
+    // A landing integrated in both runs from the same start: whole (no stable solution known
+    // there, e = w) or stopped by the watch (e <= w / 2); never anything between.
+    let pairs: Vec<(usize, usize)> = early_periods.iter().copied().zip(whole_periods).collect();
     assert!(
-        !watched.is_empty(),
-        "no fold landing integrated: the watch is not exercised"
+        pairs.iter().all(|&(e, w)| e == 0 || e == w || 2 * e <= w),
+        "{pairs:?}"
     );
-    assert!(watched.iter().all(|&(e, w)| 2 * e <= w), "{watched:?}");
+    assert!(
+        pairs.iter().any(|&(e, w)| e > 0 && 2 * e <= w),
+        "no watched fold landing: the watch is not exercised ({pairs:?})"
+    );
     for (a, b) in early.branches.iter().zip(&whole.branches) {
         for (m, _) in early.mesh_names.iter().enumerate() {
             let (xs, ys) = (a.dslr_max_series(m), b.dslr_max_series(m));

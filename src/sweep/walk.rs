@@ -25,6 +25,8 @@
 //!
 //! The run-down starts where the run-up ended (the machine is run up, then down).
 
+use std::collections::VecDeque;
+
 use num_complex::Complex64;
 use rustfft::FftPlanner;
 use serde::Serialize;
@@ -193,10 +195,11 @@ struct LandingWatch<'k> {
     samples_per_period: usize,
     meshes: usize,
     /// The nearest known solution after the last period, for how many periods in a row it
-    /// has been near and apart, and its distance at the first of them.
+    /// has been near and apart, and its distances in the last LANDING_HELD of them (oldest
+    /// first).
     nearest: Option<usize>,
     held: usize,
-    held_from: f64,
+    recent: VecDeque<f64>,
     /// The known solution reached.
     on: Option<usize>,
 }
@@ -220,7 +223,7 @@ impl<'k> LandingWatch<'k> {
             meshes: walker.model.meshes.len(),
             nearest: None,
             held: 0,
-            held_from: f64::INFINITY,
+            recent: VecDeque::with_capacity(LANDING_HELD + 1),
             on: None,
         }
     }
@@ -228,7 +231,8 @@ impl<'k> LandingWatch<'k> {
     /// True once the last LANDING_HELD periods have each been within LANDING_NEAR of the
     /// same known stable solution, LANDING_APART times closer to it than to any other known
     /// solution, stable or not, and the motion is no farther from it than at the first of
-    /// them (not receding: a ringing that carries it away waits); the solution is then `on`.
+    /// them nor than a period before (not receding: a ringing that carries it away waits);
+    /// the solution is then `on`.
     fn reached(&mut self, p: &[Vec<f64>]) -> bool {
         let mut distances = Vec::with_capacity(self.known.len() + self.repellers.len());
         for (i, c) in self.known.iter().chain(self.repellers).enumerate() {
@@ -261,14 +265,21 @@ impl<'k> LandingWatch<'k> {
         let near = d <= LANDING_NEAR && apart;
         if near && self.nearest == Some(i) && self.held > 0 {
             self.held += 1;
-        } else if near {
-            self.held = 1;
-            self.held_from = d;
         } else {
-            self.held = 0;
+            self.held = usize::from(near);
+            self.recent.clear();
+        }
+        if near {
+            self.recent.push_back(d);
+            if self.recent.len() > LANDING_HELD {
+                self.recent.pop_front();
+            }
         }
         self.nearest = Some(i);
-        if self.held >= LANDING_HELD && d <= self.held_from {
+        // Receding: farther than LANDING_HELD - 1 periods before, or than a period before.
+        let n = self.recent.len();
+        let receding = n < 2 || d > self.recent[0] || d > self.recent[n - 2];
+        if self.held >= LANDING_HELD && !receding {
             self.on = Some(i);
             true
         } else {
@@ -615,9 +626,13 @@ impl<'a, 'm> Walker<'a, 'm> {
         // After speeds without periodic motion, the landing on a curve leaves that region:
         // a jump from its last speed.
         let mut region_end: Option<Landing> = None;
-        // Periods integrated at the current speed, for the jump's record.
-        let mut integrated = 0;
+        // Periods integrated at the current speed (grid index `integrated_at`, a nudged
+        // restart's included), for the jump's record.
+        let (mut integrated, mut integrated_at) = (0, gi);
         while gi < order.len() {
+            if integrated_at != gi {
+                (integrated, integrated_at) = (0, gi);
+            }
             let speed = self.grid[order[gi]];
             // A single stable solution known at this speed (of any period followed) is where
             // the jump lands, unless every landing is to be integrated: the time integration
@@ -693,7 +708,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                                 &from,
                                 speed,
                                 cause,
-                                transient_periods,
+                                integrated + transient_periods,
                                 jumps,
                                 &mut out[order[gi]],
                                 gi + 1,
@@ -710,7 +725,7 @@ impl<'a, 'm> Walker<'a, 'm> {
                 };
             let response = match watched {
                 Ok(r) => {
-                    integrated = r.summary.transient_periods + sim.periods_keep;
+                    integrated += r.summary.transient_periods + sim.periods_keep;
                     r
                 }
                 Err(_) => {
@@ -1293,7 +1308,7 @@ mod tests {
                 meshes: 1,
                 nearest: None,
                 held: 0,
-                held_from: f64::INFINITY,
+                recent: VecDeque::new(),
                 on: None,
             };
             let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -1333,7 +1348,7 @@ mod tests {
             meshes: 1,
             nearest: None,
             held: 0,
-            held_from: f64::INFINITY,
+            recent: VecDeque::new(),
             on: None,
         };
         let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -1341,6 +1356,30 @@ mod tests {
             let mut x = a.clone();
             x[1] += 0.001 * norm * (1.0 + 0.1 * i as f64);
             assert!(!w.reached(&[samples_of(&x, 1, spp, 1)]), "period {i}");
+        }
+        // Nor one that came in close and recedes since: within 2 % from the first period on
+        // (1.9 %, then 0.1 % and steadily away), always farther than LANDING_HELD - 1
+        // periods before, though nearer than where it came in.
+        let (mut w, mut seen) = (
+            LandingWatch {
+                nearest: None,
+                held: 0,
+                ..w
+            },
+            Vec::new(),
+        );
+        w.recent.clear();
+        for (i, d) in std::iter::once(0.019)
+            .chain((0..10).map(|k| 0.001 + 0.002 * k as f64))
+            .enumerate()
+        {
+            let mut x = a.clone();
+            x[1] += d * norm;
+            seen.push(d);
+            assert!(
+                !w.reached(&[samples_of(&x, 1, spp, 1)]),
+                "period {i}: {seen:?}"
+            );
         }
     }
 
