@@ -171,8 +171,8 @@ struct Known {
 
 /// Relative coefficient distance to one known stable solution within which a landing's
 /// integration is on it (2 %, inside MATCH_TOLERANCE, at which a settled steady state is
-/// taken for a known solution: the integration and the balance differ by about 1 % there,
-/// docs/continuation.md, "Landing early").
+/// taken for a known solution: the settled integration of the two-stage reducer lies about
+/// 0.2 % from the balance, docs/continuation.md, "Landing early").
 const LANDING_NEAR: f64 = 0.02;
 
 /// How many times farther than the nearest every other known solution must be.
@@ -194,11 +194,10 @@ struct LandingWatch<'k> {
     harmonics: Vec<usize>,
     samples_per_period: usize,
     meshes: usize,
-    /// The nearest known solution after the last period, for how many periods in a row it
-    /// has been near and apart, and its distances in the last LANDING_HELD of them (oldest
-    /// first).
+    /// The nearest known solution after the last period, and its distances in the last
+    /// periods (up to LANDING_HELD, oldest first) of the run in which it has been near and
+    /// apart.
     nearest: Option<usize>,
-    held: usize,
     recent: VecDeque<f64>,
     /// The known solution reached.
     on: Option<usize>,
@@ -222,7 +221,6 @@ impl<'k> LandingWatch<'k> {
             samples_per_period: walker.sim.samples_per_period,
             meshes: walker.model.meshes.len(),
             nearest: None,
-            held: 0,
             recent: VecDeque::with_capacity(LANDING_HELD + 1),
             on: None,
         }
@@ -263,10 +261,7 @@ impl<'k> LandingWatch<'k> {
             .enumerate()
             .all(|(k, &e)| k == i || e >= LANDING_APART * d);
         let near = d <= LANDING_NEAR && apart;
-        if near && self.nearest == Some(i) && self.held > 0 {
-            self.held += 1;
-        } else {
-            self.held = usize::from(near);
+        if !near || self.nearest != Some(i) {
             self.recent.clear();
         }
         if near {
@@ -279,7 +274,7 @@ impl<'k> LandingWatch<'k> {
         // Receding: farther than LANDING_HELD - 1 periods before, or than a period before.
         let n = self.recent.len();
         let receding = n < 2 || d > self.recent[0] || d > self.recent[n - 2];
-        if self.held >= LANDING_HELD && !receding {
+        if n == LANDING_HELD && !receding {
             self.on = Some(i);
             true
         } else {
@@ -1307,7 +1302,6 @@ mod tests {
                 samples_per_period: spp,
                 meshes: 1,
                 nearest: None,
-                held: 0,
                 recent: VecDeque::new(),
                 on: None,
             };
@@ -1347,7 +1341,6 @@ mod tests {
             samples_per_period: spp,
             meshes: 1,
             nearest: None,
-            held: 0,
             recent: VecDeque::new(),
             on: None,
         };
@@ -1360,14 +1353,7 @@ mod tests {
         // Nor one that came in close and recedes since: within 2 % from the first period on
         // (1.9 %, then 0.1 % and steadily away), always farther than LANDING_HELD - 1
         // periods before, though nearer than where it came in.
-        let (mut w, mut seen) = (
-            LandingWatch {
-                nearest: None,
-                held: 0,
-                ..w
-            },
-            Vec::new(),
-        );
+        let (mut w, mut seen) = (LandingWatch { nearest: None, ..w }, Vec::new());
         w.recent.clear();
         for (i, d) in std::iter::once(0.019)
             .chain((0..10).map(|k| 0.001 + 0.002 * k as f64))
