@@ -444,13 +444,17 @@ fn format_row(
             }
         }
     }
-    push_csv_record(
-        line,
-        row.iter().map(|cell| match cell {
-            Cell::Num(v) => format_round_trip(*v),
-            Cell::Text(t) => csv_text(t),
-        }),
-    );
+    // Written straight into the line: no String per cell (a sweep writes ~10^5 cells).
+    for (c, cell) in row.iter().enumerate() {
+        if c > 0 {
+            line.push(',');
+        }
+        match cell {
+            Cell::Num(v) => push_round_trip(line, *v),
+            Cell::Text(t) => push_csv_text(line, t),
+        }
+    }
+    line.push('\n');
     Ok(())
 }
 
@@ -638,26 +642,44 @@ fn validate_columns(columns: &[String]) -> Result<(), OutputError> {
 }
 
 /// Shortest string that parses back to exactly `v` (see the module comment for the ranges).
+#[cfg(test)]
 fn format_round_trip(v: f64) -> String {
+    let mut out = String::new();
+    push_round_trip(&mut out, v);
+    out
+}
+
+/// [`format_round_trip`] appended to `out`.
+fn push_round_trip(out: &mut String, v: f64) {
     let a = v.abs();
-    if a == 0.0 || (1e-4..1e15).contains(&a) {
-        format!("{v}")
+    // Writing to a String cannot fail.
+    let _ = if a == 0.0 || (1e-4..1e15).contains(&a) {
+        write!(out, "{v}")
     } else {
-        format!("{v:e}")
-    }
+        write!(out, "{v:e}")
+    };
 }
 
 /// A text cell as a CSV field, quoted when reading it back unquoted would change it.
 fn csv_text(t: &str) -> String {
+    let mut out = String::new();
+    push_csv_text(&mut out, t);
+    out
+}
+
+/// [`csv_text`] appended to `out`.
+fn push_csv_text(out: &mut String, t: &str) {
     let needs_quotes = t.is_empty()
         || t.contains([',', '"', '\n', '\r'])
         || t.trim() != t
         || t.starts_with('\u{feff}')
         || t.parse::<f64>().is_ok();
     if needs_quotes {
-        format!("\"{}\"", t.replace('"', "\"\""))
+        out.push('"');
+        out.push_str(&t.replace('"', "\"\""));
+        out.push('"');
     } else {
-        t.to_string()
+        out.push_str(t);
     }
 }
 

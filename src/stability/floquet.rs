@@ -37,6 +37,20 @@ use num_complex::Complex64;
 use super::expm::expm;
 use super::StabilityError;
 
+/// Eigenvalues of a small real matrix (the state matrix of a time-invariant point or a
+/// monodromy matrix), each complex pair as exact conjugates with the positive imaginary part
+/// first: [`super::eigenvalues::real_eigenvalues`], with faer's general solver where its QR
+/// iteration does not converge. `what` names the matrix in the error.
+fn eigenvalues(m: &Mat<f64>, what: &'static str) -> Result<Vec<Complex64>, StabilityError> {
+    if let Some(values) = super::eigenvalues::real_eigenvalues(m.nrows(), |i, j| m[(i, j)]) {
+        return Ok(values);
+    }
+    let values = m
+        .eigenvalues()
+        .map_err(|_| StabilityError::Numerics(what))?;
+    Ok(values.iter().map(|z| Complex64::new(z.re, z.im)).collect())
+}
+
 /// One non-linear coordinate of the system: its force input and its observations.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Channel {
@@ -282,14 +296,14 @@ impl PeriodicSystem {
         self.check()?;
         let out: Vec<Complex64> = if let Some(seg) = self.time_invariant() {
             let t = self.period_s();
-            let values = self
-                .segment_matrix(seg)
-                .eigenvalues()
-                .map_err(|_| StabilityError::Numerics("eigenvalues of the system matrix"))?;
+            let values = eigenvalues(
+                &self.segment_matrix(seg),
+                "eigenvalues of the system matrix",
+            )?;
             let mut out = Vec::with_capacity(values.len());
             let mut i = 0;
             while i < values.len() {
-                let lambda = Complex64::new(values[i].re, values[i].im);
+                let lambda = values[i];
                 let mu = (lambda * t).exp();
                 let pair = lambda.im != 0.0
                     && values
@@ -311,10 +325,7 @@ impl PeriodicSystem {
                 Some(segments) => self.product(&segments)?,
                 None => self.monodromy()?,
             };
-            let values = phi
-                .eigenvalues()
-                .map_err(|_| StabilityError::Numerics("eigenvalues of the monodromy matrix"))?;
-            values.iter().map(|z| Complex64::new(z.re, z.im)).collect()
+            eigenvalues(&phi, "eigenvalues of the monodromy matrix")?
         };
         if out.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
             return Err(StabilityError::Numerics("non-finite Floquet multiplier"));

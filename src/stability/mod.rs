@@ -32,6 +32,7 @@
 //! ([`CrossingKind`]): +1 a fold (saddle-node), -1 a period doubling, a complex pair a
 //! Neimark-Sacker (secondary Hopf) bifurcation to quasi-periodic motion.
 
+pub(crate) mod eigenvalues;
 pub(crate) mod expm;
 pub(crate) mod floquet;
 
@@ -131,8 +132,13 @@ pub struct Floquet {
 
 impl Floquet {
     /// Sorts `multipliers` and judges them.
-    pub fn from_multipliers(mut multipliers: Vec<Complex64>) -> Self {
-        multipliers.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+    pub fn from_multipliers(multipliers: Vec<Complex64>) -> Self {
+        // Each modulus once (a square root each), not twice per comparison; the same stable
+        // sort on the same values, so the same order.
+        let mut by_modulus: Vec<(f64, Complex64)> =
+            multipliers.into_iter().map(|mu| (mu.norm(), mu)).collect();
+        by_modulus.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let multipliers: Vec<Complex64> = by_modulus.into_iter().map(|(_, mu)| mu).collect();
         let critical = multipliers
             .first()
             .copied()
