@@ -784,3 +784,66 @@ fn study_resonance_speed_is_the_main_peak_near_the_gear_pair_mode() {
     assert_eq!(resonance, at, "main peak {best} at {at} rpm");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A fold has a Floquet multiplier at +1 exactly. cases/two_stage.toml's 8 harmonics are too
+/// few for its superharmonic resonance near 1 110 rpm: one of the balance's folds there
+/// carries a multiplier 0.31 away from +1, and the summary says so (and `--json` lists it).
+/// With 16 harmonics the resonance's folds move by up to 11 rpm, the two analyses agree
+/// (within 0.03 of +1) and the check is silent.
+#[test]
+fn folds_where_balance_and_floquet_disagree_are_named() {
+    let dir = temp_dir("fold_check");
+    let run = |harmonics: &str, name: &str| {
+        let out = gearsim(&[
+            "sweep",
+            "cases/two_stage.toml",
+            "--speeds",
+            "1050:1250:5",
+            "--harmonics",
+            harmonics,
+            "--json",
+            "--out",
+            dir.join(name).to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        (json_of(&out), stderr)
+    };
+    let (j, stderr) = run("8", "h8");
+    let listed = j["folds_disagreeing"].as_array().expect("array").clone();
+    assert!(!listed.is_empty(), "{j}");
+    for f in &listed {
+        let (re, im) = (
+            f["multiplier_re"].as_f64().unwrap(),
+            f["multiplier_im"].as_f64().unwrap(),
+        );
+        assert!(((re - 1.0).powi(2) + im * im).sqrt() > 0.05, "{f}");
+    }
+    assert!(
+        stderr.contains("fold(s) the Floquet multiplier nearest +1 is far from it"),
+        "{stderr}"
+    );
+    // The same folds in bifurcations.csv, with the multiplier that the check read.
+    let types = csv_column(&dir.join("h8").join("bifurcations.csv"), "type");
+    assert!(types.iter().filter(|t| *t == "fold").count() >= listed.len());
+    let (j, stderr) = run("16", "h16");
+    assert_eq!(
+        j["folds_disagreeing"].as_array().map(|a| a.len()),
+        Some(0),
+        "{j}"
+    );
+    assert!(!stderr.contains("is far from it"), "{stderr}");
+    let re = csv_column(&dir.join("h16").join("bifurcations.csv"), "multiplier_re");
+    let im = csv_column(&dir.join("h16").join("bifurcations.csv"), "multiplier_im");
+    let types = csv_column(&dir.join("h16").join("bifurcations.csv"), "type");
+    let mut folds = 0;
+    for ((t, re), im) in types.iter().zip(&re).zip(&im) {
+        if t == "fold" {
+            let (re, im): (f64, f64) = (re.parse().unwrap(), im.parse().unwrap());
+            assert!(((re - 1.0).powi(2) + im * im).sqrt() < 0.03, "{re} {im}");
+            folds += 1;
+        }
+    }
+    assert!(folds >= 2, "{types:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -16,7 +16,7 @@ use gearsim::case::{self, LoadedCase};
 use gearsim::model::Model;
 use gearsim::sim::analysis::{steady_response, Periodicity, SimOptions, Start};
 use gearsim::sim::model::Hysteresis;
-use gearsim::stability::FloquetMethod;
+use gearsim::stability::{FloquetMethod, STABILITY_MARGIN};
 use gearsim::sweep::{self, Direction, PointKind, PointStatus, SweepOptions, SweepResult};
 
 fn light_pair(edit: impl FnOnce(&mut gearsim::case::Case)) -> (LoadedCase, Model) {
@@ -653,4 +653,81 @@ fn no_stable_periodic_motion_is_reported_where_the_full_model_never_settles() {
         sweep_td.dslr_max[0],
         td.summary.meshes[0].dslr_max
     );
+}
+
+/// cases/helical_ste.toml's axial and tilting bearings have no damping, and the mode in which
+/// both gears move alike along them is not damped by the mesh either: a pair of multipliers
+/// stays on the unit circle at every speed (the verdict takes it as neutral). A period
+/// doubling must still report the multiplier that crosses at -1, not that pair (which is as
+/// large: it did before, 0.93 + 0.36i and 0.99 + 0.12i).
+#[test]
+fn a_bifurcation_reports_the_crossing_multiplier_beside_undamped_modes() {
+    let loaded = case::load(Path::new("cases/helical_ste.toml")).expect("shipped case");
+    let model = Model::from_case(&loaded).expect("model");
+    let r = run(&loaded, &model);
+    // The premise: the stable traced points all have their largest multiplier on the circle.
+    let stable: Vec<f64> = r
+        .curves
+        .iter()
+        .flat_map(|c| &c.points)
+        .filter_map(|p| p.floquet.as_ref())
+        .filter(|f| f.stable)
+        .map(|f| f.max_modulus)
+        .collect();
+    assert!(stable.len() > 100, "{} stable points", stable.len());
+    for m in &stable {
+        assert!(
+            (m - 1.0).abs() < 1e-10,
+            "largest |mu| {m} on a stable point"
+        );
+    }
+    let doublings: Vec<_> = r
+        .bifurcations
+        .iter()
+        .filter(|b| b.kind == PointKind::PeriodDoubling)
+        .collect();
+    assert!(!doublings.is_empty(), "{:?}", r.bifurcations);
+    for b in doublings {
+        let (re, im) = b.multiplier.expect("multiplier at a located doubling");
+        // The doubling is placed where the balance's period-2 problem bifurcates; the
+        // monodromy's multiplier is -1 there to the truncation of the balance.
+        assert!(
+            (re + 1.0).abs() < 0.01 && im == 0.0,
+            "period doubling at {} rpm reports {re} + {im}i",
+            b.speed_rpm
+        );
+    }
+    // Without the period-2 family the doubling is placed by the Floquet test alone: where
+    // the verdict changes, |mu| = 1 + 1e-7 beside the neutral pair. (|mu| - 1 had no sign
+    // change there, and the bracket's traced end points were reported as the doublings.)
+    let loaded = loaded
+        .edit(|c| c.analysis.continuation.max_period = 1)
+        .expect("valid case");
+    let model = Model::from_case(&loaded).expect("model");
+    let r = run(&loaded, &model);
+    let traced: Vec<f64> = r.curves[0]
+        .points
+        .iter()
+        .filter(|p| p.kind == PointKind::Regular)
+        .map(|p| p.speed_rpm)
+        .collect();
+    let doublings: Vec<_> = r
+        .bifurcations
+        .iter()
+        .filter(|b| b.kind == PointKind::PeriodDoubling)
+        .collect();
+    assert_eq!(doublings.len(), 2, "{:?}", r.bifurcations);
+    for b in doublings {
+        let (re, im) = b.multiplier.expect("multiplier at a located doubling");
+        assert!(
+            (re + 1.0 + STABILITY_MARGIN).abs() < 1e-8 && im == 0.0,
+            "period doubling at {} rpm reports {re} + {im}i",
+            b.speed_rpm
+        );
+        assert!(
+            traced.iter().all(|&s| (s - b.speed_rpm).abs() > 1e-6),
+            "the doubling at {} rpm is a traced point, not located",
+            b.speed_rpm
+        );
+    }
 }

@@ -673,6 +673,25 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
     json.insert("harmonics".into(), result.harmonics.into());
     json.insert("speed_points".into(), opts.speeds_rpm.len().into());
     json.insert("branches".into(), sweep_branches_json(&result, &records));
+    json.insert(
+        "folds_disagreeing".into(),
+        result
+            .bifurcations
+            .iter()
+            .filter(|b| b.fold_disagrees())
+            .map(|b| {
+                let (re, im) = b.multiplier.unwrap_or((f64::NAN, f64::NAN));
+                serde_json::json!({
+                    "curve": b.curve,
+                    "period": b.period,
+                    "speed_rpm": b.speed_rpm,
+                    "multiplier_re": re,
+                    "multiplier_im": im,
+                })
+            })
+            .collect::<Vec<_>>()
+            .into(),
+    );
     if !confirmation.is_null() {
         json.insert("confirmation".into(), confirmation);
     }
@@ -849,6 +868,26 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult, records: &[BranchRe
                 })
                 .collect();
             say!("  bifurcations: {}", list.join("; "));
+        }
+        let doubtful: Vec<String> = result
+            .bifurcations
+            .iter()
+            .filter(|b| b.fold_disagrees())
+            .filter_map(|b| {
+                let (re, im) = b.multiplier?;
+                Some(if im == 0.0 {
+                    format!("{:.1} rpm: {re:.3}", b.speed_rpm)
+                } else {
+                    format!("{:.1} rpm: {re:.3}{im:+.3}i", b.speed_rpm)
+                })
+            })
+            .collect();
+        if !doubtful.is_empty() {
+            say!(
+                "  check: at {} fold(s) the Floquet multiplier nearest +1 is far from it ({}): the harmonic balance and the stability analysis disagree there, most often a balance short of harmonics; compare with more (--harmonics)",
+                doubtful.len(),
+                doubtful.join("; ")
+            );
         }
     }
     for b in records {

@@ -156,6 +156,18 @@ impl Floquet {
     pub fn crossing(&self) -> CrossingKind {
         CrossingKind::of(self.critical)
     }
+
+    /// The multiplier nearest to `target` (None if there are none: a verdict read back
+    /// without its multipliers). At a bifurcation, with `target` where its kind puts the
+    /// crossing multiplier on the unit circle, this is the multiplier that crosses there,
+    /// which need not be the largest: an undamped mode keeps a pair on the circle at every
+    /// speed, and a fold on an unstable stretch has another multiplier outside it already.
+    pub fn nearest(&self, target: Complex64) -> Option<Complex64> {
+        self.multipliers
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - target).norm().total_cmp(&(b - target).norm()))
+    }
 }
 
 /// Appends to `out` the phases (rad, in [0, 2 pi)) where the orbit (x, y) with two-sided

@@ -17,6 +17,7 @@
 //! when the odd part's projection on phi changes sign, i.e. when the period-2n curve has come
 //! back to the period-n curve at another period doubling.
 
+use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -29,7 +30,7 @@ use crate::hb::continuation::{
 use crate::hb::{self, fourier, ContactRegime, HarmonicProblem, NonlinearElement, Workspace};
 use crate::linalg::DenseLu;
 use crate::model::Model;
-use crate::stability::{CrossingKind, Floquet, FloquetMethod, StabilityModel};
+use crate::stability::{CrossingKind, Floquet, FloquetMethod, StabilityModel, STABILITY_MARGIN};
 
 /// Samples per period of the mesh summaries of curve points (DSLR, regime): 16 per highest
 /// harmonic, as the AFT evaluation.
@@ -170,6 +171,12 @@ pub struct CurvePoint {
     pub meshes: Vec<MeshState>,
     /// Floquet multipliers and verdict (None when the stability analysis is off or failed).
     pub floquet: Option<Floquet>,
+    /// At a located bifurcation, the Floquet multiplier that crosses the unit circle there
+    /// (re, im): of this point's multipliers the one nearest +1 at a fold, and at a
+    /// stability change the one nearest the direction on the circle of the unstable
+    /// neighbour's largest multiplier (-1 for a period doubling). None elsewhere.
+    #[serde(default)]
+    pub crossing_multiplier: Option<(f64, f64)>,
     /// The continuation point (coefficients in the family's layout, tangent).
     #[serde(skip)]
     pub(crate) point: ContinuationPoint,
@@ -236,8 +243,31 @@ pub struct Bifurcation {
     pub arclength: f64,
     /// Per mesh.
     pub dslr_max: Vec<f64>,
-    /// The critical Floquet multiplier (re, im), if computed.
+    /// The Floquet multiplier that crosses the unit circle here (re, im), if computed
+    /// ([`CurvePoint::crossing_multiplier`]).
     pub multiplier: Option<(f64, f64)>,
+}
+
+/// How far (|mu - 1|) a fold's crossing multiplier may lie from +1 before the fold is called
+/// doubtful ([`Bifurcation::fold_disagrees`]). At a fold of the periodic solution one
+/// multiplier is +1 exactly; the balance places the fold and the monodromy of the
+/// linearisation about the balanced orbit gives the multipliers, so the two agree where the
+/// balance is converged. The shipped cases' folds are within 0.036 of +1, except four of
+/// cases/two_stage.toml's (0.10-0.56 away), which come within 0.02 of it when the harmonics
+/// are doubled (docs/continuation.md, "Location").
+pub const FOLD_MULTIPLIER_MISMATCH: f64 = 0.05;
+
+impl Bifurcation {
+    /// A fold whose crossing multiplier (the one nearest +1) is farther than
+    /// [`FOLD_MULTIPLIER_MISMATCH`] from +1: the harmonic balance and the stability analysis
+    /// disagree there, most often because the balance is short of harmonics (a superharmonic
+    /// resonance at low speed). False for other kinds and where no multiplier was computed.
+    pub fn fold_disagrees(&self) -> bool {
+        self.kind == PointKind::Fold
+            && self.multiplier.is_some_and(|(re, im)| {
+                (Complex64::new(re, im) - 1.0).norm() > FOLD_MULTIPLIER_MISMATCH
+            })
+    }
 }
 
 /// The located bifurcations of `curves`, in curve and arclength order.
@@ -255,7 +285,7 @@ pub fn bifurcations(curves: &[Curve]) -> Vec<Bifurcation> {
                     speed_rpm: p.speed_rpm,
                     arclength: p.arclength,
                     dslr_max: p.meshes.iter().map(|m| m.dslr_max).collect(),
-                    multiplier: p.floquet.as_ref().map(|f| (f.critical.re, f.critical.im)),
+                    multiplier: p.crossing_multiplier,
                 })
         })
         .collect()
@@ -302,6 +332,14 @@ impl TraceSettings {
     }
 }
 
+/// The multiplier of `floquet` nearest to `target` on the unit circle, as (re, im): the one
+/// crossing at a bifurcation ([`CurvePoint::crossing_multiplier`]).
+fn crossing(floquet: Option<&Floquet>, target: Complex64) -> Option<(f64, f64)> {
+    floquet
+        .and_then(|f| f.nearest(target))
+        .map(|mu| (mu.re, mu.im))
+}
+
 /// Tracer of curves over a set of families (index i: period 2^i).
 pub struct Tracer<'a, 'm> {
     pub families: &'a [Family<'m>],
@@ -342,6 +380,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
             kind,
             meshes,
             floquet: None,
+            crossing_multiplier: None,
             point,
         })
     }
@@ -467,11 +506,28 @@ impl<'a, 'm> Tracer<'a, 'm> {
                         cont.locate(&a.point, &p.point, &mut |q| q.parameter_rate(), 1e-9)?;
                     let mut cp = self.curve_point(fi, located, PointKind::Fold)?;
                     cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
+                    cp.crossing_multiplier =
+                        crossing(cp.floquet.as_ref(), Complex64::new(1.0, 0.0));
                     out.push(cp);
                 } else if flip && self.stability.is_some() {
+                    // Zero on the circle |mu| = 1, or at the verdict's margin 1 + 1e-7 where
+                    // the stable side has a multiplier on the circle already: an undamped
+                    // mode keeps one there (at 1 +- 1e-14) at every speed, and |mu| - 1
+                    // then changes sign at random along the stable side.
+                    let stable_largest = [&a.floquet, &p.floquet]
+                        .into_iter()
+                        .flatten()
+                        .filter(|f| f.stable)
+                        .map(|f| f.max_modulus)
+                        .fold(0.0, f64::max);
+                    let circle = if stable_largest < 1.0 {
+                        1.0
+                    } else {
+                        1.0 + STABILITY_MARGIN
+                    };
                     let mut test = |q: &ContinuationPoint| {
                         self.floquet(fi, q.parameter, &q.coeffs)
-                            .map(|f| f.max_modulus - 1.0)
+                            .map(|f| f.max_modulus - circle)
                             .unwrap_or(0.0)
                     };
                     let located = cont.locate(&a.point, &p.point, &mut test, 1e-9)?;
@@ -508,6 +564,15 @@ impl<'a, 'm> Tracer<'a, 'm> {
                     });
                     if !duplicate {
                         let mut cp = self.curve_point(fi, located, kind)?;
+                        // The crossing multiplier: the one nearest where the unstable
+                        // neighbour's largest multiplier points on the circle.
+                        let direction = unstable
+                            .floquet
+                            .as_ref()
+                            .map(|f| f.critical / f.critical.norm())
+                            .filter(|d| d.is_finite());
+                        cp.crossing_multiplier =
+                            direction.and_then(|d| crossing(floquet.as_ref(), d));
                         cp.floquet = floquet;
                         out.push(cp);
                     }

@@ -44,7 +44,10 @@ use crate::hb::{
 use crate::model::Model;
 use crate::sim::model::SimError;
 use crate::stability::{FloquetMethod, StabilityError, StabilityModel};
-pub use curves::{Bifurcation, Curve, CurveEnd, CurveOrigin, CurvePoint, MeshState, PointKind};
+pub use curves::{
+    Bifurcation, Curve, CurveEnd, CurveOrigin, CurvePoint, MeshState, PointKind,
+    FOLD_MULTIPLIER_MISMATCH,
+};
 
 /// Name of the per-mesh quantity `column` of mesh `mesh` among `mesh_count` meshes in files
 /// and summaries: `column` itself for a single mesh (so single-mesh files keep their names),
