@@ -339,6 +339,22 @@ fn every_shipped_case_is_reported() {
                 path.display()
             );
         }
+        // Folds where the balance and the Floquet analysis disagree are said so, one each
+        // (cases/two_stage.toml has some at its 8 harmonics: tests/cli.rs).
+        let doubtful = sweep
+            .bifurcations
+            .iter()
+            .filter(|b| b.fold_disagrees())
+            .count();
+        assert_eq!(
+            html.matches("the stability analysis disagree here").count(),
+            doubtful,
+            "{}",
+            path.display()
+        );
+        if path.ends_with("two_stage.toml") {
+            assert!(doubtful > 0, "{:?}", sweep.bifurcations);
+        }
         if !ldp.is_empty() {
             assert!(
                 html.contains("Loaded static transmission error, mesh"),

@@ -525,12 +525,25 @@ fn sweep_section(
         ));
     }
     for b in &s.bifurcations {
-        facts.push(format!(
+        let mut fact = format!(
             "{} at {} rpm (period {})",
             b.kind.name().replace('_', " "),
             num(b.speed_rpm, 6),
             b.period
-        ));
+        );
+        if let (true, Some((re, im))) = (b.fold_disagrees(), b.multiplier) {
+            let multiplier = if im == 0.0 {
+                num(re, 4)
+            } else {
+                let sign = if im < 0.0 { "-" } else { "+" };
+                format!("{} {sign} {}i", num(re, 4), num(im.abs(), 4))
+            };
+            fact.push_str(&format!(
+                ": its Floquet multiplier nearest +1 is {multiplier}, so the harmonic balance \
+                 and the stability analysis disagree here (most often too few harmonics)"
+            ));
+        }
+        facts.push(fact);
     }
     for j in &s.jumps {
         facts.push(format!(
