@@ -679,15 +679,16 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
             .bifurcations
             .iter()
             .filter(|b| b.fold_disagrees())
-            .map(|b| {
-                let (re, im) = b.multiplier.unwrap_or((f64::NAN, f64::NAN));
-                serde_json::json!({
+            .filter_map(|b| {
+                // A doubtful fold always has its multiplier.
+                let (re, im) = b.multiplier?;
+                Some(serde_json::json!({
                     "curve": b.curve,
                     "period": b.period,
                     "speed_rpm": b.speed_rpm,
                     "multiplier_re": re,
                     "multiplier_im": im,
-                })
+                }))
             })
             .collect::<Vec<_>>()
             .into(),
