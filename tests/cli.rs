@@ -847,3 +847,69 @@ fn folds_where_balance_and_floquet_disagree_are_named() {
     assert!(folds >= 2, "{types:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A traced sweep writes the same tables on one thread as on several. Its curve points'
+/// states and stability, its events (folds, stability changes, period doublings), its DSLR
+/// peaks and the condensation of its grid are made in parallel and put back in order, and
+/// each branch's rows reach the writers from a thread of their own (docs/sweep.md, "Speed,
+/// ninth session"). cases/two_stage.toml has folds, Neimark-Sacker points and peaks;
+/// cases/light_pair.toml period doublings and a period-2 curve.
+#[test]
+fn a_traced_sweep_writes_the_same_tables_on_any_number_of_threads() {
+    for (case, kinds) in [
+        ("cases/two_stage.toml", &["fold", "neimark_sacker"][..]),
+        ("cases/light_pair.toml", &["fold", "period_doubling"][..]),
+    ] {
+        let name = std::path::Path::new(case)
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .expect("case name");
+        let run = |threads: &str| {
+            let dir = temp_dir(&format!("threads_{name}_{threads}"));
+            let out = Command::new(env!("CARGO_BIN_EXE_gearsim"))
+                .env("RAYON_NUM_THREADS", threads)
+                .args(["sweep", "-q", case, "--out", dir.to_str().unwrap()])
+                .output()
+                .expect("run gearsim");
+            assert!(
+                out.status.success(),
+                "{case} on {threads} thread(s): {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            dir
+        };
+        let (one, three) = (run("1"), run("3"));
+        let bifurcations = csv_column(&one.join("bifurcations.csv"), "type");
+        for kind in kinds {
+            assert!(
+                bifurcations.iter().any(|t| t == kind),
+                "{case}: no {kind} to locate in parallel: {bifurcations:?}"
+            );
+        }
+        assert!(
+            csv_column(&one.join("branches.csv"), "point")
+                .iter()
+                .any(|p| p == "peak"),
+            "{case}: no DSLR peak refined"
+        );
+        let mut tables: Vec<_> = std::fs::read_dir(&one)
+            .expect("output folder")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+            .collect();
+        tables.sort();
+        assert!(tables.len() >= 7, "{case}: {tables:?}");
+        for table in &tables {
+            let file = table.file_name().expect("file name");
+            let a = std::fs::read(table).expect("one-thread table");
+            let b = std::fs::read(three.join(file)).expect("three-thread table");
+            assert!(
+                a == b,
+                "{case}: {} differs between one and three threads",
+                file.to_string_lossy()
+            );
+        }
+        let _ = std::fs::remove_dir_all(&one);
+        let _ = std::fs::remove_dir_all(&three);
+    }
+}

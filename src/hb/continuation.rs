@@ -306,12 +306,17 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         }
         let p = (self.problem_at)(parameter)
             .map_err(|source| ContinuationError::Problem { parameter, source })?;
+        self.keep(parameter, p.clone());
+        Ok(p)
+    }
+
+    /// Puts a problem just built into the cache of recent ones.
+    fn keep(&mut self, parameter: f64, problem: HarmonicProblem) {
         self.built += 1;
         if self.cache.len() >= 4 {
             self.cache.remove(0);
         }
-        self.cache.push((parameter, p.clone()));
-        Ok(p)
+        self.cache.push((parameter, problem));
     }
 
     fn workspace(&mut self, p: &HarmonicProblem) -> Workspace {
@@ -382,6 +387,21 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             scale_m: p.reference_scale_m(),
         });
         Ok((r, jac, r_lambda, p.reference_scale_m()))
+    }
+
+    /// R_lambda at (parameter, x), the one [`Self::linearise`] gives, without copying a kept
+    /// R and J out or solving for the tangent: what a predictor from a point that carries
+    /// its tangent needs (the trials of [`Self::locate`] from the points found before).
+    fn r_lambda(&mut self, parameter: f64, x: &[f64]) -> Result<Vec<f64>, ContinuationError<E>> {
+        if let Some(l) = self
+            .linearised
+            .iter()
+            .find(|l| l.parameter == parameter && l.coeffs == x)
+        {
+            return Ok(l.r_lambda.clone());
+        }
+        self.linearise(parameter, x)
+            .map(|(_, _, r_lambda, _)| r_lambda)
     }
 
     /// Unit tangent (scaled) at a solution, oriented along `previous` (or along
@@ -526,7 +546,26 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 fixed_point: None,
                 ..NewtonOptions::default()
             };
-            let sol = solve_point(&p, Some(x), &opts, &mut ws);
+            // The corrected point keeps this speed, so its tangent will ask for the problem
+            // at this speed + delta (`linearise`): with a thread to spare it is built while
+            // Newton corrects (the same numbers; it waits in the cache). On one thread it is
+            // left to the tangent, which a failed correction never asks for it.
+            let partner = parameter + Self::difference_step(parameter, self.scales.parameter);
+            let speculate =
+                rayon::current_num_threads() > 1 && !self.cache.iter().any(|(q, _)| *q == partner);
+            let problem_at = self.problem_at;
+            let (sol, built) = if speculate {
+                rayon::join(
+                    || solve_point(&p, Some(x), &opts, &mut ws),
+                    // A failure is left for the tangent to meet and report.
+                    || problem_at(partner).ok(),
+                )
+            } else {
+                (solve_point(&p, Some(x), &opts, &mut ws), None)
+            };
+            if let Some(q) = built {
+                self.keep(partner, q);
+            }
             let sol = match sol {
                 Ok(sol) => sol,
                 Err(e) => {
@@ -890,8 +929,9 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         from: &ContinuationPoint,
         h: f64,
     ) -> Result<Option<ContinuationPoint>, ContinuationError<E>> {
-        let r_lambda = match self.tangent(from.parameter, &from.coeffs, Some(&from.tangent), 1.0) {
-            Ok((_, r)) => r,
+        // `from` carries its tangent: only R_lambda is wanted, as its tangent had it.
+        let r_lambda = match self.r_lambda(from.parameter, &from.coeffs) {
+            Ok(r) => r,
             Err(ContinuationError::Hb(_)) => return Ok(None),
             Err(e) => return Err(e),
         };

@@ -291,6 +291,13 @@ pub fn bifurcations(curves: &[Curve]) -> Vec<Bifurcation> {
         .collect()
 }
 
+/// What [`Tracer::locate_events`] located between two consecutive points of a curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Event {
+    Fold,
+    StabilityChange,
+}
+
 /// Settings of the tracing.
 #[derive(Debug, Clone)]
 pub struct TraceSettings {
@@ -463,15 +470,16 @@ impl<'a, 'm> Tracer<'a, 'm> {
             TraceEnd::MaxSteps => CurveEnd::MaxSteps,
             TraceEnd::Closed => CurveEnd::Closed,
         };
-        let mut points = trace
+        // The mesh states and the stability of every point, in parallel.
+        let points = trace
             .points
-            .into_iter()
-            .map(|p| self.curve_point(fi, p, PointKind::Regular))
-            .collect::<Result<Vec<_>, _>>()?;
-        // Stability of every point, in parallel.
-        points.par_iter_mut().for_each(|p| {
-            p.floquet = self.floquet(fi, p.speed_rpm, p.coefficients());
-        });
+            .into_par_iter()
+            .map(|p| {
+                let mut cp = self.curve_point(fi, p, PointKind::Regular)?;
+                cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
+                Ok(cp)
+            })
+            .collect::<Result<Vec<_>, SweepError>>()?;
         let mut curve = Curve {
             id,
             period: fam.period,
@@ -479,103 +487,44 @@ impl<'a, 'm> Tracer<'a, 'm> {
             end,
             points,
         };
-        self.locate_events(&mut cont, fi, &mut curve)?;
+        self.locate_events(fi, &mut curve)?;
         Ok(curve)
     }
 
-    /// Locates folds, stability changes and DSLR peaks between the points of `curve` and
-    /// inserts them.
-    fn locate_events(
+    /// A continuation of family `fi` with the trace's settings: the events and peaks of a
+    /// curve are each located with one of their own ([`Self::locate_events`]).
+    fn continuation<'f>(
         &self,
-        cont: &mut Continuation<'_, ModelError>,
-        fi: usize,
-        curve: &mut Curve,
-    ) -> Result<(), SweepError> {
-        let mut out: Vec<CurvePoint> = Vec::with_capacity(curve.points.len() + 8);
+        problem_at: &'f (dyn Fn(f64) -> Result<HarmonicProblem, ModelError> + Sync),
+    ) -> Result<Continuation<'f, ModelError>, SweepError> {
+        Ok(Continuation::new(
+            problem_at,
+            self.settings.scales,
+            self.settings.continuation,
+        )?)
+    }
+
+    /// Locates folds, stability changes and DSLR peaks between the points of `curve` and
+    /// inserts them. Each event lies between two consecutive points and each peak around one
+    /// point, independently of the others: they are located in parallel, each with a
+    /// continuation of its own (a continuation's caches only spare recomputation, the same
+    /// point gives the same numbers), and inserted in the order of the curve.
+    fn locate_events(&self, fi: usize, curve: &mut Curve) -> Result<(), SweepError> {
         let points = std::mem::take(&mut curve.points);
-        for (i, p) in points.iter().enumerate() {
-            if i > 0 {
-                let a = &points[i - 1];
-                let fold = a.point.parameter_rate() * p.point.parameter_rate() < 0.0;
-                let flip = match (&a.floquet, &p.floquet) {
-                    (Some(fa), Some(fb)) => fa.stable != fb.stable,
-                    _ => false,
-                };
-                if fold {
-                    let located =
-                        cont.locate(&a.point, &p.point, &mut |q| q.parameter_rate(), 1e-9)?;
-                    let mut cp = self.curve_point(fi, located, PointKind::Fold)?;
-                    cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
-                    cp.crossing_multiplier =
-                        crossing(cp.floquet.as_ref(), Complex64::new(1.0, 0.0));
-                    out.push(cp);
-                } else if flip && self.stability.is_some() {
-                    // Zero on the circle |mu| = 1, or at the verdict's margin 1 + 1e-7 where
-                    // the stable side has a multiplier on the circle already: an undamped
-                    // mode keeps one there (at 1 +- 1e-14) at every speed, and |mu| - 1
-                    // then changes sign at random along the stable side.
-                    let stable_largest = [&a.floquet, &p.floquet]
-                        .into_iter()
-                        .flatten()
-                        .filter(|f| f.stable)
-                        .map(|f| f.max_modulus)
-                        .fold(0.0, f64::max);
-                    let circle = if stable_largest < 1.0 {
-                        1.0
-                    } else {
-                        1.0 + STABILITY_MARGIN
-                    };
-                    let mut test = |q: &ContinuationPoint| {
-                        self.floquet(fi, q.parameter, &q.coeffs)
-                            .map(|f| f.max_modulus - circle)
-                            .unwrap_or(0.0)
-                    };
-                    let located = cont.locate(&a.point, &p.point, &mut test, 1e-9)?;
-                    let floquet = self.floquet(fi, located.parameter, &located.coeffs);
-                    // The kind from the multiplier that crossed, read on the unstable side.
-                    let unstable = if a.floquet.as_ref().is_some_and(|f| !f.stable) {
-                        a
-                    } else {
-                        p
-                    };
-                    let kind = unstable
-                        .floquet
-                        .as_ref()
-                        .map(|f| PointKind::of_crossing(f.crossing()))
-                        .unwrap_or(PointKind::NeimarkSacker);
-                    // A period doubling is moved to where the harmonic balance's own
-                    // period-2n problem bifurcates (the odd block's determinant vanishes), so
-                    // that the branch switch starts exactly on the pitchfork; the two agree to
-                    // the truncation of the balance (see docs/continuation.md).
-                    let located = if kind == PointKind::PeriodDoubling {
-                        self.refine_doubling(cont, fi, &a.point, &p.point)?
-                            .unwrap_or(located)
-                    } else {
-                        located
-                    };
-                    let floquet = if kind == PointKind::PeriodDoubling {
-                        self.floquet(fi, located.parameter, &located.coeffs)
-                    } else {
-                        floquet
-                    };
-                    // A stability change at a fold just located is that fold.
-                    let duplicate = out.last().is_some_and(|q: &CurvePoint| {
-                        q.kind.is_bifurcation() && (q.arclength - located.arclength).abs() <= 1e-4
+        let events = (1..points.len())
+            .into_par_iter()
+            .map(|i| self.event_between(fi, &points[i - 1], &points[i]))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut out: Vec<CurvePoint> = Vec::with_capacity(points.len() + 8);
+        for (p, event) in points.iter().zip(std::iter::once(None).chain(events)) {
+            if let Some((event, cp)) = event {
+                // A stability change at a fold just located is that fold.
+                let duplicate = event == Event::StabilityChange
+                    && out.last().is_some_and(|q: &CurvePoint| {
+                        q.kind.is_bifurcation() && (q.arclength - cp.arclength).abs() <= 1e-4
                     });
-                    if !duplicate {
-                        let mut cp = self.curve_point(fi, located, kind)?;
-                        // The crossing multiplier: the one nearest where the unstable
-                        // neighbour's largest multiplier points on the circle.
-                        let direction = unstable
-                            .floquet
-                            .as_ref()
-                            .map(|f| f.critical / f.critical.norm())
-                            .filter(|d| d.is_finite());
-                        cp.crossing_multiplier =
-                            direction.and_then(|d| crossing(floquet.as_ref(), d));
-                        cp.floquet = floquet;
-                        out.push(cp);
-                    }
+                if !duplicate {
+                    out.push(cp);
                 }
             }
             out.push(p.clone());
@@ -583,68 +532,175 @@ impl<'a, 'm> Tracer<'a, 'm> {
         // DSLR peaks: a parabola through a local maximum and its neighbours, corrected at its
         // vertex (twice), for every mesh.
         let meshes = out.first().map_or(0, |p| p.meshes.len());
-        let mut peaks = Vec::new();
-        for j in 0..meshes {
-            for i in 1..out.len().saturating_sub(1) {
-                let (a, b, c) = (&out[i - 1], &out[i], &out[i + 1]);
+        let maxima: Vec<(usize, usize)> = (0..meshes)
+            .flat_map(|j| (1..out.len().saturating_sub(1)).map(move |i| (j, i)))
+            .filter(|&(j, i)| {
                 let (da, db, dc) = (
-                    a.meshes[j].dslr_max,
-                    b.meshes[j].dslr_max,
-                    c.meshes[j].dslr_max,
+                    out[i - 1].meshes[j].dslr_max,
+                    out[i].meshes[j].dslr_max,
+                    out[i + 1].meshes[j].dslr_max,
                 );
-                if !(db >= da && db > dc) {
-                    continue;
-                }
-                let mut base = b.point.clone();
-                let mut tri = [(a.arclength, da), (b.arclength, db), (c.arclength, dc)];
-                let mut best: Option<CurvePoint> = None;
-                for _ in 0..2 {
-                    let [(s0, f0), (s1, f1), (s2, f2)] = tri;
-                    let denom = (s0 - s1) * (s0 - s2) * (s1 - s2);
-                    if denom == 0.0 {
-                        break;
-                    }
-                    let aa = (s2 * (f1 - f0) + s1 * (f0 - f2) + s0 * (f2 - f1)) / denom;
-                    let bb =
-                        (s2 * s2 * (f0 - f1) + s1 * s1 * (f2 - f0) + s0 * s0 * (f1 - f2)) / denom;
-                    if aa >= 0.0 {
-                        break;
-                    }
-                    let vertex = -bb / (2.0 * aa);
-                    if !(vertex > s0 && vertex < s2) {
-                        break;
-                    }
-                    let Some(q) = cont.point_at(&base, vertex - base.arclength)? else {
-                        break;
-                    };
-                    let cp = self.curve_point(fi, q, PointKind::Peak)?;
-                    let v = cp.meshes[j].dslr_max;
-                    let s = cp.arclength;
-                    // Keep the three best points around the vertex.
-                    let mut pts = vec![tri[0], tri[1], tri[2], (s, v)];
-                    pts.sort_by(|x, y| x.0.total_cmp(&y.0));
-                    let top = (0..4)
-                        .max_by(|&x, &y| pts[x].1.total_cmp(&pts[y].1))
-                        .unwrap_or(1)
-                        .clamp(1, 2);
-                    tri = [pts[top - 1], pts[top], pts[top + 1]];
-                    if best.as_ref().is_none_or(|bp| v > bp.meshes[j].dslr_max) {
-                        base = cp.point.clone();
-                        best = Some(cp);
-                    }
-                }
-                if let Some(mut cp) = best {
-                    if cp.meshes[j].dslr_max > db {
-                        cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
-                        peaks.push(cp);
-                    }
-                }
-            }
-        }
-        out.extend(peaks);
+                db >= da && db > dc
+            })
+            .collect();
+        let peaks = maxima
+            .into_par_iter()
+            .map(|(j, i)| self.peak_around(fi, j, [&out[i - 1], &out[i], &out[i + 1]]))
+            .collect::<Result<Vec<_>, _>>()?;
+        out.extend(peaks.into_iter().flatten());
         out.sort_by(|a, b| a.arclength.total_cmp(&b.arclength));
         curve.points = out;
         Ok(())
+    }
+
+    /// The fold or stability change between the consecutive points `a` and `p` of a curve of
+    /// family `fi`, located, if the tangent's speed component or the stability verdict
+    /// changes between them.
+    fn event_between(
+        &self,
+        fi: usize,
+        a: &CurvePoint,
+        p: &CurvePoint,
+    ) -> Result<Option<(Event, CurvePoint)>, SweepError> {
+        let fold = a.point.parameter_rate() * p.point.parameter_rate() < 0.0;
+        let flip = match (&a.floquet, &p.floquet) {
+            (Some(fa), Some(fb)) => fa.stable != fb.stable,
+            _ => false,
+        };
+        let stability_change = flip && self.stability.is_some();
+        if !(fold || stability_change) {
+            return Ok(None);
+        }
+        let fam = &self.families[fi];
+        let problem_at = |s: f64| fam.problem(s);
+        let mut cont = self.continuation(&problem_at)?;
+        if fold {
+            let located = cont.locate(&a.point, &p.point, &mut |q| q.parameter_rate(), 1e-9)?;
+            let mut cp = self.curve_point(fi, located, PointKind::Fold)?;
+            cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
+            cp.crossing_multiplier = crossing(cp.floquet.as_ref(), Complex64::new(1.0, 0.0));
+            return Ok(Some((Event::Fold, cp)));
+        }
+        // Zero on the circle |mu| = 1, or at the verdict's margin 1 + 1e-7 where the stable
+        // side has a multiplier on the circle already: an undamped mode keeps one there (at
+        // 1 +- 1e-14) at every speed, and |mu| - 1 then changes sign at random along the
+        // stable side.
+        let stable_largest = [&a.floquet, &p.floquet]
+            .into_iter()
+            .flatten()
+            .filter(|f| f.stable)
+            .map(|f| f.max_modulus)
+            .fold(0.0, f64::max);
+        let circle = if stable_largest < 1.0 {
+            1.0
+        } else {
+            1.0 + STABILITY_MARGIN
+        };
+        // The kind from the multiplier that crossed, read on the unstable side.
+        let unstable = if a.floquet.as_ref().is_some_and(|f| !f.stable) {
+            a
+        } else {
+            p
+        };
+        let kind = unstable
+            .floquet
+            .as_ref()
+            .map(|f| PointKind::of_crossing(f.crossing()))
+            .unwrap_or(PointKind::NeimarkSacker);
+        // A period doubling is placed where the harmonic balance's own period-2n problem
+        // bifurcates (the odd block's determinant vanishes), so that the branch switch starts
+        // exactly on the pitchfork; the two agree to the truncation of the balance (see
+        // docs/continuation.md). Only where that fails (no period-2n family, or no sign
+        // change of the determinant) is the change located on the multipliers.
+        let refined = if kind == PointKind::PeriodDoubling {
+            self.refine_doubling(&mut cont, fi, &a.point, &p.point)?
+        } else {
+            None
+        };
+        let located = match refined {
+            Some(located) => located,
+            None => {
+                let mut test = |q: &ContinuationPoint| {
+                    self.floquet(fi, q.parameter, &q.coeffs)
+                        .map(|f| f.max_modulus - circle)
+                        .unwrap_or(0.0)
+                };
+                cont.locate(&a.point, &p.point, &mut test, 1e-9)?
+            }
+        };
+        let floquet = self.floquet(fi, located.parameter, &located.coeffs);
+        let mut cp = self.curve_point(fi, located, kind)?;
+        // The crossing multiplier: the one nearest where the unstable neighbour's largest
+        // multiplier points on the circle.
+        let direction = unstable
+            .floquet
+            .as_ref()
+            .map(|f| f.critical / f.critical.norm())
+            .filter(|d| d.is_finite());
+        cp.crossing_multiplier = direction.and_then(|d| crossing(floquet.as_ref(), d));
+        cp.floquet = floquet;
+        Ok(Some((Event::StabilityChange, cp)))
+    }
+
+    /// The DSLR peak of mesh `j` around the local maximum `around[1]` (between its neighbours
+    /// `around[0]` and `around[2]`): a parabola through the three, corrected at its vertex,
+    /// twice; `None` if the corrected vertex is no higher than the maximum.
+    fn peak_around(
+        &self,
+        fi: usize,
+        j: usize,
+        around: [&CurvePoint; 3],
+    ) -> Result<Option<CurvePoint>, SweepError> {
+        let [a, b, c] = around;
+        let (da, db, dc) = (
+            a.meshes[j].dslr_max,
+            b.meshes[j].dslr_max,
+            c.meshes[j].dslr_max,
+        );
+        let fam = &self.families[fi];
+        let problem_at = |s: f64| fam.problem(s);
+        let mut cont = self.continuation(&problem_at)?;
+        let mut base = b.point.clone();
+        let mut tri = [(a.arclength, da), (b.arclength, db), (c.arclength, dc)];
+        let mut best: Option<CurvePoint> = None;
+        for _ in 0..2 {
+            let [(s0, f0), (s1, f1), (s2, f2)] = tri;
+            let denom = (s0 - s1) * (s0 - s2) * (s1 - s2);
+            if denom == 0.0 {
+                break;
+            }
+            let aa = (s2 * (f1 - f0) + s1 * (f0 - f2) + s0 * (f2 - f1)) / denom;
+            let bb = (s2 * s2 * (f0 - f1) + s1 * s1 * (f2 - f0) + s0 * s0 * (f1 - f2)) / denom;
+            if aa >= 0.0 {
+                break;
+            }
+            let vertex = -bb / (2.0 * aa);
+            if !(vertex > s0 && vertex < s2) {
+                break;
+            }
+            let Some(q) = cont.point_at(&base, vertex - base.arclength)? else {
+                break;
+            };
+            let cp = self.curve_point(fi, q, PointKind::Peak)?;
+            let v = cp.meshes[j].dslr_max;
+            let s = cp.arclength;
+            // Keep the three best points around the vertex.
+            let mut pts = vec![tri[0], tri[1], tri[2], (s, v)];
+            pts.sort_by(|x, y| x.0.total_cmp(&y.0));
+            let top = (0..4)
+                .max_by(|&x, &y| pts[x].1.total_cmp(&pts[y].1))
+                .unwrap_or(1)
+                .clamp(1, 2);
+            tri = [pts[top - 1], pts[top], pts[top + 1]];
+            if best.as_ref().is_none_or(|bp| v > bp.meshes[j].dslr_max) {
+                base = cp.point.clone();
+                best = Some(cp);
+            }
+        }
+        Ok(best.filter(|cp| cp.meshes[j].dslr_max > db).map(|mut cp| {
+            cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
+            cp
+        }))
     }
 
     /// The curves branching off `curve` at its period doublings (period 2n), each traced to

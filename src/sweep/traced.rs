@@ -86,105 +86,50 @@ fn resonance_windows(
     deflection_m: f64,
 ) -> Vec<(f64, f64, f64)> {
     let per_rpm = family.fundamental_rad_s(1.0);
-    let mut out = Vec::new();
-    for mode in &reduced.kept {
-        for k in 1..=family.harmonics() {
-            let centre = mode.frequency_rad_s / (k as f64 * per_rpm);
-            if centre < bounds.0 || centre > bounds.1 {
-                continue;
-            }
-            let width = 2.0 * mode.damping_ratio.max(1e-6) * centre;
-            if width > 5.0 * max_speed_step {
-                continue;
-            }
-            let Ok(point) = family.cond.at(centre) else {
-                continue;
-            };
-            let response = point.problem.linear_response[k]
-                .iter()
-                .map(|z| z.norm())
-                .fold(0.0, f64::max);
-            if response >= 0.01 * deflection_m {
-                out.push((centre, 0.25 * width, 3.0 * width));
-            }
-        }
-    }
-    out
+    let candidates: Vec<(usize, f64, f64)> = reduced
+        .kept
+        .iter()
+        .flat_map(|mode| {
+            (1..=family.harmonics()).filter_map(move |k| {
+                let centre = mode.frequency_rad_s / (k as f64 * per_rpm);
+                let width = 2.0 * mode.damping_ratio.max(1e-6) * centre;
+                let inside = centre >= bounds.0 && centre <= bounds.1;
+                (inside && width <= 5.0 * max_speed_step).then_some((k, centre, width))
+            })
+        })
+        .collect();
+    let window = |&(k, centre, width): &(usize, f64, f64)| {
+        let problem = family.cond.problem_at(centre).ok()?;
+        let response = problem.linear_response[k]
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
+        (response >= 0.01 * deflection_m).then_some((centre, 0.25 * width, 3.0 * width))
+    };
+    // Each candidate's condensation is independent of the others': in parallel, after the
+    // first, which builds the pole-residue forms that the others then share (they are built
+    // once, on first use).
+    let first = candidates.first().map(window);
+    let rest: Vec<_> = candidates
+        .get(1..)
+        .unwrap_or_default()
+        .par_iter()
+        .map(window)
+        .collect();
+    first.into_iter().chain(rest).flatten().collect()
 }
 
-/// Run the traced sweep. With a `sink`, every grid point goes to it as it is made and the
-/// result keeps the records (`branches` empty); without, the result holds every point.
-pub(super) fn run(
-    model: &Model,
-    opts: &SweepOptions,
-    settings: &Settings,
+/// The curves of the traced sweep over the grid's range: the period-1 curves from the lowest
+/// speed up (a new one from the next grid speed where one ends inside the range, and one from
+/// the highest speed down if its solution there is on none of them), then the period-doubled
+/// curves branching off them.
+fn trace_curves(
+    tracer: &Tracer<'_, '_>,
+    grid: &[f64],
     progress: &(dyn Fn() + Sync),
-    sink: Option<&dyn PointSink>,
-) -> Result<StreamedSweep, SweepError> {
-    let grid = &opts.speeds_rpm;
+) -> Result<Vec<Curve>, SweepError> {
     let (lo, hi) = (grid[0], grid[grid.len() - 1]);
-    let observed = observed_dofs(model);
-    let mut families = Vec::new();
-    let mut period = 1;
-    while period <= settings.max_period {
-        families.push(Family::new(
-            model,
-            observed.clone(),
-            opts.time_samples,
-            period,
-        )?);
-        period *= 2;
-    }
-    let stability = stability_model(model, &families[0], settings, hi)?;
-    if let Some(sink) = sink {
-        sink.begin(families[0].harmonics(), super::PointOrder::Ascending)?;
-    }
-    let deflection = model
-        .meshes
-        .iter()
-        .map(|m| (m.static_load_n / m.stiffness_n_per_m).abs())
-        .fold(0.0, f64::max)
-        .max(1e-12);
     let range = (hi - lo).max(1e-6 * hi);
-    let max_speed_step = settings.max_speed_step * range;
-    let windows = match (&stability, settings.resolve_narrow_resonances) {
-        (Some((sm, _)), true) => resonance_windows(
-            &families[0],
-            sm.reduced(),
-            (lo, hi),
-            max_speed_step,
-            deflection,
-        ),
-        _ => Vec::new(),
-    };
-    let newton = newton_options(&opts.solver);
-    let trace_settings = TraceSettings {
-        continuation: ContinuationOptions {
-            initial_step: settings.initial_step,
-            min_step: settings.min_step,
-            max_step: settings.max_step,
-            max_turn_rad: settings.max_turn_deg.to_radians(),
-            predictor_error: settings.predictor_error,
-            tolerance: newton.relative_tolerance,
-            ..ContinuationOptions::default()
-        },
-        scales: Scales {
-            coefficient: deflection,
-            parameter: range,
-        },
-        bounds: (lo, hi),
-        max_period: settings.max_period,
-        floquet: stability.as_ref().map(|s| s.1),
-        windows,
-        max_speed_step_rpm: max_speed_step,
-        newton,
-    };
-    let tracer = Tracer {
-        families: &families,
-        stability: stability.as_ref().map(|s| &s.0),
-        settings: &trace_settings,
-    };
-
     // 1. Period-1 curves over the range.
     let mut curves: Vec<Curve> = Vec::new();
     let mut from = lo;
@@ -267,6 +212,101 @@ pub(super) fn run(
         c.id = i;
     }
     progress();
+    Ok(curves)
+}
+
+/// Run the traced sweep. With a `sink`, every grid point goes to it as it is made and the
+/// result keeps the records (`branches` empty); without, the result holds every point.
+pub(super) fn run(
+    model: &Model,
+    opts: &SweepOptions,
+    settings: &Settings,
+    progress: &(dyn Fn() + Sync),
+    sink: Option<&dyn PointSink>,
+) -> Result<StreamedSweep, SweepError> {
+    let grid = &opts.speeds_rpm;
+    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
+    let observed = observed_dofs(model);
+    let mut families = Vec::new();
+    let mut period = 1;
+    while period <= settings.max_period {
+        families.push(Family::new(
+            model,
+            observed.clone(),
+            opts.time_samples,
+            period,
+        )?);
+        period *= 2;
+    }
+    let stability = stability_model(model, &families[0], settings, hi)?;
+    if let Some(sink) = sink {
+        sink.begin(families[0].harmonics(), super::PointOrder::Ascending)?;
+    }
+    let deflection = model
+        .meshes
+        .iter()
+        .map(|m| (m.static_load_n / m.stiffness_n_per_m).abs())
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let range = (hi - lo).max(1e-6 * hi);
+    let max_speed_step = settings.max_speed_step * range;
+    let windows = match (&stability, settings.resolve_narrow_resonances) {
+        (Some((sm, _)), true) => resonance_windows(
+            &families[0],
+            sm.reduced(),
+            (lo, hi),
+            max_speed_step,
+            deflection,
+        ),
+        _ => Vec::new(),
+    };
+    let newton = newton_options(&opts.solver);
+    let trace_settings = TraceSettings {
+        continuation: ContinuationOptions {
+            initial_step: settings.initial_step,
+            min_step: settings.min_step,
+            max_step: settings.max_step,
+            max_turn_rad: settings.max_turn_deg.to_radians(),
+            predictor_error: settings.predictor_error,
+            tolerance: newton.relative_tolerance,
+            ..ContinuationOptions::default()
+        },
+        scales: Scales {
+            coefficient: deflection,
+            parameter: range,
+        },
+        bounds: (lo, hi),
+        max_period: settings.max_period,
+        floquet: stability.as_ref().map(|s| s.1),
+        windows,
+        max_speed_step_rpm: max_speed_step,
+        newton,
+    };
+    let tracer = Tracer {
+        families: &families,
+        stability: stability.as_ref().map(|s| &s.0),
+        settings: &trace_settings,
+    };
+
+    // The condensation at the grid speeds of the first chunk, from which the grid's solutions
+    // start (with the recovery of every observed dof), does not depend on the curves: it is
+    // made while they are traced, by the threads the tracing leaves idle (a curve is traced
+    // point after point). The first speed is condensed before, so that the pole-residue
+    // forms (built once, on first use) are built once. On one thread it is the same work
+    // in another order.
+    let chunk_speeds = &grid[..grid.len().min(super::GRID_CHUNK)];
+    let first_point = families[0].cond.at(chunk_speeds[0]);
+    let (curves, rest_points) = rayon::join(
+        || trace_curves(&tracer, grid, progress),
+        || {
+            chunk_speeds[1..]
+                .par_iter()
+                .map(|&s| families[0].cond.at(s))
+                .collect::<Vec<_>>()
+        },
+    );
+    let mut curves = curves?;
+    let condensed_chunk: Vec<_> = std::iter::once(first_point).chain(rest_points).collect();
 
     // 3. The physical sweeps (nothing to walk on if no solution converged anywhere: every
     // point is then reported as not converged).
@@ -404,13 +444,21 @@ pub(super) fn run(
                             period: curve.period,
                         })?;
                     let speed = grid[g];
-                    let point = families[fi].cond.at(speed)?;
+                    // Condensed while the curves were traced (period 1, first chunk), or now.
+                    let condensed;
+                    let point = match condensed_chunk.get(g).filter(|_| fi == 0) {
+                        Some(Ok(point)) => point,
+                        _ => {
+                            condensed = families[fi].cond.at(speed)?;
+                            &condensed
+                        }
+                    };
                     // `at` gives `problem_at`'s problem bit for bit: one condensation.
                     let sol = walker.solve_on_segment_in(&point.problem, curve, k, speed)?;
                     let iterations = sol.status.iterations();
                     SpeedResult::solved(
                         model,
-                        &point,
+                        point,
                         PointStart::Curve(c),
                         sol,
                         iterations,
@@ -437,28 +485,36 @@ pub(super) fn run(
                 }
             }
         }
-        for ((_, w), out) in walks.iter().zip(&mut outs) {
-            for &g in chunk {
-                let point = match on_curve(w, g) {
-                    Some(key) => {
-                        let left = uses.get_mut(&key).map(|n| {
-                            *n -= 1;
-                            *n
-                        });
-                        let taken = match left {
-                            Some(0) => solved.remove(&key),
-                            _ => solved.get(&key).cloned(),
-                        };
-                        // Not `None`: every grid speed on a curve is a task above.
-                        taken.unwrap_or_else(|| {
-                            unsolved_grid_point(model, grid[g], &GridMotion::Failed)
-                        })
-                    }
-                    None => unsolved_grid_point(model, grid[g], &w.grid[g]),
-                };
-                out.push(point)?;
-            }
-        }
+        let branch_points: Vec<Vec<SpeedResult>> = walks
+            .iter()
+            .map(|(_, w)| {
+                chunk
+                    .iter()
+                    .map(|&g| match on_curve(w, g) {
+                        Some(key) => {
+                            let left = uses.get_mut(&key).map(|n| {
+                                *n -= 1;
+                                *n
+                            });
+                            let taken = match left {
+                                Some(0) => solved.remove(&key),
+                                _ => solved.get(&key).cloned(),
+                            };
+                            // Not `None`: every grid speed on a curve is a task above.
+                            taken.unwrap_or_else(|| {
+                                unsolved_grid_point(model, grid[g], &GridMotion::Failed)
+                            })
+                        }
+                        None => unsolved_grid_point(model, grid[g], &w.grid[g]),
+                    })
+                    .collect()
+            })
+            .collect();
+        // Each branch's points go to the sink (the writers' rows) on a thread of their own:
+        // a sink keeps each branch apart (see `PointSink::point`).
+        outs.par_iter_mut()
+            .zip(branch_points)
+            .try_for_each(|(out, points)| points.into_iter().try_for_each(|p| out.push(p)))?;
     }
     let mut made = Vec::new();
     for ((_, w), out) in walks.iter().zip(outs) {
