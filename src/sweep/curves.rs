@@ -291,13 +291,6 @@ pub fn bifurcations(curves: &[Curve]) -> Vec<Bifurcation> {
         .collect()
 }
 
-/// What [`Tracer::locate_events`] located between two consecutive points of a curve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Event {
-    Fold,
-    StabilityChange,
-}
-
 /// Settings of the tracing.
 #[derive(Debug, Clone)]
 pub struct TraceSettings {
@@ -517,16 +510,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
             .collect::<Result<Vec<_>, _>>()?;
         let mut out: Vec<CurvePoint> = Vec::with_capacity(points.len() + 8);
         for (p, event) in points.iter().zip(std::iter::once(None).chain(events)) {
-            if let Some((event, cp)) = event {
-                // A stability change at a fold just located is that fold.
-                let duplicate = event == Event::StabilityChange
-                    && out.last().is_some_and(|q: &CurvePoint| {
-                        q.kind.is_bifurcation() && (q.arclength - cp.arclength).abs() <= 1e-4
-                    });
-                if !duplicate {
-                    out.push(cp);
-                }
-            }
+            out.extend(event);
             out.push(p.clone());
         }
         // DSLR peaks: a parabola through a local maximum and its neighbours, corrected at its
@@ -555,13 +539,14 @@ impl<'a, 'm> Tracer<'a, 'm> {
 
     /// The fold or stability change between the consecutive points `a` and `p` of a curve of
     /// family `fi`, located, if the tangent's speed component or the stability verdict
-    /// changes between them.
+    /// changes between them (a fold where both do: a stability change at a fold is that
+    /// fold).
     fn event_between(
         &self,
         fi: usize,
         a: &CurvePoint,
         p: &CurvePoint,
-    ) -> Result<Option<(Event, CurvePoint)>, SweepError> {
+    ) -> Result<Option<CurvePoint>, SweepError> {
         let fold = a.point.parameter_rate() * p.point.parameter_rate() < 0.0;
         let flip = match (&a.floquet, &p.floquet) {
             (Some(fa), Some(fb)) => fa.stable != fb.stable,
@@ -579,7 +564,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
             let mut cp = self.curve_point(fi, located, PointKind::Fold)?;
             cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
             cp.crossing_multiplier = crossing(cp.floquet.as_ref(), Complex64::new(1.0, 0.0));
-            return Ok(Some((Event::Fold, cp)));
+            return Ok(Some(cp));
         }
         // Zero on the circle |mu| = 1, or at the verdict's margin 1 + 1e-7 where the stable
         // side has a multiplier on the circle already: an undamped mode keeps one there (at
@@ -639,7 +624,7 @@ impl<'a, 'm> Tracer<'a, 'm> {
             .filter(|d| d.is_finite());
         cp.crossing_multiplier = direction.and_then(|d| crossing(floquet.as_ref(), d));
         cp.floquet = floquet;
-        Ok(Some((Event::StabilityChange, cp)))
+        Ok(Some(cp))
     }
 
     /// The DSLR peak of mesh `j` around the local maximum `around[1]` (between its neighbours
