@@ -9,6 +9,10 @@ use gearsim::case;
 use gearsim::model::Model;
 use gearsim::sweep::{run, SweepOptions};
 
+/// The binary's allocator (src/bin/gearsim.rs), so that the figures are those of the command.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn kubo(edit: impl FnOnce(&mut gearsim::case::Case)) -> Model {
     let loaded = case::load(Path::new("cases/kubo.toml"))
         .expect("shipped case loads")

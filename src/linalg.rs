@@ -107,6 +107,11 @@ impl<T: LuScalar> DenseLu<T> {
         }
     }
 
+    /// Order n of the systems.
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
     /// The matrix A, row-major (`a[i * n + j]` = A_ij), to be filled before
     /// [`DenseLu::factor`]. Its content is unspecified after a factorisation.
     pub fn matrix_mut(&mut self) -> &mut [T] {

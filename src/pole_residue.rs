@@ -24,6 +24,7 @@
 
 use faer::{c64, Mat};
 use num_complex::Complex64;
+use std::sync::OnceLock;
 
 use crate::linalg::complex_eigen;
 
@@ -81,7 +82,39 @@ pub struct PoleResidue {
     backward_error: f64,
     /// Highest test frequency (rad/s): the form is used up to it only.
     highest_checked_rad_s: f64,
+    /// Per load column of [`Self::solve_in_place`], the first load met there and its modal
+    /// coordinates before the frequency's gains: the condensation's mesh-coupling columns
+    /// are the same at every speed, so their projection (the sum over the loaded dof) is
+    /// made once. A load is reused only when it is bit for bit the one kept, so the
+    /// coordinates are those the sums would give (and which thread kept them does not
+    /// matter).
+    projections: Vec<OnceLock<Projection>>,
 }
+
+/// A load column and its modal coordinates L^T f (real and imaginary parts, 2n each), as
+/// [`PoleResidue::solve_in_place`] sums them.
+#[derive(Debug, Clone)]
+struct Projection {
+    load_bits: Vec<(u64, u64)>,
+    q_re: Vec<f64>,
+    q_im: Vec<f64>,
+}
+
+impl Projection {
+    /// Whether `load` is bit for bit the kept one.
+    fn matches(&self, load: &[Complex64]) -> bool {
+        self.load_bits.len() == load.len()
+            && self
+                .load_bits
+                .iter()
+                .zip(load)
+                .all(|(&(re, im), z)| re == z.re.to_bits() && im == z.im.to_bits())
+    }
+}
+
+/// Load columns per form whose projections are kept (the condensed coordinates and the
+/// forces; a model with more coordinates sums the rest each time).
+const KEPT_PROJECTIONS: usize = 16;
 
 impl PoleResidue {
     /// The form of the group of order `order` with non-zero entries `entries`, at spin over
@@ -249,6 +282,7 @@ impl PoleResidue {
             left_im: left_t.iter().map(|z| z.im).collect(),
             backward_error: 0.0,
             highest_checked_rad_s: 0.0,
+            projections: Vec::new(),
         };
         // An undamped (or rigid: lambda = 0) root sits on the real axis, where the
         // excitation frequencies are: the band path judges such a matrix by its pivots.
@@ -262,6 +296,8 @@ impl PoleResidue {
         let (backward_error, highest) = form.check(entries, beta)?;
         form.backward_error = backward_error;
         form.highest_checked_rad_s = highest;
+        // The check's test loads are no loads of the sweep: keep none of them.
+        form.projections = (0..KEPT_PROJECTIONS).map(|_| OnceLock::new()).collect();
         (form.backward_error <= BACKWARD_ERROR_LIMIT).then_some(form)
     }
 
@@ -351,6 +387,36 @@ impl PoleResidue {
         nearest.sqrt()
     }
 
+    /// The modal coordinates L^T f of the load `load` (n entries) into `q_re`, `q_im` (2n
+    /// each), summed over the loaded dof in order; false (and the coordinates unwritten) if
+    /// nothing is loaded.
+    fn project(&self, load: &[Complex64], q_re: &mut [f64], q_im: &mut [f64]) -> bool {
+        let p = 2 * self.order;
+        let mut loaded = false;
+        for (a, f) in load.iter().enumerate() {
+            if f.re == 0.0 && f.im == 0.0 {
+                continue;
+            }
+            let l_re = &self.left_re[a * p..(a + 1) * p];
+            let l_im = &self.left_im[a * p..(a + 1) * p];
+            if loaded {
+                for j in 0..p {
+                    q_re[j] += l_re[j] * f.re - l_im[j] * f.im;
+                    q_im[j] += l_re[j] * f.im + l_im[j] * f.re;
+                }
+            } else {
+                // The first load entry starts the sums from an exact 0 (0 + t, not t: the
+                // same rounding, and sign of zero, as accumulating onto zeros).
+                for j in 0..p {
+                    q_re[j] = 0.0 + (l_re[j] * f.re - l_im[j] * f.im);
+                    q_im[j] = 0.0 + (l_re[j] * f.im + l_im[j] * f.re);
+                }
+                loaded = true;
+            }
+        }
+        loaded
+    }
+
     /// Solves D(w) x = f for `columns` loads stored column-major in `rhs` (n x columns),
     /// writing x into `rhs` at the `rows` only (the other entries keep the loads; a column
     /// without load gets zeros). `modal` is scratch (grown to 4n (columns + 1) + 2n, never
@@ -392,28 +458,30 @@ impl PoleResidue {
         for c in 0..columns {
             let load = &rhs[c * n..(c + 1) * n];
             let (q_re, q_im) = coordinates[2 * p * c..2 * p * (c + 1)].split_at_mut(p);
-            let mut loaded = false;
-            for (a, f) in load.iter().enumerate() {
-                if f.re == 0.0 && f.im == 0.0 {
-                    continue;
+            let kept = self.projections.get(c).and_then(|slot| slot.get());
+            let loaded = match kept.filter(|k| k.matches(load)) {
+                Some(k) => {
+                    q_re.copy_from_slice(&k.q_re);
+                    q_im.copy_from_slice(&k.q_im);
+                    true
                 }
-                let l_re = &self.left_re[a * p..(a + 1) * p];
-                let l_im = &self.left_im[a * p..(a + 1) * p];
-                if loaded {
-                    for j in 0..p {
-                        q_re[j] += l_re[j] * f.re - l_im[j] * f.im;
-                        q_im[j] += l_re[j] * f.im + l_im[j] * f.re;
+                None => {
+                    let loaded = self.project(load, q_re, q_im);
+                    if loaded && kept.is_none() {
+                        if let Some(slot) = self.projections.get(c) {
+                            let _ = slot.set(Projection {
+                                load_bits: load
+                                    .iter()
+                                    .map(|z| (z.re.to_bits(), z.im.to_bits()))
+                                    .collect(),
+                                q_re: q_re.to_vec(),
+                                q_im: q_im.to_vec(),
+                            });
+                        }
                     }
-                } else {
-                    // The first load entry starts the sums from an exact 0 (0 + t, not t:
-                    // the same rounding, and sign of zero, as accumulating onto zeros).
-                    for j in 0..p {
-                        q_re[j] = 0.0 + (l_re[j] * f.re - l_im[j] * f.im);
-                        q_im[j] = 0.0 + (l_re[j] * f.im + l_im[j] * f.re);
-                    }
-                    loaded = true;
+                    loaded
                 }
-            }
+            };
             if !loaded {
                 for &a in rows {
                     rhs[c * n + a] = Complex64::new(0.0, 0.0);
@@ -600,11 +668,9 @@ impl Expansion {
 mod tests {
     use super::*;
 
-    /// A damped spring chain on a grounded spring with a gyroscopic-like skew coupling
-    /// between neighbours: the form's solution against a dense complex solve.
-    #[test]
-    fn form_solves_a_damped_chain_as_a_dense_solve() {
-        let n = 6;
+    /// A damped spring chain of `n` dof on a grounded spring with a gyroscopic-like skew
+    /// coupling between neighbours.
+    fn damped_chain(n: usize) -> Vec<GroupEntry> {
         let mut entries = Vec::new();
         for i in 0..n {
             let k = if i == 0 { 2.0e9 } else { 1.0e9 };
@@ -631,6 +697,14 @@ mod tests {
                 }
             }
         }
+        entries
+    }
+
+    /// The damped chain: the form's solution against a dense complex solve.
+    #[test]
+    fn form_solves_a_damped_chain_as_a_dense_solve() {
+        let n = 6;
+        let entries = damped_chain(n);
         let beta = 0.04;
         let form = PoleResidue::new(n, &entries, beta).expect("a well-conditioned form");
         assert!(form.backward_error() < 1e-13, "{}", form.backward_error());
@@ -653,6 +727,56 @@ mod tests {
             // The rows not asked for keep the load.
             assert_eq!(x[0], load[0]);
         }
+    }
+
+    /// A load column met again is not projected again: the form that keeps its projection
+    /// gives, bit for bit, what a freshly built form gives for the same loads, also when a
+    /// column's load changes (a force that varies with speed) and changes back, and when
+    /// the rows asked for change.
+    #[test]
+    fn kept_projections_give_the_fresh_forms_numbers() {
+        let n = 6;
+        let entries = damped_chain(n);
+        let beta = 0.04;
+        let form = PoleResidue::new(n, &entries, beta).expect("a well-conditioned form");
+        let coupling: Vec<c64> = (0..n)
+            .map(|a| {
+                if a == 2 {
+                    c64::new(1.0, 0.0)
+                } else {
+                    c64::new(0.0, 0.0)
+                }
+            })
+            .collect();
+        let force = |scale: f64| -> Vec<c64> {
+            (0..n)
+                .map(|a| c64::new(scale * (a as f64 - 2.0), 1.0))
+                .collect()
+        };
+        let bits = |x: &[c64]| {
+            x.iter()
+                .map(|z| (z.re.to_bits(), z.im.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        let cases: [(f64, f64, &[usize]); 5] = [
+            (2.0e4, 1.0, &[2, 4]),
+            (4.5e4, 1.0, &[2, 4]),
+            (9.0e4, 3.0, &[2]),
+            (3.0e5, 1.0, &[0, 1, 2, 3, 4, 5]),
+            (100.0, 3.0, &[2, 4]),
+        ];
+        let mut kept_modal = Vec::new();
+        for (w, scale, rows) in cases {
+            let mut rhs: Vec<c64> = coupling.iter().copied().chain(force(scale)).collect();
+            let mut fresh_rhs = rhs.clone();
+            assert!(form.solve_in_place(w, &mut rhs, 2, rows, &mut kept_modal));
+            let fresh = PoleResidue::new(n, &entries, beta).expect("the same form");
+            assert!(fresh.solve_in_place(w, &mut fresh_rhs, 2, rows, &mut Vec::new()));
+            assert_eq!(bits(&rhs), bits(&fresh_rhs), "w {w}, force scale {scale}");
+        }
+        // The coupling column was kept from the first call, the force column from the first
+        // force met: both slots are filled.
+        assert!(form.projections[0].get().is_some() && form.projections[1].get().is_some());
     }
 
     /// Two masses joined by a damped spring, nothing to ground: the rigid motion is a

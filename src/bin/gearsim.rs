@@ -13,6 +13,12 @@ mod console;
 
 use console::{detail, say};
 
+/// mimalloc instead of the system allocator: a sweep makes and frees many short-lived
+/// buffers (problems, Jacobians, workspaces), and glibc's malloc and free took about 6 % of a
+/// two-stage sweep's time (`perf record`). The numbers do not depend on the allocator.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use gearsim::case::{self, LoadedCase};
 use gearsim::ldp::SystemDeflection;
 use gearsim::model::Model;

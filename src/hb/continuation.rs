@@ -211,6 +211,9 @@ pub struct Continuation<'a, E> {
     /// again ([`Continuation::linearise`]), and the corrector's last residual evaluation
     /// made exactly these numbers.
     at_solution: Option<SolutionJacobian>,
+    /// The buffers of the last bordered factorisation (tangent or corrector), kept for the
+    /// next of the same order: every use fills the whole matrix first.
+    lu: Option<DenseLu<f64>>,
     built: usize,
 }
 
@@ -284,6 +287,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             cache: Vec::new(),
             linearised: Vec::new(),
             at_solution: None,
+            lu: None,
             built: 0,
         })
     }
@@ -317,6 +321,14 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             self.cache.remove(0);
         }
         self.cache.push((parameter, problem));
+    }
+
+    /// LU buffers for systems of order `n`: the kept ones if they have that order.
+    fn dense_lu(&mut self, n: usize) -> DenseLu<f64> {
+        match self.lu.take() {
+            Some(lu) if lu.order() == n => lu,
+            _ => DenseLu::new(n),
+        }
     }
 
     fn workspace(&mut self, p: &HarmonicProblem) -> Workspace {
@@ -433,7 +445,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         axis_lambda[n] = if reference[n] < 0.0 { -1.0 } else { 1.0 };
         let mut axis_largest = vec![0.0; size];
         axis_largest[largest] = reference[largest].signum();
-        let mut lu = DenseLu::new(size);
+        let mut lu = self.dense_lu(size);
         for candidate in [&reference, &axis_lambda, &axis_largest] {
             let a = lu.matrix_mut();
             for i in 0..n {
@@ -457,8 +469,10 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             if dot(&t, &reference) < 0.0 {
                 t.iter_mut().for_each(|v| *v = -*v);
             }
+            self.lu = Some(lu);
             return Ok((t, r_lambda));
         }
+        self.lu = Some(lu);
         Err(HbError::OutOfRange {
             what: "tangent of the solution curve at the speed".into(),
             value: parameter,

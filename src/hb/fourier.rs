@@ -92,6 +92,10 @@ pub struct FourierWorkspace {
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
     buffer: Vec<Complex64>,
+    /// The spectrum [`Self::synthesize`] transforms: bins 0..=H written per call, the rest
+    /// zero from the start (the transform leaves its input untouched, so the padding is
+    /// never cleared again).
+    spectrum: Vec<Complex64>,
     scratch: Vec<Complex64>,
 }
 
@@ -125,13 +129,14 @@ impl FourierWorkspace {
         });
         let scratch_len = forward
             .get_inplace_scratch_len()
-            .max(inverse.get_inplace_scratch_len());
+            .max(inverse.get_immutable_scratch_len());
         Self {
             harmonics,
             samples,
             forward,
             inverse,
             buffer: vec![Complex64::new(0.0, 0.0); samples],
+            spectrum: vec![Complex64::new(0.0, 0.0); samples],
             scratch: vec![Complex64::new(0.0, 0.0); scratch_len],
         }
     }
@@ -186,18 +191,16 @@ impl FourierWorkspace {
     pub fn synthesize(&mut self, coeffs: &[f64], out: &mut [f64]) {
         debug_assert_eq!(coeffs.len(), 2 * self.harmonics + 1);
         debug_assert_eq!(out.len(), self.samples);
-        // Bins 0..=H are written below; only the padding above H (overwritten by the
-        // previous in-place transform) needs zeroing.
-        let zero = Complex64::new(0.0, 0.0);
-        self.buffer[self.harmonics + 1..]
-            .iter_mut()
-            .for_each(|z| *z = zero);
-        self.buffer[0] = Complex64::new(coeffs[0], 0.0);
+        // Bins 0..=H are written here; the padding above H stays zero (see `spectrum`).
+        self.spectrum[0] = Complex64::new(coeffs[0], 0.0);
         for k in 1..=self.harmonics {
-            self.buffer[k] = Complex64::new(coeffs[2 * k - 1], coeffs[2 * k]);
+            self.spectrum[k] = Complex64::new(coeffs[2 * k - 1], coeffs[2 * k]);
         }
-        self.inverse
-            .process_with_scratch(&mut self.buffer, &mut self.scratch);
+        self.inverse.process_immutable_with_scratch(
+            &self.spectrum,
+            &mut self.buffer,
+            &mut self.scratch,
+        );
         for (x, z) in out.iter_mut().zip(self.buffer.iter()) {
             *x = z.re;
         }
@@ -306,6 +309,10 @@ mod tests {
         FourierWorkspace::with_cached(h, n, |ws| {
             ws.synthesize(&b, &mut first);
             FourierWorkspace::with_cached(h, n, |inner| inner.synthesize(&a, &mut nested));
+            // An analysis in between (it transforms in the sample buffer, not in the
+            // synthesis's zero-padded spectrum).
+            let mut coeffs = vec![0.0; 2 * h + 1];
+            ws.analyze(&first, &mut coeffs);
             ws.synthesize(&a, &mut again);
         });
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
