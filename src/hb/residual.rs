@@ -573,6 +573,25 @@ impl Workspace {
         )
     }
 
+    /// Runs `f` with a workspace for `problem` kept by the calling thread between calls, for
+    /// callers that solve one point at a time (the grid solutions of a traced sweep) and would
+    /// otherwise allocate and zero three n x n matrices per point. The numbers are those of a
+    /// fresh workspace: no evaluation or Newton step reads what a buffer held before it wrote
+    /// it (see [`HarmonicProblem::residual`]). A nested call gets a workspace of its own.
+    pub fn with_kept<R>(problem: &HarmonicProblem, f: impl FnOnce(&mut Workspace) -> R) -> R {
+        thread_local! {
+            static KEPT: std::cell::RefCell<Option<Workspace>> =
+                const { std::cell::RefCell::new(None) };
+        }
+        let mut ws = KEPT
+            .with(|kept| kept.borrow_mut().take())
+            .unwrap_or_else(|| Workspace::new(problem));
+        ws.ensure(problem);
+        let out = f(&mut ws);
+        KEPT.with(|kept| *kept.borrow_mut() = Some(ws));
+        out
+    }
+
     /// Workspace for m coordinates, H harmonics, N time samples (N >= 2 (2H+1) is assumed),
     /// elements of at most `widest` coordinates and Jacobian blocks of `block_len` entries
     /// in all.

@@ -502,13 +502,14 @@ impl<'a, 'm> Walker<'a, 'm> {
             .zip(b.coefficients())
             .map(|(x, y)| x + t * (y - x))
             .collect();
-        let mut ws = crate::hb::Workspace::new(p);
         let local = crate::hb::NewtonOptions {
             homotopy: None,
             fixed_point: None,
             ..self.tracer.settings.newton
         };
-        Ok(crate::hb::solve_point(p, Some(&guess), &local, &mut ws)?)
+        Ok(crate::hb::Workspace::with_kept(p, |ws| {
+            crate::hb::solve_point(p, Some(&guess), &local, ws)
+        })?)
     }
 
     /// Stable segments of period-`period` curves that contain `speed_rpm`, with the solution
