@@ -684,10 +684,8 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
         result
             .bifurcations
             .iter()
-            .filter(|b| b.fold_disagrees())
             .filter_map(|b| {
-                // A doubtful fold always has its multiplier.
-                let (re, im) = b.multiplier?;
+                let (re, im) = b.doubtful_multiplier()?;
                 Some(serde_json::json!({
                     "curve": b.curve,
                     "period": b.period,
@@ -879,9 +877,8 @@ fn print_sweep_summary(result: &gearsim::sweep::SweepResult, records: &[BranchRe
         let doubtful: Vec<String> = result
             .bifurcations
             .iter()
-            .filter(|b| b.fold_disagrees())
             .filter_map(|b| {
-                let (re, im) = b.multiplier?;
+                let (re, im) = b.doubtful_multiplier()?;
                 Some(if im == 0.0 {
                     format!("{:.1} rpm: {re:.3}", b.speed_rpm)
                 } else {

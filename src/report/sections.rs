@@ -531,7 +531,7 @@ fn sweep_section(
             num(b.speed_rpm, 6),
             b.period
         );
-        if let (true, Some((re, im))) = (b.fold_disagrees(), b.multiplier) {
+        if let Some((re, im)) = b.doubtful_multiplier() {
             let multiplier = if im == 0.0 {
                 num(re, 4)
             } else {

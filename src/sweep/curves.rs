@@ -268,6 +268,12 @@ impl Bifurcation {
                 (Complex64::new(re, im) - 1.0).norm() > FOLD_MULTIPLIER_MISMATCH
             })
     }
+
+    /// The crossing multiplier (re, im) of a doubtful fold ([`Self::fold_disagrees`]), what
+    /// the summary, the JSON and the report name; None for any other point.
+    pub fn doubtful_multiplier(&self) -> Option<(f64, f64)> {
+        self.multiplier.filter(|_| self.fold_disagrees())
+    }
 }
 
 /// The located bifurcations of `curves`, in curve and arclength order.
