@@ -211,8 +211,9 @@ pub struct Continuation<'a, E> {
     /// again ([`Continuation::linearise`]), and the corrector's last residual evaluation
     /// made exactly these numbers.
     at_solution: Option<SolutionJacobian>,
-    /// The buffers of the last bordered factorisation (tangent or corrector), kept for the
-    /// next of the same order: every use fills the whole matrix first.
+    /// The buffers of the last tangent's bordered factorisation, kept for the next tangent of
+    /// the same order (it fills the whole matrix first). The bordered corrector, rarer, makes
+    /// its own.
     lu: Option<DenseLu<f64>>,
     built: usize,
 }
