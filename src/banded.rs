@@ -359,122 +359,18 @@ impl BandedLu {
     /// factors and errors as [`BandedLu::factor`].
     pub fn factor_reusing(
         matrix: BandedMatrix,
-        mut pivots: Vec<usize>,
-        mut inv_diag: Vec<Complex64>,
+        pivots: Vec<usize>,
+        inv_diag: Vec<Complex64>,
     ) -> Result<Self, BandedError> {
-        let BandedMatrix {
-            n,
-            kl,
-            ku,
-            mut data,
-        } = matrix;
-        if n == 0 {
-            return Err(BandedError::EmptyMatrix);
+        // The condensation's small groups (a shaft's torsional chain is tridiagonal, a rigid
+        // body's dof stand alone) are factorised at every speed and harmonic, where the loop
+        // bounds of a run-time bandwidth cost more than the arithmetic: with the bandwidths
+        // as constants the compiler unrolls the same operations, in the same order.
+        match (matrix.kl, matrix.ku) {
+            (0, 0) => factor_band(matrix, 0, 0, pivots, inv_diag),
+            (1, 1) => factor_band(matrix, 1, 1, pivots, inv_diag),
+            (kl, ku) => factor_band(matrix, kl, ku, pivots, inv_diag),
         }
-        let kv = kl + ku;
-        let ldab = 2 * kl + ku + 1;
-
-        for j in 0..n {
-            for i in j.saturating_sub(ku)..=(j + kl).min(n - 1) {
-                if !data[j * ldab + kv + i - j].is_finite() {
-                    return Err(BandedError::NonFiniteEntry { row: i, col: j });
-                }
-            }
-            // The fill-in rows must start at zero; `BandedMatrix` never writes them, this
-            // only makes the factorisation independent of that invariant.
-            data[j * ldab..j * ldab + kl].fill(ZERO);
-        }
-
-        // Every entry is written at its elimination step before it is read.
-        pivots.clear();
-        pivots.resize(n, 0);
-        inv_diag.clear();
-        inv_diag.resize(n, ZERO);
-        // Last column reached by the row interchanges so far (the `JU` of zgbtf2).
-        let mut ju = 0;
-        for j in 0..n {
-            let km = kl.min(n - 1 - j);
-            let diag = j * ldab + kv;
-
-            let mut p = 0;
-            let mut best = cabs1(data[diag]);
-            for r in 1..=km {
-                let candidate = cabs1(data[diag + r]);
-                if candidate > best {
-                    best = candidate;
-                    p = r;
-                }
-            }
-            pivots[j] = j + p;
-            let pivot = data[diag + p];
-            if !pivot.is_finite() {
-                return Err(BandedError::NonFinitePivot { column: j });
-            }
-            if pivot == ZERO {
-                return Err(BandedError::Singular { column: j });
-            }
-
-            // The pivot row's band reaches column j + ku + p.
-            ju = ju.max((j + ku + p).min(n - 1));
-            if p != 0 {
-                for c in j..=ju {
-                    // Storage index of entry (j, c); c - j <= kl + ku.
-                    let row_j = c * ldab + kv - (c - j);
-                    data.swap(row_j, row_j + p);
-                }
-            }
-
-            let inv_pivot = recip(pivot);
-            if !inv_pivot.is_finite() {
-                // A subnormal pivot whose reciprocal overflows.
-                return Err(BandedError::NonFinitePivot { column: j });
-            }
-            inv_diag[j] = inv_pivot;
-            if km > 0 {
-                for l in &mut data[diag + 1..=diag + km] {
-                    *l *= inv_pivot;
-                }
-                // Rank-1 update of rows j+1..=j+km, columns j+1..=ju.
-                let (left, right) = data.split_at_mut((j + 1) * ldab);
-                let multipliers = &left[diag + 1..=diag + km];
-                for c in j + 1..=ju {
-                    // Storage index (within `right`) of entry (j, c); c - j <= kl + ku.
-                    let row_j = (c - j - 1) * ldab + kv - (c - j);
-                    let u_jc = right[row_j];
-                    if u_jc != ZERO {
-                        for (a, l) in right[row_j + 1..=row_j + km].iter_mut().zip(multipliers) {
-                            *a -= l * u_jc;
-                        }
-                    }
-                }
-            }
-        }
-
-        if let Some(k) = data.iter().position(|z| !z.is_finite()) {
-            return Err(BandedError::NonFiniteFactor { column: k / ldab });
-        }
-        let mut min_abs = f64::INFINITY;
-        let mut max_abs = 0.0_f64;
-        for j in 0..n {
-            let a = data[j * ldab + kv].norm();
-            if !a.is_finite() {
-                // |u_jj| overflowed although its components are finite.
-                return Err(BandedError::NonFiniteFactor { column: j });
-            }
-            min_abs = min_abs.min(a);
-            max_abs = max_abs.max(a);
-        }
-
-        Ok(BandedLu {
-            n,
-            kl,
-            ku,
-            data,
-            pivots,
-            inv_diag,
-            pivot_min: min_abs,
-            pivot_max: max_abs,
-        })
     }
 
     /// Matrix order `n`.
@@ -553,44 +449,191 @@ impl BandedLu {
         }
     }
 
-    /// `zgbtrs` (no transpose) for one right-hand side of length `n`.
+    /// `zgbtrs` (no transpose) for one right-hand side of length `n`, specialised for the
+    /// small bandwidths as [`BandedLu::factor_reusing`] is.
     fn solve_column(&self, b: &mut [Complex64]) {
-        let n = self.n;
-        let kl = self.kl;
-        let kv = self.kl + self.ku;
-        let ldab = 2 * self.kl + self.ku + 1;
-
-        // L y = P b, interchanges applied in elimination order.
-        if kl > 0 {
-            for j in 0..n - 1 {
-                let km = kl.min(n - 1 - j);
-                let p = self.pivots[j];
-                if p != j {
-                    b.swap(p, j);
-                }
-                let bj = b[j];
-                if bj != ZERO {
-                    let diag = j * ldab + kv;
-                    let multipliers = &self.data[diag + 1..=diag + km];
-                    for (bi, l) in b[j + 1..=j + km].iter_mut().zip(multipliers) {
-                        *bi -= l * bj;
-                    }
-                }
-            }
+        match (self.kl, self.ku) {
+            (0, 0) => solve_band(self, b, 0, 0),
+            (1, 1) => solve_band(self, b, 1, 1),
+            (kl, ku) => solve_band(self, b, kl, ku),
         }
+    }
+}
 
-        // U x = y, column-oriented back-substitution; U has upper bandwidth kl + ku.
-        for j in (0..n).rev() {
-            b[j] *= self.inv_diag[j];
-            let bj = b[j];
-            if bj != ZERO && j > 0 {
-                let top = j.saturating_sub(kv);
-                let start = j * ldab + kv + top - j;
-                let column = &self.data[start..start + (j - top)];
-                for (bi, u) in b[top..j].iter_mut().zip(column) {
-                    *bi -= u * bj;
+/// The factorisation of [`BandedLu::factor_reusing`] for a matrix with `kl` sub- and `ku`
+/// super-diagonals (`matrix`'s own); inlined into each call so that constant bandwidths
+/// specialise it.
+#[inline(always)]
+fn factor_band(
+    matrix: BandedMatrix,
+    kl: usize,
+    ku: usize,
+    mut pivots: Vec<usize>,
+    mut inv_diag: Vec<Complex64>,
+) -> Result<BandedLu, BandedError> {
+    let BandedMatrix { n, mut data, .. } = matrix;
+    if n == 0 {
+        return Err(BandedError::EmptyMatrix);
+    }
+    let kv = kl + ku;
+    let ldab = 2 * kl + ku + 1;
+
+    for j in 0..n {
+        // The fill-in rows must start at zero; `BandedMatrix` never writes them, this
+        // only makes the factorisation independent of that invariant.
+        data[j * ldab..j * ldab + kl].fill(ZERO);
+    }
+    // One pass without early exit (it vectorises) over the whole storage; only if it finds
+    // something is the band searched for the first non-finite entry (an entry outside the
+    // band is no error, as before).
+    if !all_finite(&data) {
+        for j in 0..n {
+            for i in j.saturating_sub(ku)..=(j + kl).min(n - 1) {
+                if !data[j * ldab + kv + i - j].is_finite() {
+                    return Err(BandedError::NonFiniteEntry { row: i, col: j });
                 }
             }
         }
     }
+
+    // Every entry is written at its elimination step before it is read.
+    pivots.clear();
+    pivots.resize(n, 0);
+    inv_diag.clear();
+    inv_diag.resize(n, ZERO);
+    // Last column reached by the row interchanges so far (the `JU` of zgbtf2).
+    let mut ju = 0;
+    for j in 0..n {
+        let km = kl.min(n - 1 - j);
+        let diag = j * ldab + kv;
+
+        let mut p = 0;
+        let mut best = cabs1(data[diag]);
+        for r in 1..=km {
+            let candidate = cabs1(data[diag + r]);
+            if candidate > best {
+                best = candidate;
+                p = r;
+            }
+        }
+        pivots[j] = j + p;
+        let pivot = data[diag + p];
+        if !pivot.is_finite() {
+            return Err(BandedError::NonFinitePivot { column: j });
+        }
+        if pivot == ZERO {
+            return Err(BandedError::Singular { column: j });
+        }
+
+        // The pivot row's band reaches column j + ku + p.
+        ju = ju.max((j + ku + p).min(n - 1));
+        if p != 0 {
+            for c in j..=ju {
+                // Storage index of entry (j, c); c - j <= kl + ku.
+                let row_j = c * ldab + kv - (c - j);
+                data.swap(row_j, row_j + p);
+            }
+        }
+
+        let inv_pivot = recip(pivot);
+        if !inv_pivot.is_finite() {
+            // A subnormal pivot whose reciprocal overflows.
+            return Err(BandedError::NonFinitePivot { column: j });
+        }
+        inv_diag[j] = inv_pivot;
+        if km > 0 {
+            for l in &mut data[diag + 1..=diag + km] {
+                *l *= inv_pivot;
+            }
+            // Rank-1 update of rows j+1..=j+km, columns j+1..=ju.
+            let (left, right) = data.split_at_mut((j + 1) * ldab);
+            let multipliers = &left[diag + 1..=diag + km];
+            for c in j + 1..=ju {
+                // Storage index (within `right`) of entry (j, c); c - j <= kl + ku.
+                let row_j = (c - j - 1) * ldab + kv - (c - j);
+                let u_jc = right[row_j];
+                if u_jc != ZERO {
+                    for (a, l) in right[row_j + 1..=row_j + km].iter_mut().zip(multipliers) {
+                        *a -= l * u_jc;
+                    }
+                }
+            }
+        }
+    }
+
+    if !all_finite(&data) {
+        if let Some(k) = data.iter().position(|z| !z.is_finite()) {
+            return Err(BandedError::NonFiniteFactor { column: k / ldab });
+        }
+    }
+    let mut min_abs = f64::INFINITY;
+    let mut max_abs = 0.0_f64;
+    for j in 0..n {
+        let a = data[j * ldab + kv].norm();
+        if !a.is_finite() {
+            // |u_jj| overflowed although its components are finite.
+            return Err(BandedError::NonFiniteFactor { column: j });
+        }
+        min_abs = min_abs.min(a);
+        max_abs = max_abs.max(a);
+    }
+
+    Ok(BandedLu {
+        n,
+        kl,
+        ku,
+        data,
+        pivots,
+        inv_diag,
+        pivot_min: min_abs,
+        pivot_max: max_abs,
+    })
+}
+
+/// The solve of [`BandedLu::solve_column`] with the factors' `kl` and `ku` as arguments;
+/// inlined into each call so that constant bandwidths specialise it.
+#[inline(always)]
+fn solve_band(lu: &BandedLu, b: &mut [Complex64], kl: usize, ku: usize) {
+    let n = lu.n;
+    let kv = kl + ku;
+    let ldab = 2 * kl + ku + 1;
+
+    // L y = P b, interchanges applied in elimination order.
+    if kl > 0 {
+        for j in 0..n - 1 {
+            let km = kl.min(n - 1 - j);
+            let p = lu.pivots[j];
+            if p != j {
+                b.swap(p, j);
+            }
+            let bj = b[j];
+            if bj != ZERO {
+                let diag = j * ldab + kv;
+                let multipliers = &lu.data[diag + 1..=diag + km];
+                for (bi, l) in b[j + 1..=j + km].iter_mut().zip(multipliers) {
+                    *bi -= l * bj;
+                }
+            }
+        }
+    }
+
+    // U x = y, column-oriented back-substitution; U has upper bandwidth kl + ku.
+    for j in (0..n).rev() {
+        b[j] *= lu.inv_diag[j];
+        let bj = b[j];
+        if bj != ZERO && j > 0 {
+            let top = j.saturating_sub(kv);
+            let start = j * ldab + kv + top - j;
+            let column = &lu.data[start..start + (j - top)];
+            for (bi, u) in b[top..j].iter_mut().zip(column) {
+                *bi -= u * bj;
+            }
+        }
+    }
+}
+
+/// Whether every entry of `data` is finite, in one pass without early exit.
+fn all_finite(data: &[Complex64]) -> bool {
+    data.iter()
+        .fold(true, |ok, z| ok & z.re.is_finite() & z.im.is_finite())
 }

@@ -1446,12 +1446,25 @@ impl<'m> Condensation<'m> {
             if pivot_max > 0.0 {
                 check_pivots(pivot_min / pivot_max, context)?;
             }
-            for (g, lu) in factors.drain(..).enumerate() {
+            for ((g, lu), group) in factors.drain(..).enumerate().zip(&bands.groups) {
                 let Some(lu) = lu else { continue };
                 // A group without load has the zero response: no solve needed.
-                if rhs[g].iter().any(|z| *z != cz(0.0)) {
-                    lu.solve_many_in_place(&mut rhs[g], m + 1)
-                        .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+                if recover {
+                    if rhs[g].iter().any(|z| *z != cz(0.0)) {
+                        lu.solve_many_in_place(&mut rhs[g], m + 1)
+                            .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+                    }
+                } else {
+                    // Without recovery a column is read only into the sums of alpha_s and
+                    // W^T D^-1 F, which start from +0: an unloaded column's solution (zeros,
+                    // of either sign) adds nothing to them, so it is not solved (the force
+                    // column of a model without forces at this harmonic).
+                    for column in rhs[g].chunks_exact_mut(group.order) {
+                        if column.iter().any(|z| *z != cz(0.0)) {
+                            lu.solve_in_place(column)
+                                .map_err(|e| ModelError::numerics(context(), e.to_string()))?;
+                        }
+                    }
                 }
                 let (matrix, pivots, inv_diag) = lu.into_buffers();
                 buffers[si][g] = BandBuffers {

@@ -517,6 +517,37 @@ fn one_by_one_system() {
     );
 }
 
+/// Bandwidths 0 and 1 (a rigid body's lone dof, a shaft's torsional chain: the groups the
+/// condensation factorises at every speed and harmonic) run on instantiations of the
+/// factorisation and solve with the bandwidths as constants. They must give what the general
+/// code gives, which the same matrix stored with one more super-diagonal runs: that diagonal
+/// is zero, so its eliminations are skipped and the same operations meet the same numbers.
+/// Random entries in the unit square make the pivot search swap rows now and then.
+#[test]
+fn specialised_small_bandwidths_match_the_general_code() {
+    let mut rng = Rng(29);
+    let mut swaps = 0;
+    for (kl, ku) in [(0, 0), (1, 1)] {
+        for n in [3, 4, 7, 30] {
+            let a = random_band(&mut rng, n, kl, ku);
+            let wide = BandedMatrix::from_dense_fn(n, kl, ku + 1, |i, j| a.get(i, j));
+            assert_eq!((wide.kl(), wide.ku()), (kl, ku + 1), "n = {n}");
+            let b = rng.vector(2 * n);
+            let lu = BandedLu::factor(a).unwrap();
+            let general = BandedLu::factor(wide).unwrap();
+            assert_eq!(lu.pivot_rows(), general.pivot_rows(), "kl = {kl}, n = {n}");
+            assert_eq!(lu.pivot_extremes(), general.pivot_extremes());
+            swaps += (0..n).filter(|&j| lu.pivot_rows()[j] != j).count();
+            let (mut x, mut y) = (b.clone(), b.clone());
+            lu.solve_many_in_place(&mut x, 2).unwrap();
+            general.solve_many_in_place(&mut y, 2).unwrap();
+            // Equal as numbers (a zero's sign may differ where the wider U subtracts 0 u).
+            assert_eq!(x, y, "kl = {kl}, ku = {ku}, n = {n}");
+        }
+    }
+    assert!(swaps > 0, "no row interchange exercised");
+}
+
 #[test]
 fn pivot_ratio_of_a_diagonal_matrix() {
     let mut a = BandedMatrix::zeros(3, 2, 2);

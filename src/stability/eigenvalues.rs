@@ -148,11 +148,17 @@ fn reduce_to_hessenberg(a: &mut [f64], n: usize) {
                 if y != 0.0 {
                     y /= x;
                     a[i * s + m - 1] = y;
-                    for j in m..=n {
-                        a[i * s + j] -= y * a[m * s + j];
+                    // Row i -= y row m over columns m..=n (rows m < i: disjoint slices), then
+                    // column m += y column i over rows 1..=n: the same operations in the same
+                    // order as entry by entry, on slices without per-entry index checks.
+                    let (upper, lower) = a.split_at_mut(i * s);
+                    let row_m = &upper[m * s + m..m * s + n + 1];
+                    let row_i = &mut lower[m..n + 1];
+                    for (ai, am) in row_i.iter_mut().zip(row_m) {
+                        *ai -= y * *am;
                     }
-                    for j in 1..=n {
-                        a[j * s + m] += y * a[j * s + i];
+                    for row in a[s..(n + 1) * s].chunks_exact_mut(s) {
+                        row[m] += y * row[i];
                     }
                 }
             }
