@@ -7,7 +7,8 @@ use std::path::Path;
 
 use gearsim::case;
 use gearsim::model::Model;
-use gearsim::sweep::{run, SweepOptions};
+use gearsim::output::sweep::{SweepLayout, SweepWriter};
+use gearsim::sweep::{branch_directions, run, run_streamed, SweepOptions};
 
 /// The binary's allocator (src/bin/gearsim.rs), so that the figures are those of the command.
 #[global_allocator]
@@ -116,6 +117,47 @@ fn benches(c: &mut Criterion) {
         g.bench_function(format!("stepped_{threads}_threads"), |b| {
             b.iter(|| pool.install(|| run(&model, &stepped_stable).expect("sweep runs")))
         });
+    }
+    g.finish();
+
+    // The same on what `gearsim sweep cases/kubo.toml` does between reading the case and
+    // its summary line: the case's time histories included, the points streamed to the CSV
+    // writers as they are made and the tables and plots written (into a scratch folder).
+    // The writers' work and the time histories run beside the trace on a second thread.
+    let command_opts = SweepOptions::from_analysis(
+        &case::load(Path::new("cases/kubo.toml"))
+            .unwrap()
+            .case()
+            .analysis,
+    );
+    let mut g = c.benchmark_group("kubo_issue11_command");
+    g.sample_size(10);
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool builds");
+        let dir = std::env::temp_dir().join(format!(
+            "gearsim_bench_command_{threads}_{}",
+            std::process::id()
+        ));
+        std::fs::create_dir_all(&dir).expect("scratch folder");
+        g.bench_function(format!("sweep_and_write_{threads}_threads"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    let branches: Vec<_> = branch_directions(&model, &command_opts)
+                        .into_iter()
+                        .map(|d| (d, command_opts.speeds_rpm.len()))
+                        .collect();
+                    let writer =
+                        SweepWriter::new(&dir, SweepLayout::of_model(&model, 0), &branches);
+                    let streamed =
+                        run_streamed(&model, &command_opts, &|| {}, &writer).expect("sweep runs");
+                    writer.finish(&streamed.result).expect("tables written")
+                })
+            })
+        });
+        let _ = std::fs::remove_dir_all(&dir);
     }
     g.finish();
 

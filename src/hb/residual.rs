@@ -494,17 +494,23 @@ impl HarmonicProblem {
         let n = m * nh;
         let (row, col) = (i * nh, cb * nh);
         let a0 = self.receptance[0][i * m + ca].re;
-        for c in 0..nh {
-            accumulate::<FIRST>(&mut jac[row * n + col + c], a0 * sub[c]);
+        // Row slices (the same operations entry by entry, without index checks in the loops).
+        let first = &mut jac[row * n + col..row * n + col + nh];
+        for (dst, b) in first.iter_mut().zip(&sub[..nh]) {
+            accumulate::<FIRST>(dst, a0 * b);
         }
         for k in 1..=h {
             let alpha = self.receptance[k][i * m + ca];
             let (rr, ri) = (row + 2 * k - 1, row + 2 * k);
             let (br, bi) = ((2 * k - 1) * width, 2 * k * width);
-            for c in 0..nh {
-                let (x, y) = (sub[br + c], sub[bi + c]);
-                accumulate::<FIRST>(&mut jac[rr * n + col + c], alpha.re * x - alpha.im * y);
-                accumulate::<FIRST>(&mut jac[ri * n + col + c], alpha.im * x + alpha.re * y);
+            // Row ri = rr + 1 starts after row rr's columns col..col + nh (col + nh <= n).
+            let (upper, lower) = jac.split_at_mut(ri * n);
+            let dst_re = &mut upper[rr * n + col..rr * n + col + nh];
+            let dst_im = &mut lower[col..col + nh];
+            let (sub_re, sub_im) = (&sub[br..br + nh], &sub[bi..bi + nh]);
+            for (((d_re, d_im), &x), &y) in dst_re.iter_mut().zip(dst_im).zip(sub_re).zip(sub_im) {
+                accumulate::<FIRST>(d_re, alpha.re * x - alpha.im * y);
+                accumulate::<FIRST>(d_im, alpha.im * x + alpha.re * y);
             }
         }
     }
