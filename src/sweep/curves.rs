@@ -611,10 +611,17 @@ impl<'a, 'm> Tracer<'a, 'm> {
         let located = match refined {
             Some(located) => located,
             None => {
+                // The bracket ends are the curve points themselves, whose analyses (of the
+                // same speed and coefficients) are at hand: only the trials are analysed.
                 let mut test = |q: &ContinuationPoint| {
-                    self.floquet(fi, q.parameter, &q.coeffs)
-                        .map(|f| f.max_modulus - circle)
-                        .unwrap_or(0.0)
+                    let end = [a, p].into_iter().find(|c| std::ptr::eq(&c.point, q));
+                    let largest = match end {
+                        Some(c) => c.floquet.as_ref().map(|f| f.max_modulus),
+                        None => self
+                            .floquet(fi, q.parameter, &q.coeffs)
+                            .map(|f| f.max_modulus),
+                    };
+                    largest.map(|m| m - circle).unwrap_or(0.0)
                 };
                 cont.locate(&a.point, &p.point, &mut test, 1e-9)?
             }
