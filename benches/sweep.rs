@@ -22,6 +22,14 @@ fn kubo(edit: impl FnOnce(&mut gearsim::case::Case)) -> Model {
     Model::from_case(&loaded).expect("model builds")
 }
 
+/// A rayon pool of `threads` threads for one bench group's runs.
+fn pool_of(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool builds")
+}
+
 fn options() -> SweepOptions {
     let mut opts = SweepOptions::from_analysis(
         &case::load(Path::new("cases/kubo.toml"))
@@ -107,10 +115,7 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("kubo_issue11_threads");
     g.sample_size(10);
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool builds");
+        let pool = pool_of(threads);
         g.bench_function(format!("traced_{threads}_threads"), |b| {
             b.iter(|| pool.install(|| run(&model, &opts).expect("sweep runs")))
         });
@@ -123,7 +128,6 @@ fn benches(c: &mut Criterion) {
     // The same on what `gearsim sweep cases/kubo.toml` does between reading the case and
     // its summary line: the case's time histories included, the points streamed to the CSV
     // writers as they are made and the tables and plots written (into a scratch folder).
-    // The writers' work and the time histories run beside the trace on a second thread.
     let command_opts = SweepOptions::from_analysis(
         &case::load(Path::new("cases/kubo.toml"))
             .unwrap()
@@ -133,10 +137,7 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("kubo_issue11_command");
     g.sample_size(10);
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool builds");
+        let pool = pool_of(threads);
         let dir = std::env::temp_dir().join(format!(
             "gearsim_bench_command_{threads}_{}",
             std::process::id()
@@ -178,10 +179,7 @@ fn benches(c: &mut Criterion) {
     assert_eq!(ts_opts.speeds_rpm.len(), 300);
     let mut ts_stepped = ts_opts.clone();
     ts_stepped.continuation.enabled = false;
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .expect("thread pool builds");
+    let one = pool_of(1);
     let mut g = c.benchmark_group("two_stage_300_speeds_10_harmonics");
     g.sample_size(10);
     g.bench_function("kubo_traced_1_thread_baseline", |b| {
