@@ -566,16 +566,30 @@ fn factor_band(
             return Err(BandedError::NonFiniteFactor { column: k / ldab });
         }
     }
-    let mut min_abs = f64::INFINITY;
-    let mut max_abs = 0.0_f64;
+    // The extremes of |u_jj| from the squared moduli, one square root each at the end: a
+    // `hypot` per pivot was a tenth of a short chain's factorisation (issue 11). Where a
+    // square over- or underflows, `hypot` decides, pivot by pivot, as before.
+    let (mut min_sq, mut max_sq) = (f64::INFINITY, 0.0_f64);
+    let mut squares_exact = true;
     for j in 0..n {
-        let a = data[j * ldab + kv].norm();
-        if !a.is_finite() {
-            // |u_jj| overflowed although its components are finite.
-            return Err(BandedError::NonFiniteFactor { column: j });
+        let z = data[j * ldab + kv];
+        let sq = z.norm_sqr();
+        squares_exact &= sq.is_finite() & (sq >= f64::MIN_POSITIVE || z == ZERO);
+        min_sq = min_sq.min(sq);
+        max_sq = max_sq.max(sq);
+    }
+    let (mut min_abs, mut max_abs) = (min_sq.sqrt(), max_sq.sqrt());
+    if !squares_exact {
+        (min_abs, max_abs) = (f64::INFINITY, 0.0);
+        for j in 0..n {
+            let a = data[j * ldab + kv].norm();
+            if !a.is_finite() {
+                // |u_jj| overflowed although its components are finite.
+                return Err(BandedError::NonFiniteFactor { column: j });
+            }
+            min_abs = min_abs.min(a);
+            max_abs = max_abs.max(a);
         }
-        min_abs = min_abs.min(a);
-        max_abs = max_abs.max(a);
     }
 
     Ok(BandedLu {

@@ -119,6 +119,18 @@ impl<T: LuScalar> DenseLu<T> {
         &mut self.matrix
     }
 
+    /// Exchanges the matrix buffer with `other` (row-major n x n, as [`DenseLu::matrix_mut`]
+    /// holds it): A becomes `other`'s content without a copy, and `other` gets the old
+    /// buffer, whose content is unspecified.
+    ///
+    /// # Panics
+    /// If `other` does not hold n x n entries.
+    pub fn swap_matrix(&mut self, other: &mut Vec<T>) {
+        assert_eq!(other.len(), self.n * self.n, "matrix of order {}", self.n);
+        self.factored = false;
+        std::mem::swap(&mut self.matrix, other);
+    }
+
     /// Factorises the matrix in place. Returns false, leaving nothing to solve with, if an
     /// entry is not finite or the matrix is singular or nearly so: the smallest |pivot| is
     /// below n eps times the largest.

@@ -127,26 +127,48 @@ fn refine_counted(
 /// (index m + H) crosses `level`, from the sign changes of its N uniform `samples`, each
 /// refined to round-off; appended to `out`.
 pub fn crossings(c: &[Complex64], samples: &[f64], level: f64, out: &mut Vec<f64>) {
+    /// Samples per block of the pre-test.
+    const BLOCK: usize = 16;
     let h = (c.len() - 1) / 2;
     let n = samples.len();
     let step = 2.0 * std::f64::consts::PI / n as f64;
-    for s in 0..n {
-        let fa = samples[s] - level;
-        // The next sample, cyclically (no integer division in this hot loop).
-        let fb = samples[if s + 1 == n { 0 } else { s + 1 }] - level;
-        if fa == 0.0 {
-            out.push(s as f64 * step);
-        } else if fa * fb < 0.0 {
-            out.push(refine(
-                c,
-                h,
-                level,
-                s as f64 * step,
-                (s + 1) as f64 * step,
-                fa,
-                fb,
-            ));
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        // A block whose pairs (s, s + 1) have neither a zero nor a sign change is passed over
+        // after one branch-free test of the same conditions on the same differences (it
+        // vectorises); the rest, and the last block with its cyclic pair, are scanned as
+        // before, in order. The scan was two thirds of the crossings' time (issue 14).
+        let flagged = end == n
+            || samples[start..end]
+                .iter()
+                .zip(&samples[start + 1..=end])
+                .fold(0u32, |count, (&a, &b)| {
+                    let (fa, fb) = (a - level, b - level);
+                    count + u32::from((fa == 0.0) | (fa * fb < 0.0))
+                })
+                > 0;
+        if flagged {
+            for s in start..end {
+                let fa = samples[s] - level;
+                // The next sample, cyclically (no integer division in this hot loop).
+                let fb = samples[if s + 1 == n { 0 } else { s + 1 }] - level;
+                if fa == 0.0 {
+                    out.push(s as f64 * step);
+                } else if fa * fb < 0.0 {
+                    out.push(refine(
+                        c,
+                        h,
+                        level,
+                        s as f64 * step,
+                        (s + 1) as f64 * step,
+                        fa,
+                        fb,
+                    ));
+                }
+            }
         }
+        start = end;
     }
 }
 

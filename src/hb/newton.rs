@@ -382,8 +382,15 @@ fn iterate(
             };
         }
         let mut accepted = None;
-        // Newton direction with backtracking.
-        b.lu.matrix_mut().copy_from_slice(&b.jac);
+        // Newton direction with backtracking. The factorisation takes J's buffer where
+        // nothing reads J after it (the Levenberg-Marquardt fallback does; an accepted step
+        // brings its own J, and a failed one ends the solve): on the two-stage sweep the
+        // copy was 1.7 % of the instructions.
+        if opts.levenberg_attempts > 0 {
+            b.lu.matrix_mut().copy_from_slice(&b.jac);
+        } else {
+            b.lu.swap_matrix(&mut b.jac);
+        }
         if b.lu.factor() {
             for i in 0..n {
                 b.step[i] = -b.r[i];

@@ -9,7 +9,9 @@
 //! Numbers are written with the shortest representation that parses back to the same `f64`
 //! (Rust's `Display` for 1e-4 <= |x| < 1e15, `LowerExp` otherwise; both are round-trip exact by
 //! the standard library's contract), so `write_csv` followed by [`read_csv`] returns identical
-//! bits, and golden files do not change from digit noise of the formatter. NaN and infinities
+//! bits, and golden files do not change from digit noise of the formatter. The digits come
+//! from the zmij crate, laid out as those two would lay them out, character for character
+//! (a test compares them on a few million values). NaN and infinities
 //! are refused, never written: a non-finite value in a result is a bug or a non-converged point,
 //! and must be marked as such by the producer (e.g. a status column), not by a `NaN` that
 //! spreadsheet tools read differently.
@@ -649,8 +651,257 @@ fn format_round_trip(v: f64) -> String {
     out
 }
 
-/// [`format_round_trip`] appended to `out`.
+/// [`format_round_trip`] appended to `out`, character for character what
+/// [`std_round_trip`] writes.
+///
+/// The digits come from zmij (Schubfach: the shortest digit string that parses back to `v`
+/// and, of several, the nearest to it, which is what the standard library's Grisu with its
+/// Dragon fallback gives), laid out here as `Display` and `LowerExp` lay them out. The
+/// standard library's formatting was about 3 % of a Kubo sweep's instructions (issue 11);
+/// the test `zmij_layout_is_the_standard_librarys` compares the two on a few million values.
 fn push_round_trip(out: &mut String, v: f64) {
+    if v == 0.0 || !v.is_finite() {
+        // Zeros ("0", "-0") and the non-finite values that cells refuse before writing.
+        std_round_trip(out, v);
+        return;
+    }
+    let mut buffer = zmij::Buffer::new();
+    let zmij_text = buffer.format_finite(v);
+    if !may_be_halfway(v) {
+        // zmij's own layout is the standard library's but for a ".0" after whole numbers in
+        // its fixed notation (which covers 1e-4 <= |v| < 1e15, `Display`'s range here) and
+        // the "+" of positive exponents: most cells need only these two edits.
+        let fixed_range = (1e-4..1e15).contains(&v.abs());
+        match zmij_text.bytes().rposition(|c| c == b'e') {
+            None if fixed_range => {
+                out.push_str(zmij_text.strip_suffix(".0").unwrap_or(zmij_text));
+                return;
+            }
+            Some(i) if !fixed_range => {
+                let (mantissa, exponent) = zmij_text.split_at(i + 1);
+                out.push_str(mantissa);
+                out.push_str(exponent.strip_prefix('+').unwrap_or(exponent));
+                return;
+            }
+            _ => {}
+        }
+    }
+    let Some(text) = round_trip_text(v, zmij_text.as_bytes()) else {
+        // Not a layout this code knows: the standard library's text.
+        std_round_trip(out, v);
+        return;
+    };
+    match std::str::from_utf8(text.as_slice()) {
+        Ok(t) => out.push_str(t),
+        Err(_) => std_round_trip(out, v),
+    }
+}
+
+/// Up to 32 ASCII bytes of a number's text, on the stack.
+struct ShortText {
+    bytes: [u8; 32],
+    len: usize,
+}
+
+impl ShortText {
+    fn push(&mut self, c: u8) {
+        self.bytes[self.len] = c;
+        self.len += 1;
+    }
+
+    fn extend(&mut self, cs: &[u8]) {
+        self.bytes[self.len..self.len + cs.len()].copy_from_slice(cs);
+        self.len += cs.len();
+    }
+
+    fn as_slice(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+}
+
+/// The standard library's layout of `v` ([`std_round_trip`]) from zmij's text of it; `None`
+/// for a text this parser does not know.
+fn round_trip_text(v: f64, zmij_text: &[u8]) -> Option<ShortText> {
+    let (negative, text) = match zmij_text.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, zmij_text),
+    };
+    let (mantissa, exponent) = match text.iter().position(|&c| c == b'e' || c == b'E') {
+        Some(i) => {
+            let (sign, digits) = match &text[i + 1..] {
+                [b'-', rest @ ..] => (-1, rest),
+                [b'+', rest @ ..] => (1, rest),
+                rest => (1, rest),
+            };
+            if digits.is_empty() || digits.len() > 4 {
+                return None;
+            }
+            let mut e = 0i32;
+            for &c in digits {
+                if !c.is_ascii_digit() {
+                    return None;
+                }
+                e = 10 * e + i32::from(c - b'0');
+            }
+            (&text[..i], sign * e)
+        }
+        None => (text, 0),
+    };
+    // The digits without the point, and how many stood before it: v = 0.DIGITS x 10^(before
+    // + exponent).
+    let mut digits = [0u8; 32];
+    let mut count = 0;
+    let mut before = None;
+    for &c in mantissa {
+        match c {
+            b'.' if before.is_none() => before = Some(count),
+            b'0'..=b'9' if count < digits.len() => {
+                digits[count] = c;
+                count += 1;
+            }
+            _ => return None,
+        }
+    }
+    let before = before.unwrap_or(count) as i32;
+    let first = digits[..count].iter().take_while(|&&c| c == b'0').count();
+    let mut last = count
+        - digits[..count]
+            .iter()
+            .rev()
+            .take_while(|&&c| c == b'0')
+            .count();
+    if first >= last || last - first > 17 {
+        return None;
+    }
+    // v = d0.d1d2... x 10^power.
+    let mut power = before + exponent - first as i32 - 1;
+    // Where v lies exactly halfway between this digit string and the next one up, zmij
+    // rounds to the even one and the standard library up: take the one up.
+    let whole: u64 = digits[first..last]
+        .iter()
+        .fold(0, |d, &c| d * 10 + u64::from(c - b'0'));
+    let place = power - (last - first) as i32 + 1;
+    if halfway_above(v, 2 * u128::from(whole) + 1, place) {
+        let mut i = last;
+        loop {
+            if i == first {
+                // 99..9 + 1: a one and zeros, one power up.
+                digits[first] = b'1';
+                last = first + 1;
+                power += 1;
+                break;
+            }
+            i -= 1;
+            if digits[i] == b'9' {
+                digits[i] = b'0';
+            } else {
+                digits[i] += 1;
+                break;
+            }
+        }
+        while last > first + 1 && digits[last - 1] == b'0' {
+            last -= 1;
+        }
+    }
+    let significant = &digits[first..last];
+    let mut out = ShortText {
+        bytes: [0; 32],
+        len: 0,
+    };
+    if negative {
+        out.push(b'-');
+    }
+    if (1e-4..1e15).contains(&v.abs()) {
+        // `Display`: every digit, no exponent, no trailing point (at most 23 bytes with the
+        // sign: "0.000" and 17 digits; the exponent form below at most 24).
+        if power < 0 {
+            out.extend(b"0.");
+            (0..-power - 1).for_each(|_| out.push(b'0'));
+            out.extend(significant);
+        } else {
+            let whole = power as usize + 1;
+            if significant.len() <= whole {
+                out.extend(significant);
+                (significant.len()..whole).for_each(|_| out.push(b'0'));
+            } else {
+                out.extend(&significant[..whole]);
+                out.push(b'.');
+                out.extend(&significant[whole..]);
+            }
+        }
+    } else {
+        // `LowerExp`: d.ddd e power, the point only with more than one digit.
+        out.push(significant[0]);
+        if significant.len() > 1 {
+            out.push(b'.');
+            out.extend(&significant[1..]);
+        }
+        out.push(b'e');
+        if power < 0 {
+            out.push(b'-');
+        }
+        let p = power.unsigned_abs();
+        let mut started = false;
+        for scale in [100, 10, 1] {
+            let d = (p / scale) % 10;
+            if d != 0 || started || scale == 1 {
+                out.push(b'0' + d as u8);
+                started = true;
+            }
+        }
+    }
+    Some(out)
+}
+
+/// Whether v could lie exactly halfway between two digit strings of at most 17 digits
+/// ([`halfway_above`]): 2|v| = m 2^t with m odd must be an odd integer times 10^place, so
+/// t = place, and m 5^-place < 2e17 + 1 needs place >= -24. Most computed values have
+/// t near -50 and are ruled out by this test alone.
+fn may_be_halfway(v: f64) -> bool {
+    let (m, e) = binary_parts(v);
+    m != 0 && e + 1 + m.trailing_zeros() as i32 >= -24
+}
+
+/// |v| = m 2^e exactly, with the integer significand m (< 2^53) and the exponent e.
+fn binary_parts(v: f64) -> (u64, i32) {
+    let bits = v.abs().to_bits();
+    let biased = (bits >> 52) as i32;
+    let fraction = bits & ((1u64 << 52) - 1);
+    if biased == 0 {
+        (fraction, -1074)
+    } else {
+        (fraction | (1u64 << 52), biased - 1075)
+    }
+}
+
+/// Whether |v| = (odd / 2) x 10^place exactly: halfway between two digit strings of the
+/// same length (`odd` = 2 D + 1 for the lower one, D).
+fn halfway_above(v: f64, odd: u128, place: i32) -> bool {
+    let (m, e) = binary_parts(v);
+    if m == 0 {
+        return false;
+    }
+    let zeros = m.trailing_zeros() as i32;
+    let m_odd = u128::from(m >> zeros);
+    // 2 |v| = m_odd 2^twos and odd x 10^place = odd 5^place 2^place: equal only if the
+    // powers of two match and the odd parts do.
+    let twos = e + 1 + zeros;
+    if twos != place {
+        return false;
+    }
+    let Some(fives) = 5u128.checked_pow(place.unsigned_abs()) else {
+        return false;
+    };
+    if place >= 0 {
+        odd.checked_mul(fives) == Some(m_odd)
+    } else {
+        m_odd.checked_mul(fives) == Some(odd)
+    }
+}
+
+/// The standard library's shortest round-trip text of `v`: `Display` for 0 and
+/// 1e-4 <= |v| < 1e15, `LowerExp` otherwise (the reference of [`push_round_trip`]).
+fn std_round_trip(out: &mut String, v: f64) {
     let a = v.abs();
     // Writing to a String cannot fail.
     let _ = if a == 0.0 || (1e-4..1e15).contains(&a) {
@@ -985,6 +1236,81 @@ mod tests {
         }
         assert_eq!(format_round_trip(0.1), "0.1");
         assert_eq!(format_round_trip(1e-7), "1e-7");
+    }
+
+    /// The zmij digits laid out by [`push_round_trip`] are the standard library's text,
+    /// character for character: on random bit patterns (every exponent, subnormals), on
+    /// values spread over the ranges the tables hold, and around the layout's boundaries
+    /// (1e-4, 1e15) and the powers of ten.
+    #[test]
+    fn zmij_layout_is_the_standard_librarys() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            // xorshift64*: a fixed stream, enough for coverage.
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            state.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        };
+        let mut values: Vec<f64> = Vec::new();
+        for _ in 0..1_000_000 {
+            let v = f64::from_bits(next());
+            if v.is_finite() {
+                values.push(v);
+            }
+        }
+        for _ in 0..1_000_000 {
+            // Log-uniform over 1e-12 .. 1e18, both signs, and a short-digit variant.
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let v = 10f64.powf(-12.0 + 30.0 * u);
+            let v = if next() & 1 == 0 { v } else { -v };
+            values.push(v);
+            values.push((v * 1e3).round() / 1e3);
+        }
+        for p in -20..=20 {
+            let t = 10f64.powi(p);
+            let mut v = t;
+            for _ in 0..3 {
+                v = f64::from_bits(v.to_bits() - 1);
+            }
+            for _ in 0..7 {
+                values.push(v);
+                values.push(-v);
+                v = f64::from_bits(v.to_bits() + 1);
+            }
+        }
+        for _ in 0..1_000_000 {
+            // Quarters, eighths and halves of large integers: where the exact value can lie
+            // halfway between two 16- or 17-digit strings.
+            let m = (next() >> 11) as f64;
+            let shift = (next() % 8) as i32;
+            values.push(m * 2f64.powi(-shift));
+            values.push(-(m * 2f64.powi(-shift)));
+            values.push(((next() >> 40) as f64) * 2f64.powi(-shift) * 1e-3);
+        }
+        values.extend([
+            f64::from_bits(0x4313_d27d_a8ac_08c1),
+            1e-4,
+            1e15,
+            9.999999999999999e14,
+            0.5,
+            1.0,
+            123456.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            0.0,
+            -0.0,
+        ]);
+        let (mut mine, mut reference) = (String::new(), String::new());
+        for v in values {
+            mine.clear();
+            reference.clear();
+            push_round_trip(&mut mine, v);
+            std_round_trip(&mut reference, v);
+            assert_eq!(mine, reference, "bits {:#018x}", v.to_bits());
+        }
     }
 
     #[test]

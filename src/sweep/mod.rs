@@ -1525,15 +1525,47 @@ fn point_values(
     let h = point.problem.harmonics;
     let samples = output_sample_count(h, asked_samples);
     let mut meshes = Vec::new();
-    let mut ws = FourierWorkspace::new(h, samples);
-    let mut dte_t = vec![0.0; samples];
     let g = point.problem.correction_harmonics(coeffs)?;
-    let nc = fourier::coefficient_count(h);
+    // The thread's kept workspace (the same plans, the same numbers): a fresh one per point
+    // was zeroed for nothing.
+    FourierWorkspace::with_cached(h, samples, |ws| {
+        point_mesh_values(model, point, coeffs, &g, samples, ws, &mut meshes)
+    })?;
+    let (bearings, probes) = structure_values(
+        model,
+        &point.recovery,
+        &g,
+        point.problem.fundamental_rad_s,
+        samples,
+    );
+    checked_values(
+        PointValues {
+            meshes,
+            bearings,
+            probes,
+        },
+        point.speed_rpm,
+    )
+}
+
+/// The DSLR and DTE values of every mesh of a converged point, into `meshes`
+/// ([`point_values`]).
+fn point_mesh_values(
+    model: &Model,
+    point: &SpeedPoint,
+    coeffs: &[f64],
+    g: &[Vec<Complex64>],
+    samples: usize,
+    ws: &mut FourierWorkspace,
+    meshes: &mut Vec<MeshPoint>,
+) -> Result<(), SweepError> {
+    let mut dte_t = vec![0.0; samples];
+    let nc = fourier::coefficient_count(point.problem.harmonics);
     for (j, mesh) in model.meshes.iter().enumerate() {
         let history = time_history(&point.problem, coeffs, j, samples)?;
         let summary = summarize_mesh(&history, &mesh.law(), mesh.static_load_n)?;
         let dte = dte_harmonics(point, coeffs, j);
-        synthesize(&dte, &mut ws, &mut dte_t);
+        synthesize(&dte, ws, &mut dte_t);
         // This mesh's own frequency: with several meshes their orders of the fundamental differ.
         let order = point.mesh_orders[j] as usize;
         meshes.push(MeshPoint {
@@ -1554,21 +1586,7 @@ fn point_values(
                 .collect(),
         });
     }
-    let (bearings, probes) = structure_values(
-        model,
-        &point.recovery,
-        &g,
-        point.problem.fundamental_rad_s,
-        samples,
-    );
-    checked_values(
-        PointValues {
-            meshes,
-            bearings,
-            probes,
-        },
-        point.speed_rpm,
-    )
+    Ok(())
 }
 
 /// The bearing forces and displacements and the probe responses of a point, from the
@@ -1583,9 +1601,23 @@ fn structure_values(
     samples: usize,
 ) -> (Vec<BearingPoint>, Vec<ProbePoint>) {
     let h = recovery.len() - 1;
+    FourierWorkspace::with_cached(h, samples, |ws| {
+        structure_values_in(model, recovery, g, w0, samples, ws)
+    })
+}
+
+/// [`structure_values`] with the Fourier workspace `ws` for (recovery.len() - 1, `samples`).
+fn structure_values_in(
+    model: &Model,
+    recovery: &[crate::condense::HarmonicRecovery],
+    g: &[Vec<Complex64>],
+    w0: f64,
+    samples: usize,
+    ws: &mut FourierWorkspace,
+) -> (Vec<BearingPoint>, Vec<ProbePoint>) {
+    let h = recovery.len() - 1;
     // Every condensed coordinate's correction acts: the meshes', then the bearing clearances'.
     let m = g.len();
-    let mut ws = FourierWorkspace::new(h, samples);
     // The coordinate of ux of each bearing in clearance (uy follows it).
     let mut clearance_coordinate = model.meshes.len();
     // Observed dof response x_k = x_lin - X~_W G_k, at bearing ux, uy (pairs in bearing order).
@@ -1630,10 +1662,10 @@ fn structure_values(
             }
             clearance_coordinate += 2;
         }
-        synthesize(&fx, &mut ws, &mut fx_t);
-        synthesize(&fy, &mut ws, &mut fy_t);
-        synthesize(&ux, &mut ws, &mut ux_t);
-        synthesize(&uy, &mut ws, &mut uy_t);
+        synthesize(&fx, ws, &mut fx_t);
+        synthesize(&fy, ws, &mut fy_t);
+        synthesize(&ux, ws, &mut ux_t);
+        synthesize(&uy, ws, &mut uy_t);
         let (f0x, f0y) = (fx[0].re, fy[0].re);
         let (u0x, u0y) = (ux[0].re, uy[0].re);
         // The largest squared magnitude, one square root at the end: `hypot` per sample was a
@@ -1688,7 +1720,7 @@ fn structure_values(
         };
         for _ in &probe.dofs {
             let u: Vec<Complex64> = (0..=h).map(|k| response(o, k)).collect();
-            synthesize(&u, &mut ws, &mut u_t);
+            synthesize(&u, ws, &mut u_t);
             pp.peak_to_peak.push(hb::peak_to_peak(&u_t));
             pp.harmonic_amplitudes
                 .push(u[1..].iter().map(|x| x.norm()).collect());
@@ -1709,9 +1741,9 @@ fn structure_values(
             let mx = series(o + 1, b.tilt_n_m_per_rad);
             let my = series(o + 2, b.tilt_n_m_per_rad);
             o += 3;
-            synthesize(&fz, &mut ws, &mut fz_t);
-            synthesize(&mx, &mut ws, &mut mx_t);
-            synthesize(&my, &mut ws, &mut my_t);
+            synthesize(&fz, ws, &mut fz_t);
+            synthesize(&mx, ws, &mut mx_t);
+            synthesize(&my, ws, &mut my_t);
             let (m0x, m0y) = (mx[0].re, my[0].re);
             let dynamic = (0..samples)
                 .map(|t| (mx_t[t] - m0x).hypot(my_t[t] - m0y))
