@@ -47,6 +47,7 @@ use super::newton::{solve_point, NewtonOptions};
 use super::residual::{HarmonicProblem, Workspace};
 use super::HbError;
 use crate::linalg::DenseLu;
+use std::sync::Arc;
 
 /// |d parameter / ds| (scaled) above which the corrector holds the parameter fixed.
 const FIXED_PARAMETER_RATE: f64 = 0.05;
@@ -233,7 +234,8 @@ struct Linearisation {
     parameter: f64,
     coeffs: Vec<f64>,
     residual: Vec<f64>,
-    jacobian: Vec<f64>,
+    /// Shared with the callers that read it (the tangent), not copied: n x n entries.
+    jacobian: Arc<Vec<f64>>,
     r_lambda: Vec<f64>,
     scale_m: f64,
 }
@@ -349,7 +351,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         &mut self,
         parameter: f64,
         x: &[f64],
-    ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, f64), ContinuationError<E>> {
+    ) -> Result<(Vec<f64>, Arc<Vec<f64>>, Vec<f64>, f64), ContinuationError<E>> {
         // The same (parameter, x) gives the same numbers: a kept one is returned as it was.
         if let Some(l) = self
             .linearised
@@ -358,7 +360,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         {
             return Ok((
                 l.residual.clone(),
-                l.jacobian.clone(),
+                Arc::clone(&l.jacobian),
                 l.r_lambda.clone(),
                 l.scale_m,
             ));
@@ -387,6 +389,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         res?;
         res2?;
         let r_lambda: Vec<f64> = r2.iter().zip(&r).map(|(a, b)| (a - b) / delta).collect();
+        let jac = Arc::new(jac);
         let kept = (LINEARISATION_ENTRIES / (n * n).max(1)).clamp(1, LINEARISATIONS_KEPT);
         while self.linearised.len() >= kept {
             self.linearised.remove(0);
@@ -395,7 +398,7 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
             parameter,
             coeffs: x.to_vec(),
             residual: r.clone(),
-            jacobian: jac.clone(),
+            jacobian: Arc::clone(&jac),
             r_lambda: r_lambda.clone(),
             scale_m: p.reference_scale_m(),
         });
@@ -449,11 +452,14 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
         let mut lu = self.dense_lu(size);
         for candidate in [&reference, &axis_lambda, &axis_largest] {
             let a = lu.matrix_mut();
-            for i in 0..n {
-                for j in 0..n {
-                    a[i * size + j] = jac[i * n + j];
-                }
-                a[i * size + n] = r_lambda[i] * ls / xs;
+            // Row by row: J's row, then R_lambda's entry (slices, not an index per entry).
+            for ((row, jac_row), r) in a
+                .chunks_exact_mut(size)
+                .zip(jac.chunks_exact(n))
+                .zip(&r_lambda)
+            {
+                row[..n].copy_from_slice(jac_row);
+                row[n] = r * ls / xs;
             }
             a[n * size..(n + 1) * size].copy_from_slice(candidate);
             if !lu.factor() {
@@ -644,14 +650,11 @@ impl<'a, E: std::error::Error + 'static> Continuation<'a, E> {
                 return Ok(None);
             }
             let a = lu.matrix_mut();
-            for i in 0..n {
-                for j in 0..n {
-                    a[i * n + j] = if j == fixed {
-                        r_lambda[i]
-                    } else {
-                        jac[i * n + j]
-                    };
-                }
+            // J with its column `fixed` replaced by R_lambda, row by row.
+            for ((row, jac_row), r) in a.chunks_exact_mut(n).zip(jac.chunks_exact(n)).zip(r_lambda)
+            {
+                row.copy_from_slice(jac_row);
+                row[fixed] = *r;
             }
             if !lu.factor() {
                 return Ok(None);

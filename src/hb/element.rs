@@ -469,22 +469,22 @@ pub(super) fn toeplitz_hankel_block(gamma: &[Complex64], h: usize, b: &mut [f64]
         re_row[0] = 2.0 * gk.re;
         im_row[0] = 2.0 * gk.im;
         let hankel = &gamma[k + 1..=k + h];
-        let entries = re_row[1..]
+        let mut entries = re_row[1..]
             .chunks_exact_mut(2)
             .zip(im_row[1..].chunks_exact_mut(2))
-            .zip(hankel)
-            .enumerate();
-        for (i, ((re, im), hk)) in entries {
-            let l = i + 1;
-            let t = if l <= k {
-                gamma[k - l]
-            } else {
-                gamma[l - k].conj()
-            };
+            .zip(hankel);
+        let write = |re: &mut [f64], im: &mut [f64], t: Complex64, hk: &Complex64| {
             re[0] = t.re + hk.re;
             re[1] = -t.im + hk.im;
             im[0] = t.im + hk.im;
             im[1] = t.re - hk.re;
+        };
+        // l = 1..=k: T = gamma_(k-1) down to gamma_0; l = k+1..=h: T = conj(gamma_(l-k)).
+        for (((re, im), hk), t) in entries.by_ref().take(k).zip(gamma[..k].iter().rev()) {
+            write(re, im, *t, hk);
+        }
+        for (((re, im), hk), t) in entries.zip(&gamma[1..]) {
+            write(re, im, t.conj(), hk);
         }
     }
 }
