@@ -657,7 +657,7 @@ fn format_round_trip(v: f64) -> String {
 /// The digits come from zmij (Schubfach: the shortest digit string that parses back to `v`
 /// and, of several, the nearest to it, which is what the standard library's Grisu with its
 /// Dragon fallback gives), laid out here as `Display` and `LowerExp` lay them out. The
-/// standard library's formatting was about 3 % of a Kubo sweep's instructions (issue 11);
+/// standard library's formatting was about 5 % of a Kubo sweep's instructions (issue 11);
 /// the test `zmij_layout_is_the_standard_librarys` compares the two on a few million values.
 fn push_round_trip(out: &mut String, v: f64) {
     if v == 0.0 || !v.is_finite() {
