@@ -1356,7 +1356,8 @@ impl<'m> Condensation<'m> {
     /// pole-residue form where it has one, else one band LU with the group's matrix combined
     /// from the stored parts into the workspace's band storage, solved in its right-hand
     /// sides. Errors and singularity judgement are those of the whole block: the smallest
-    /// over the largest pivot of its band groups, and no form evaluated at a pole.
+    /// over the largest pivot of its loaded band groups, and no form evaluated at a pole (a
+    /// group that nothing loads at harmonic `k` responds with zeros and is not factorised).
     fn structure_groups(
         &self,
         k: usize,
@@ -1418,6 +1419,15 @@ impl<'m> Condensation<'m> {
                     if loaded && !form.solve_in_place(w, &mut rhs[g], m + 1, rows, modal) {
                         check_pivots(0.0, context)?;
                     }
+                    factors.push(None);
+                    continue;
+                }
+                // A group that nothing loads at this harmonic (a spur train's axial chains:
+                // no mesh coupling or force acts along the axis) has the zero response, which
+                // the right-hand sides already hold: no factorisation. Its pivots then stay
+                // out of the singularity test, which can only pass where it failed before
+                // (a resonance of a subsystem that nothing excites, and that moves nothing).
+                if rhs[g].iter().all(|z| *z == cz(0.0)) {
                     factors.push(None);
                     continue;
                 }

@@ -42,16 +42,24 @@ fn pivots_are_regular(pivots: impl Iterator<Item = f64>) -> bool {
 pub trait LuScalar: faer::traits::ComplexField + Copy {
     /// |x| (the modulus for complex numbers).
     fn modulus(self) -> f64;
-    /// True if x (both parts of a complex number) is finite.
-    fn is_finite_value(self) -> bool;
+    /// True if every value (both parts of each complex number) is finite: one pass without
+    /// early exit over the exponent bits, which vectorises (the scan before every Newton
+    /// factorisation took 7 instructions an entry with `iter().all`).
+    fn all_finite(values: &[Self]) -> bool;
 }
+
+/// The exponent bits of an f64: all ones exactly for infinities and NaNs.
+const EXPONENT_BITS: u64 = 0x7ff0_0000_0000_0000;
 
 impl LuScalar for f64 {
     fn modulus(self) -> f64 {
         self.abs()
     }
-    fn is_finite_value(self) -> bool {
-        self.is_finite()
+    fn all_finite(values: &[Self]) -> bool {
+        values
+            .iter()
+            .fold(0, |worst: u64, v| worst.max(v.to_bits() & EXPONENT_BITS))
+            != EXPONENT_BITS
     }
 }
 
@@ -59,8 +67,12 @@ impl LuScalar for c64 {
     fn modulus(self) -> f64 {
         self.norm()
     }
-    fn is_finite_value(self) -> bool {
-        self.re.is_finite() && self.im.is_finite()
+    fn all_finite(values: &[Self]) -> bool {
+        values.iter().fold(0, |worst: u64, v| {
+            worst
+                .max(v.re.to_bits() & EXPONENT_BITS)
+                .max(v.im.to_bits() & EXPONENT_BITS)
+        }) != EXPONENT_BITS
     }
 }
 
@@ -148,8 +160,16 @@ impl<T: LuScalar> DenseLu<T> {
     fn factor_unchecked(&mut self) -> Option<usize> {
         let n = self.n;
         self.factored = false;
-        if !self.matrix.iter().all(|v| v.is_finite_value()) {
+        if !T::all_finite(&self.matrix) {
             return None;
+        }
+        if n == 1 {
+            // faer leaves a 1 x 1 matrix as it is (no row below the pivot, no update): only
+            // its call overhead is saved, about 600 instructions, 13 460 times a Kubo sweep
+            // (the one mesh's coupled receptance at every harmonic).
+            self.perm[0] = 0;
+            self.perm_inv[0] = 0;
+            return Some(0);
         }
         let (info, _) = lu_factor::lu_in_place(
             MatMut::from_column_major_slice_mut(&mut self.matrix, n, n),
@@ -171,6 +191,16 @@ impl<T: LuScalar> DenseLu<T> {
         let n = self.n;
         assert!(self.factored, "DenseLu::solve without a successful factor");
         assert_eq!(b.len(), n, "DenseLu::solve: right-hand side length");
+        if n == 1 {
+            // What faer's transposed solve does for n = 1 (its lower-triangular base case:
+            // x times the pivot's reciprocal; nothing to permute): the same bits. `x * inv` as
+            // faer writes it, not `*=`, whose complex form is another expression.
+            #[allow(clippy::assign_op_pattern)]
+            {
+                b[0] = b[0] * T::recip_impl(&self.matrix[0]);
+            }
+            return;
+        }
         let factors = MatRef::from_column_major_slice(&self.matrix, n, n);
         lu_solve::solve_transpose_in_place(
             factors,
@@ -479,6 +509,123 @@ mod tests {
         }
         lu.matrix_mut().fill(0.0);
         assert!(!lu.factor());
+    }
+
+    /// faer's own factorisation and transposed solve of a 1 x 1 system, as `DenseLu` called
+    /// them before its n = 1 shortcut.
+    fn faer_one_by_one<T: LuScalar>(a: T, b: T) -> T {
+        let mut matrix = vec![a];
+        let (mut perm, mut perm_inv) = (vec![0usize], vec![0usize]);
+        let par = Par::Seq;
+        let mut scratch = MemBuffer::new(StackReq::any_of(&[
+            lu_factor::lu_in_place_scratch::<usize, T>(1, 1, par, Default::default()),
+            lu_solve::solve_transpose_in_place_scratch::<usize, T>(1, 1, par),
+        ]));
+        lu_factor::lu_in_place(
+            MatMut::from_column_major_slice_mut(&mut matrix, 1, 1),
+            &mut perm,
+            &mut perm_inv,
+            par,
+            MemStack::new(&mut scratch),
+            Default::default(),
+        );
+        let mut x = vec![b];
+        let factors = MatRef::from_column_major_slice(&matrix, 1, 1);
+        lu_solve::solve_transpose_in_place(
+            factors,
+            factors,
+            PermRef::new_checked(&perm, &perm_inv, 1),
+            MatMut::from_column_major_slice_mut(&mut x, 1, 1),
+            par,
+            MemStack::new(&mut scratch),
+        );
+        x[0]
+    }
+
+    /// The n = 1 shortcut gives faer's numbers bit for bit (solutions and inverses, real and
+    /// complex, over every exponent range and signs, including signed zeros in b).
+    #[test]
+    fn one_by_one_shortcut_matches_faer_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let value = |next: &mut dyn FnMut() -> u64| {
+            let bits = next();
+            let mantissa = (bits >> 12) as f64 / (1u64 << 52) as f64 + 1.0;
+            let exponent = ((bits >> 2) % 80) as i32 - 40;
+            let sign = if bits & 1 == 1 { -1.0 } else { 1.0 };
+            match bits % 97 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => sign * mantissa * 10f64.powi(exponent),
+            }
+        };
+        let mut lu_real = DenseLu::<f64>::new(1);
+        let mut lu_complex = DenseLu::<c64>::new(1);
+        for _ in 0..200_000 {
+            let (a, b) = (value(&mut next), value(&mut next));
+            lu_real.matrix_mut()[0] = a;
+            if lu_real.factor() {
+                let mut x = [b];
+                lu_real.solve(&mut x);
+                assert_eq!(x[0].to_bits(), faer_one_by_one(a, b).to_bits(), "{a} {b}");
+                assert_eq!(
+                    lu_real.inverse()[0].to_bits(),
+                    faer_one_by_one(a, 1.0).to_bits()
+                );
+            }
+            let a = c64::new(value(&mut next), value(&mut next));
+            let b = c64::new(value(&mut next), value(&mut next));
+            lu_complex.matrix_mut()[0] = a;
+            if lu_complex.factor() {
+                let bits = |z: c64| (z.re.to_bits(), z.im.to_bits());
+                let mut x = [b];
+                lu_complex.solve(&mut x);
+                assert_eq!(bits(x[0]), bits(faer_one_by_one(a, b)), "{a} {b}");
+                let mut inverse = [c64::new(0.0, 0.0)];
+                lu_complex.inverse_into(&mut inverse);
+                let one = c64::new(1.0, 0.0);
+                assert_eq!(bits(inverse[0]), bits(faer_one_by_one(a, one)), "{a}");
+            }
+        }
+    }
+
+    /// The bit scan's verdict is `iter().all(is_finite)`'s, wherever the non-finite entry is.
+    #[test]
+    fn all_finite_finds_every_non_finite_entry() {
+        let specials = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -f64::NAN];
+        let finite = [
+            0.0,
+            -0.0,
+            1.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -f64::MAX,
+        ];
+        for n in [0, 1, 2, 7, 31, 82] {
+            let base: Vec<f64> = (0..n).map(|i| finite[i % finite.len()]).collect();
+            assert!(f64::all_finite(&base));
+            let complex: Vec<c64> = base.iter().map(|&v| c64::new(v, -v)).collect();
+            assert!(c64::all_finite(&complex));
+            for i in 0..n {
+                for &bad in &specials {
+                    let mut v = base.clone();
+                    v[i] = bad;
+                    assert!(!f64::all_finite(&v), "{n} {i} {bad}");
+                    let mut z = complex.clone();
+                    z[i].re = bad;
+                    assert!(!c64::all_finite(&z));
+                    let mut z = complex.clone();
+                    z[i].im = bad;
+                    assert!(!c64::all_finite(&z));
+                }
+            }
+        }
     }
 
     #[test]

@@ -177,6 +177,17 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // No transparent huge pages for this process: mimalloc asks for them on its arenas, and the
+    // kernel then zeroes 2 MiB at a time when mimalloc touches arena memory (again), which was
+    // 4.5 % of a one-thread two-stage sweep's samples (perf: `clear_page_erms` under
+    // `do_huge_pmd_anonymous_page`, from `mi_page_free_list_extend`; the sweep's peak resident
+    // set is 35 MB) and 0.7 % with 4 KiB pages. At tens of MB huge pages save little in the TLB.
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl with PR_SET_THP_DISABLE takes integer arguments only and changes no memory
+    // the program holds; a failure (an old kernel) leaves the default, which is harmless.
+    unsafe {
+        libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0);
+    }
     // Every command's parallel work starts inside rayon's pool (gearsim::parallel): with its
     // threads' stacks as large as a main thread's, since the command now runs on one.
     let _ = rayon::ThreadPoolBuilder::new()

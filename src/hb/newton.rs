@@ -344,6 +344,48 @@ fn normal_equations(
     }
 }
 
+/// True if the row-major n x n matrix `jac` is the identity exactly (zeros of either sign).
+/// Exits at the first other entry: the first row of a Jacobian with any non-linear term in
+/// play usually differs already.
+fn is_identity(jac: &[f64], n: usize) -> bool {
+    jac.chunks_exact(n).enumerate().all(|(i, row)| {
+        row.iter()
+            .enumerate()
+            .all(|(j, &v)| v == if i == j { 1.0 } else { 0.0 })
+    })
+}
+
+/// Backtracking along `b.step` from `b.x`: the first t = 1, 1/2, ... (down to
+/// `opts.min_step`) whose residual norm falls below (1 - 1e-4 t) `norm`, left in the trial
+/// buffers with its Jacobian; its norm, or `None`.
+fn line_search(
+    problem: &HarmonicProblem,
+    opts: &NewtonOptions,
+    ws: &mut Workspace,
+    b: &mut NewtonBuffers,
+    n: usize,
+    norm: f64,
+    defer: bool,
+) -> Option<f64> {
+    let mut t = 1.0;
+    while t >= opts.min_step {
+        for i in 0..n {
+            b.x_trial[i] = b.x[i] + t * b.step[i];
+        }
+        // The full step is usually taken: it gets its Jacobian with its residual.
+        let with_jacobian = t == 1.0 || !defer;
+        if let Some(nt) = evaluate_trial(problem, ws, b, with_jacobian) {
+            // A trial whose J is not finite counts as rejected, as when r and J were
+            // evaluated together.
+            if nt <= (1.0 - 1e-4 * t) * norm && (with_jacobian || complete_trial(problem, ws, b)) {
+                return Some(nt);
+            }
+        }
+        t *= 0.5;
+    }
+    None
+}
+
 fn iterate(
     problem: &HarmonicProblem,
     opts: &NewtonOptions,
@@ -382,38 +424,31 @@ fn iterate(
             };
         }
         let mut accepted = None;
-        // Newton direction with backtracking. The factorisation takes J's buffer where
-        // nothing reads J after it (the Levenberg-Marquardt fallback does; an accepted step
-        // brings its own J, and a failed one ends the solve): on the two-stage sweep the
-        // copy was 1.7 % of the instructions.
-        if opts.levenberg_attempts > 0 {
-            b.lu.matrix_mut().copy_from_slice(&b.jac);
-        } else {
-            b.lu.swap_matrix(&mut b.jac);
-        }
-        if b.lu.factor() {
+        // J = I exactly (no element's law has a kink on the orbit or a slope other than
+        // its linear part's: a mesh in permanent contact, a bearing inside or outside its
+        // clearance all period): the step is -r, which the LU of I would return to the bit
+        // (its multipliers and updates are zeros), without the factorisation.
+        if is_identity(&b.jac, n) {
             for i in 0..n {
                 b.step[i] = -b.r[i];
             }
-            b.lu.solve(&mut b.step);
-            let mut t = 1.0;
-            while t >= opts.min_step {
+            accepted = line_search(problem, opts, ws, b, n, norm, defer);
+        } else {
+            // Newton direction with backtracking. The factorisation takes J's buffer where
+            // nothing reads J after it (the Levenberg-Marquardt fallback does; an accepted
+            // step brings its own J, and a failed one ends the solve): on the two-stage sweep
+            // the copy was 1.7 % of the instructions.
+            if opts.levenberg_attempts > 0 {
+                b.lu.matrix_mut().copy_from_slice(&b.jac);
+            } else {
+                b.lu.swap_matrix(&mut b.jac);
+            }
+            if b.lu.factor() {
                 for i in 0..n {
-                    b.x_trial[i] = b.x[i] + t * b.step[i];
+                    b.step[i] = -b.r[i];
                 }
-                // The full step is usually taken: it gets its Jacobian with its residual.
-                let with_jacobian = t == 1.0 || !defer;
-                if let Some(nt) = evaluate_trial(problem, ws, b, with_jacobian) {
-                    // A trial whose J is not finite counts as rejected, as when r and J were
-                    // evaluated together.
-                    if nt <= (1.0 - 1e-4 * t) * norm
-                        && (with_jacobian || complete_trial(problem, ws, b))
-                    {
-                        accepted = Some(nt);
-                        break;
-                    }
-                }
-                t *= 0.5;
+                b.lu.solve(&mut b.step);
+                accepted = line_search(problem, opts, ws, b, n, norm, defer);
             }
         }
         // Levenberg-Marquardt fallback.
@@ -478,7 +513,32 @@ fn iterate(
 
 #[cfg(test)]
 mod tests {
-    use super::normal_equations;
+    use super::{is_identity, normal_equations};
+
+    /// The identity test behind Newton's shortcut: zeros of either sign count, any other
+    /// entry (a last-bit departure from 1, a tiny off-diagonal term, a NaN) does not.
+    #[test]
+    fn identity_test_accepts_signed_zeros_only() {
+        let n = 5;
+        let mut eye = vec![0.0; n * n];
+        for i in 0..n {
+            eye[i * n + i] = 1.0;
+        }
+        assert!(is_identity(&eye, n));
+        eye[3] = -0.0;
+        assert!(is_identity(&eye, n));
+        for (at, v) in [
+            (0, 1.0 + f64::EPSILON),
+            (n * n - 1, 1.0 - f64::EPSILON / 2.0),
+            (7, 1e-300),
+            (24, f64::NAN),
+            (12, -1.0),
+        ] {
+            let mut m = eye.clone();
+            m[at] = v;
+            assert!(!is_identity(&m, n), "entry {at} = {v}");
+        }
+    }
 
     /// The row-by-row normal equations equal the column products entry for entry, bit for
     /// bit (the Levenberg-Marquardt steps must not change with the loop order).

@@ -64,11 +64,17 @@ fn pade_coefficients(m: usize) -> &'static [f64] {
     }
 }
 
-/// 1-norm (largest absolute column sum).
+/// 1-norm (largest absolute column sum), each column summed from its first row down.
 fn norm_1(a: &Mat<f64>) -> f64 {
     (0..a.ncols())
-        .map(|j| (0..a.nrows()).map(|i| a[(i, j)].abs()).sum::<f64>())
+        .map(|j| a.col_as_slice(j).iter().map(|v| v.abs()).sum::<f64>())
         .fold(0.0, f64::max)
+}
+
+/// True if every entry of `a` is finite (a scan of the columns' exponent bits).
+fn all_finite(a: &Mat<f64>) -> bool {
+    use crate::linalg::LuScalar;
+    (0..a.ncols()).all(|j| f64::all_finite(a.col_as_slice(j)))
 }
 
 /// acc <- acc + sum_k c_k M_k + c_I I, term by term in the order given (the identity last);
@@ -94,14 +100,108 @@ fn accumulate(acc: &mut Mat<f64>, terms: &[(&Mat<f64>, f64)], identity: f64) {
     }
 }
 
+/// Buffers of [`expm_in`] for matrices of one order, reused over the segments of a
+/// monodromy product (each exponential made about twenty matrices of its own before).
+#[derive(Debug)]
+pub struct ExpmWorkspace {
+    n: usize,
+    identity: Mat<f64>,
+    scaled: Mat<f64>,
+    a2: Mat<f64>,
+    a4: Mat<f64>,
+    a6: Mat<f64>,
+    power: Mat<f64>,
+    next: Mat<f64>,
+    inner: Mat<f64>,
+    u_sum: Mat<f64>,
+    u: Mat<f64>,
+    v: Mat<f64>,
+    numerator: Mat<f64>,
+    denominator: Mat<f64>,
+    /// The result exp(a).
+    out: Mat<f64>,
+}
+
+impl ExpmWorkspace {
+    /// Buffers for n x n exponentials.
+    pub fn new(n: usize) -> Self {
+        let zeros = || Mat::<f64>::zeros(n, n);
+        Self {
+            n,
+            identity: Mat::identity(n, n),
+            scaled: zeros(),
+            a2: zeros(),
+            a4: zeros(),
+            a6: zeros(),
+            power: zeros(),
+            next: zeros(),
+            inner: zeros(),
+            u_sum: zeros(),
+            u: zeros(),
+            v: zeros(),
+            numerator: zeros(),
+            denominator: zeros(),
+            out: zeros(),
+        }
+    }
+
+    fn ensure(&mut self, n: usize) {
+        if self.n != n {
+            *self = Self::new(n);
+        }
+    }
+}
+
+/// dst <- a b, as `&a * &b` computes it (a zeroed destination, faer's product with
+/// `Accum::Replace` at the global parallelism): the same numbers, without the allocation.
+pub(crate) fn mul_into(dst: &mut Mat<f64>, a: &Mat<f64>, b: &Mat<f64>) {
+    for j in 0..dst.ncols() {
+        dst.col_as_slice_mut(j).fill(0.0);
+    }
+    faer::linalg::matmul::matmul(
+        dst.as_mut(),
+        faer::Accum::Replace,
+        a.as_ref(),
+        b.as_ref(),
+        1.0,
+        faer::get_global_parallelism(),
+    );
+}
+
+/// dst <- a c entry by entry, as `a * faer::Scale(c)` computes it.
+fn scale_into(dst: &mut Mat<f64>, a: &Mat<f64>, c: f64) {
+    for j in 0..dst.ncols() {
+        for (x, &y) in dst.col_as_slice_mut(j).iter_mut().zip(a.col_as_slice(j)) {
+            *x = y * c;
+        }
+    }
+}
+
+/// dst <- a.
+fn copy_into(dst: &mut Mat<f64>, a: &Mat<f64>) {
+    for j in 0..dst.ncols() {
+        dst.col_as_slice_mut(j).copy_from_slice(a.col_as_slice(j));
+    }
+}
+
 /// exp(a); `None` if a is not square, has a non-finite entry, or the Pade denominator is
-/// singular (which Higham's thresholds exclude for finite input).
+/// singular (which Higham's thresholds exclude for finite input). The tests' form of
+/// [`expm_in`], with buffers of its own.
+#[cfg(test)]
 pub fn expm(a: &Mat<f64>) -> Option<Mat<f64>> {
+    let mut ws = ExpmWorkspace::new(a.nrows());
+    expm_in(a, &mut ws)?;
+    Some(ws.out)
+}
+
+/// [`expm`] in the buffers of `ws`: exp(a) is left in the workspace and returned by
+/// reference, the same numbers as [`expm`].
+pub fn expm_in<'w>(a: &Mat<f64>, ws: &'w mut ExpmWorkspace) -> Option<&'w Mat<f64>> {
     let n = a.nrows();
-    if a.ncols() != n || (0..n).any(|i| (0..n).any(|j| !a[(i, j)].is_finite())) {
+    if a.ncols() != n || !all_finite(a) {
         return None;
     }
-    let identity = Mat::<f64>::identity(n, n);
+    ws.ensure(n);
     let norm = norm_1(a);
     let (m, s) = match THETA.iter().find(|(_, t)| norm <= *t) {
         Some(&(m, _)) => (m, 0),
@@ -114,52 +214,69 @@ pub fn expm(a: &Mat<f64>) -> Option<Mat<f64>> {
             (13, s)
         }
     };
-    let scaled = if s > 0 {
-        a * faer::Scale(0.5f64.powi(s))
+    let ExpmWorkspace {
+        identity,
+        scaled,
+        a2,
+        a4,
+        a6,
+        power,
+        next,
+        inner,
+        u_sum,
+        u,
+        v,
+        numerator,
+        denominator,
+        out,
+        ..
+    } = ws;
+    if s > 0 {
+        scale_into(scaled, a, 0.5f64.powi(s));
     } else {
-        a.clone()
-    };
+        copy_into(scaled, a);
+    }
     let b = pade_coefficients(m);
-    let a2 = &scaled * &scaled;
+    mul_into(a2, scaled, scaled);
     // The sums of scaled powers are accumulated in place (no temporary per term), term by
     // term in the order of Higham's formulas: the same roundings as the matrix expressions.
-    let (u, v) = if m < 13 {
+    if m < 13 {
         // U = A sum_i b_{2i+1} A^{2i},  V = sum_i b_{2i} A^{2i}.
-        let mut power = identity.clone();
-        let mut u_sum = &identity * faer::Scale(b[1]);
-        let mut v_sum = &identity * faer::Scale(b[0]);
+        copy_into(power, identity);
+        scale_into(u_sum, identity, b[1]);
+        scale_into(v, identity, b[0]);
         for i in 1..=m / 2 {
-            power = &power * &a2;
-            accumulate(&mut u_sum, &[(&power, b[2 * i + 1])], 0.0);
-            accumulate(&mut v_sum, &[(&power, b[2 * i])], 0.0);
+            mul_into(next, power, a2);
+            std::mem::swap(power, next);
+            accumulate(u_sum, &[(power, b[2 * i + 1])], 0.0);
+            accumulate(v, &[(power, b[2 * i])], 0.0);
         }
-        (&scaled * &u_sum, v_sum)
+        mul_into(u, scaled, u_sum);
     } else {
-        let a4 = &a2 * &a2;
-        let a6 = &a4 * &a2;
-        let mut inner_u = &a6 * faer::Scale(b[13]);
-        accumulate(&mut inner_u, &[(&a4, b[11]), (&a2, b[9])], 0.0);
-        let mut sum_u = &a6 * &inner_u;
-        accumulate(&mut sum_u, &[(&a6, b[7]), (&a4, b[5]), (&a2, b[3])], b[1]);
-        let u = &scaled * &sum_u;
-        let mut inner_v = &a6 * faer::Scale(b[12]);
-        accumulate(&mut inner_v, &[(&a4, b[10]), (&a2, b[8])], 0.0);
-        let mut v = &a6 * &inner_v;
-        accumulate(&mut v, &[(&a6, b[6]), (&a4, b[4]), (&a2, b[2])], b[0]);
-        (u, v)
-    };
-    // V - U and V + U.
-    let mut denominator = v.clone();
-    accumulate(&mut denominator, &[(&u, -1.0)], 0.0);
-    let mut numerator = v;
-    accumulate(&mut numerator, &[(&u, 1.0)], 0.0);
-    let lu = denominator.partial_piv_lu();
-    let mut x = lu.solve(&numerator);
-    for _ in 0..s {
-        x = &x * &x;
+        mul_into(a4, a2, a2);
+        mul_into(a6, a4, a2);
+        scale_into(inner, a6, b[13]);
+        accumulate(inner, &[(a4, b[11]), (a2, b[9])], 0.0);
+        mul_into(u_sum, a6, inner);
+        accumulate(u_sum, &[(a6, b[7]), (a4, b[5]), (a2, b[3])], b[1]);
+        mul_into(u, scaled, u_sum);
+        scale_into(inner, a6, b[12]);
+        accumulate(inner, &[(a4, b[10]), (a2, b[8])], 0.0);
+        mul_into(v, a6, inner);
+        accumulate(v, &[(a6, b[6]), (a4, b[4]), (a2, b[2])], b[0]);
     }
-    let finite = (0..n).all(|i| (0..n).all(|j| x[(i, j)].is_finite()));
-    finite.then_some(x)
+    // V - U and V + U.
+    copy_into(denominator, v);
+    accumulate(denominator, &[(u, -1.0)], 0.0);
+    copy_into(numerator, v);
+    accumulate(numerator, &[(u, 1.0)], 0.0);
+    let lu = denominator.partial_piv_lu();
+    *out = lu.solve(&*numerator);
+    for _ in 0..s {
+        mul_into(next, out, out);
+        std::mem::swap(out, next);
+    }
+    all_finite(out).then_some(&*out)
 }
 
 #[cfg(test)]

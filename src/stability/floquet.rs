@@ -12,7 +12,7 @@
 //! derivative jumps only where the mesh crosses a gap edge.
 //!
 //! Monodromy: Phi = exp(A_S tau_S) ... exp(A_1 tau_1) (each segment's exponential by
-//! [`super::expm::expm`]); the multipliers are its eigenvalues, mu = exp(lambda T). Where
+//! [`super::expm::expm_in`]); the multipliers are its eigenvalues, mu = exp(lambda T). Where
 //! a segment's stiffness varies linearly, A(t) = A_m + (t - t_m) A', its exponent is the
 //! fourth-order Magnus one, Omega = tau A_m - (tau^3 / 12) [A_m, A'] (Blanes, Casas, Oteo &
 //! Ros 2009, eq. 253 with two Gauss points; exact for constant A).
@@ -34,7 +34,7 @@
 use faer::{c64, Mat};
 use num_complex::Complex64;
 
-use super::expm::expm;
+use super::expm::{expm_in, mul_into, ExpmWorkspace};
 use super::StabilityError;
 
 /// Eigenvalues of a small real matrix (the state matrix of a time-invariant point or a
@@ -183,6 +183,9 @@ impl PeriodicSystem {
     fn product(&self, segments: &[Segment]) -> Result<Mat<f64>, StabilityError> {
         let d = self.dimension();
         let mut phi = Mat::<f64>::identity(d, d);
+        // The exponentials' and the product's buffers, reused over the segments.
+        let mut ws = ExpmWorkspace::new(d);
+        let mut product = Mat::<f64>::zeros(d, d);
         let mut previous: Option<&Segment> = None;
         let mut first: Option<&Segment> = None;
         for seg in segments {
@@ -200,10 +203,11 @@ impl PeriodicSystem {
             } else {
                 a *= faer::Scale(tau);
             }
-            let e = expm(&a).ok_or(StabilityError::Numerics(
+            let e = expm_in(&a, &mut ws).ok_or(StabilityError::Numerics(
                 "matrix exponential of a segment failed",
             ))?;
-            phi = &e * &phi;
+            mul_into(&mut product, e, &phi);
+            std::mem::swap(&mut phi, &mut product);
             previous = Some(seg);
             first.get_or_insert(seg);
         }
