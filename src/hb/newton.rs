@@ -424,10 +424,10 @@ fn iterate(
             };
         }
         let mut accepted = None;
-        // J = I exactly (no element's law has a kink on the orbit or a slope other than
-        // its linear part's: a mesh in permanent contact, a bearing inside or outside its
-        // clearance all period): the step is -r, which the LU of I would return to the bit
-        // (its multipliers and updates are zeros), without the factorisation.
+        // J = I exactly (no element's correction force varies along the orbit: a mesh in
+        // contact all period, a bearing that stays inside its clearance): the step is -r,
+        // which the LU of I would return to the bit (its multipliers and updates are zeros),
+        // without the factorisation.
         if is_identity(&b.jac, n) {
             for i in 0..n {
                 b.step[i] = -b.r[i];
