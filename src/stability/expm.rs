@@ -104,7 +104,7 @@ fn accumulate(acc: &mut Mat<f64>, terms: &[(&Mat<f64>, f64)], identity: f64) {
 /// monodromy product (each exponential made about twenty matrices of its own before).
 #[derive(Debug)]
 pub struct ExpmWorkspace {
-    n: usize,
+    /// The identity of the workspace's order (which it gives).
     identity: Mat<f64>,
     scaled: Mat<f64>,
     a2: Mat<f64>,
@@ -127,7 +127,6 @@ impl ExpmWorkspace {
     pub fn new(n: usize) -> Self {
         let zeros = || Mat::<f64>::zeros(n, n);
         Self {
-            n,
             identity: Mat::identity(n, n),
             scaled: zeros(),
             a2: zeros(),
@@ -146,7 +145,7 @@ impl ExpmWorkspace {
     }
 
     fn ensure(&mut self, n: usize) {
-        if self.n != n {
+        if self.identity.nrows() != n {
             *self = Self::new(n);
         }
     }
@@ -229,7 +228,6 @@ pub fn expm_in<'w>(a: &Mat<f64>, ws: &'w mut ExpmWorkspace) -> Option<&'w Mat<f6
         numerator,
         denominator,
         out,
-        ..
     } = ws;
     if s > 0 {
         scale_into(scaled, a, 0.5f64.powi(s));
