@@ -1527,17 +1527,19 @@ fn point_values(
     let mut meshes = Vec::new();
     let g = point.problem.correction_harmonics(coeffs)?;
     // The thread's kept workspace (the same plans, the same numbers): a fresh one per point
-    // was zeroed for nothing.
-    FourierWorkspace::with_cached(h, samples, |ws| {
-        point_mesh_values(model, point, coeffs, &g, samples, ws, &mut meshes)
+    // was zeroed for nothing. The recovery data hold harmonics 0..=h, as the problem does.
+    debug_assert_eq!(point.recovery.len(), h + 1);
+    let (bearings, probes) = FourierWorkspace::with_cached(h, samples, |ws| {
+        point_mesh_values(model, point, coeffs, &g, samples, ws, &mut meshes)?;
+        Ok::<_, SweepError>(structure_values_in(
+            model,
+            &point.recovery,
+            &g,
+            point.problem.fundamental_rad_s,
+            samples,
+            ws,
+        ))
     })?;
-    let (bearings, probes) = structure_values(
-        model,
-        &point.recovery,
-        &g,
-        point.problem.fundamental_rad_s,
-        samples,
-    );
     checked_values(
         PointValues {
             meshes,
