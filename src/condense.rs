@@ -812,10 +812,11 @@ impl<'m> Condensation<'m> {
         if let Some(forms) = self.forms.get() {
             return forms;
         }
+        // Every shaft's forms at once: their harmonics are one pool of parallel work.
         let built: Vec<Vec<Vec<Option<PoleResidue>>>> = self
             .bands
-            .iter()
-            .zip(&self.model.shafts)
+            .par_iter()
+            .zip(self.model.shafts.par_iter())
             .map(|(sb, shaft)| {
                 sb.groups
                     .iter()

@@ -731,3 +731,32 @@ fn a_bifurcation_reports_the_crossing_multiplier_beside_undamped_modes() {
         );
     }
 }
+
+/// The traced sweep does the same arithmetic on any number of threads: the analyses of the
+/// traced points run beside the trace, the stability model beside the first condensation,
+/// and every result is taken up in the curve's order. On light_pair (folds, stability
+/// changes, a period-doubling range and its period-2 curve) the whole result, every curve
+/// point with its Floquet multipliers and every grid point, is the same to the bit on one
+/// thread and on two (its `Debug` text prints each number to its last bit).
+#[test]
+fn traced_sweep_is_the_same_to_the_bit_on_one_and_two_threads() {
+    let (loaded, model) = light_pair(|_| {});
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        pool.install(|| run(&loaded, &model))
+    };
+    let (one, two) = (on(1), on(2));
+    assert!(
+        one.curves.iter().any(|c| c.period == 2),
+        "the case traces a period-2 curve"
+    );
+    assert!(one
+        .curves
+        .iter()
+        .flat_map(|c| &c.points)
+        .all(|p| p.floquet.is_some()));
+    assert_eq!(format!("{one:?}"), format!("{two:?}"));
+}

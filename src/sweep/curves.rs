@@ -20,6 +20,8 @@
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 use super::SweepError;
 use crate::condense::Condensation;
@@ -461,7 +463,37 @@ impl<'a, 'm> Tracer<'a, 'm> {
             prev.arclength > 0.0
                 && ((dot < 0.0 && na.min(nb) < 0.2 * largest) || nb < 1e-4 * largest)
         };
-        let trace = cont.trace(start, self.settings.bounds, &limit, &mut stop)?;
+        // Each accepted point's mesh states and Floquet analysis depend on nothing the trace
+        // does later: they are made as the points come, by the threads that the trace (one
+        // step after another) leaves idle, and taken up below; the start and a point placed
+        // on a bound, which `stop` does not see, are analysed after the trace. On one thread
+        // the analyses run when the trace ends, as before.
+        let analyse = |p: ContinuationPoint| -> Result<CurvePoint, SweepError> {
+            let mut cp = self.curve_point(fi, p, PointKind::Regular)?;
+            cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
+            Ok(cp)
+        };
+        // The points of one trace differ in arclength.
+        let key = |p: &ContinuationPoint| (p.parameter.to_bits(), p.arclength.to_bits());
+        let analysed: Mutex<HashMap<(u64, u64), Result<CurvePoint, SweepError>>> =
+            Mutex::new(HashMap::new());
+        let trace = rayon::scope(|scope| {
+            let (analyse, analysed) = (&analyse, &analysed);
+            let mut pipelined = |prev: &ContinuationPoint, next: &ContinuationPoint| {
+                let point = next.clone();
+                scope.spawn(move |_| {
+                    let k = key(&point);
+                    let made = analyse(point);
+                    analysed
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .insert(k, made);
+                });
+                stop(prev, next)
+            };
+            cont.trace(start, self.settings.bounds, &limit, &mut pipelined)
+        })?;
+        let mut analysed = analysed.into_inner().unwrap_or_else(|e| e.into_inner());
         let end = match trace.end {
             TraceEnd::Bound => CurveEnd::Bound,
             TraceEnd::Stopped => CurveEnd::Reconnected,
@@ -469,15 +501,15 @@ impl<'a, 'm> Tracer<'a, 'm> {
             TraceEnd::MaxSteps => CurveEnd::MaxSteps,
             TraceEnd::Closed => CurveEnd::Closed,
         };
-        // The mesh states and the stability of every point, in parallel.
+        // The mesh states and the stability of the points not analysed during the trace, in
+        // parallel.
         let points = trace
             .points
+            .into_iter()
+            .map(|p| analysed.remove(&key(&p)).ok_or(p))
+            .collect::<Vec<_>>()
             .into_par_iter()
-            .map(|p| {
-                let mut cp = self.curve_point(fi, p, PointKind::Regular)?;
-                cp.floquet = self.floquet(fi, cp.speed_rpm, cp.coefficients());
-                Ok(cp)
-            })
+            .map(|made| made.unwrap_or_else(analyse))
             .collect::<Result<Vec<_>, SweepError>>()?;
         let mut curve = Curve {
             id,

@@ -106,17 +106,10 @@ fn resonance_windows(
             .fold(0.0, f64::max);
         (response >= 0.01 * deflection_m).then_some((centre, 0.25 * width, 3.0 * width))
     };
-    // Each candidate's condensation is independent of the others': in parallel, after the
-    // first, which builds the pole-residue forms that the others then share (they are built
-    // once, on first use).
-    let first = candidates.first().map(window);
-    let rest: Vec<_> = candidates
-        .get(1..)
-        .unwrap_or_default()
-        .par_iter()
-        .map(window)
-        .collect();
-    first.into_iter().chain(rest).flatten().collect()
+    // Each candidate's condensation is independent of the others': in parallel (the caller
+    // has condensed a speed already, so the pole-residue forms they share are built).
+    let windows: Vec<_> = candidates.par_iter().map(window).collect();
+    windows.into_iter().flatten().collect()
 }
 
 /// The curves of the traced sweep over the grid's range: the period-1 curves from the lowest
@@ -238,7 +231,16 @@ pub(super) fn run(
         )?);
         period *= 2;
     }
-    let stability = stability_model(model, &families[0], settings, hi)?;
+    // The stability model (the reduced model's modes, serial) and the first grid speed's
+    // condensation (which builds the pole-residue forms, in parallel over the harmonics) do
+    // not depend on each other: made side by side. On one thread it is the same work in
+    // another order (the forms do not depend on the speed that first asks for them).
+    let chunk_speeds = &grid[..grid.len().min(super::GRID_CHUNK)];
+    let (stability, first_point) = rayon::join(
+        || stability_model(model, &families[0], settings, hi),
+        || families[0].cond.at(chunk_speeds[0]),
+    );
+    let stability = stability?;
     if let Some(sink) = sink {
         sink.begin(families[0].harmonics(), super::PointOrder::Ascending)?;
     }
@@ -291,11 +293,9 @@ pub(super) fn run(
     // The condensation at the grid speeds of the first chunk, from which the grid's solutions
     // start (with the recovery of every observed dof), does not depend on the curves: it is
     // made while they are traced, by the threads the tracing leaves idle (a curve is traced
-    // point after point). The first speed is condensed before, so that the pole-residue
-    // forms (built once, on first use) are built once. On one thread it is the same work
-    // in another order.
-    let chunk_speeds = &grid[..grid.len().min(super::GRID_CHUNK)];
-    let first_point = families[0].cond.at(chunk_speeds[0]);
+    // point after point). The first speed was condensed beside the stability model, so that
+    // the pole-residue forms (built once, on first use) are built once. On one thread it is
+    // the same work in another order.
     let (curves, rest_points) = rayon::join(
         || trace_curves(&tracer, grid, progress),
         || {
