@@ -51,15 +51,35 @@ pub(super) fn stability_model(
     settings: &Settings,
     top_rpm: f64,
 ) -> Result<Option<(StabilityModel, FloquetMethod)>, SweepError> {
-    let method = match settings.stability {
-        StabilityMethod::None => return Ok(None),
-        StabilityMethod::Monodromy => FloquetMethod::Monodromy,
-        StabilityMethod::Hill => FloquetMethod::Hill(if settings.hill_harmonics > 0 {
+    let Some(method) = floquet_method(settings, family.harmonics()) else {
+        return Ok(None);
+    };
+    Ok(Some((
+        reduced_stability_model(model, settings, top_rpm)?,
+        method,
+    )))
+}
+
+/// How the multipliers are computed for a family of `harmonics` harmonics (None: stability
+/// switched off).
+fn floquet_method(settings: &Settings, harmonics: usize) -> Option<FloquetMethod> {
+    match settings.stability {
+        StabilityMethod::None => None,
+        StabilityMethod::Monodromy => Some(FloquetMethod::Monodromy),
+        StabilityMethod::Hill => Some(FloquetMethod::Hill(if settings.hill_harmonics > 0 {
             settings.hill_harmonics
         } else {
-            2 * family.harmonics()
-        }),
-    };
+            2 * harmonics
+        })),
+    }
+}
+
+/// The Floquet analysis's model of `model` (its reduced model) for a sweep up to `top_rpm`.
+fn reduced_stability_model(
+    model: &Model,
+    settings: &Settings,
+    top_rpm: f64,
+) -> Result<StabilityModel, SweepError> {
     let reduced = ReducedModel::new(
         model,
         &ReductionOptions::for_speeds(
@@ -69,8 +89,7 @@ pub(super) fn stability_model(
             settings.participation_factor,
         ),
     )?;
-    let sm = StabilityModel::new(reduced)?;
-    Ok(Some((sm, method)))
+    Ok(StabilityModel::new(reduced)?)
 }
 
 /// Windows of the narrow linear resonances the mesh excites: (centre, step, half width) in
@@ -220,27 +239,43 @@ pub(super) fn run(
     let grid = &opts.speeds_rpm;
     let (lo, hi) = (grid[0], grid[grid.len() - 1]);
     let observed = observed_dofs(model);
-    let mut families = Vec::new();
-    let mut period = 1;
-    while period <= settings.max_period {
-        families.push(Family::new(
-            model,
-            observed.clone(),
-            opts.time_samples,
-            period,
-        )?);
-        period *= 2;
-    }
-    // The stability model (the reduced model's modes, serial) and the first grid speed's
-    // condensation (which builds the pole-residue forms, in parallel over the harmonics) do
-    // not depend on each other: made side by side. On one thread it is the same work in
-    // another order (the forms do not depend on the speed that first asks for them).
+    // The stability model (the reduced model's modes, serial) does not depend on the
+    // families' condensations, nor they on it: it is made beside them and beside the first
+    // grid speed's condensation (which builds the pole-residue forms, in parallel over the
+    // harmonics). On one thread it is the same work in another order (the forms do not
+    // depend on the speed that first asks for them).
     let chunk_speeds = &grid[..grid.len().min(super::GRID_CHUNK)];
-    let (stability, first_point) = rayon::join(
-        || stability_model(model, &families[0], settings, hi),
-        || families[0].cond.at(chunk_speeds[0]),
+    let wants_stability = settings.stability != StabilityMethod::None;
+    let (made, stability_of_model) = rayon::join(
+        || -> Result<_, SweepError> {
+            let mut families = Vec::new();
+            let mut period = 1;
+            while period <= settings.max_period {
+                families.push(Family::new(
+                    model,
+                    observed.clone(),
+                    opts.time_samples,
+                    period,
+                )?);
+                period *= 2;
+            }
+            let first_point = families[0].cond.at(chunk_speeds[0]);
+            Ok((families, first_point))
+        },
+        || {
+            wants_stability
+                .then(|| reduced_stability_model(model, settings, hi))
+                .transpose()
+        },
     );
-    let stability = stability?;
+    let (families, first_point) = made?;
+    let stability = match (
+        stability_of_model?,
+        floquet_method(settings, families[0].harmonics()),
+    ) {
+        (Some(sm), Some(method)) => Some((sm, method)),
+        _ => None,
+    };
     if let Some(sink) = sink {
         sink.begin(families[0].harmonics(), super::PointOrder::Ascending)?;
     }
