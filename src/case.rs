@@ -1023,6 +1023,103 @@ pub const MAX_TOLERANCE: f64 = 0.01;
 pub const MAX_BACKLASH_M: f64 = 0.01;
 
 impl Analysis {
+    /// Checks the analysis settings on their own (they refer to nothing else in the case);
+    /// the error names the field under `analysis`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let a = self;
+        positive("analysis.speed_start_rpm".into(), a.speed_start_rpm)?;
+        positive("analysis.speed_step_rpm".into(), a.speed_step_rpm)?;
+        finite("analysis.speed_stop_rpm".into(), a.speed_stop_rpm)?;
+        if a.speed_stop_rpm < a.speed_start_rpm {
+            return Err(FieldError::new(
+                "analysis.speed_stop_rpm",
+                format!(
+                    "the speed range is empty: stop {} rpm is below start {} rpm",
+                    a.speed_stop_rpm, a.speed_start_rpm
+                ),
+            ));
+        }
+        let count = a.speed_count();
+        if !(count.is_finite() && count <= MAX_SPEED_POINTS as f64) {
+            return Err(FieldError::new(
+                "analysis.speed_step_rpm",
+                format!(
+                    "gives {count:.3e} speed points from {:.6e} to {:.6e} rpm, above the limit of {MAX_SPEED_POINTS}: use a larger step or a narrower range",
+                    a.speed_start_rpm, a.speed_stop_rpm
+                ),
+            ));
+        }
+        if a.harmonics == 0 || a.harmonics > 200 {
+            return Err(FieldError::new(
+                "analysis.harmonics",
+                format!("must lie in 1..=200, got {}", a.harmonics),
+            ));
+        }
+        positive("analysis.tolerance".into(), a.tolerance)?;
+        // Above 1 % every start "converges" and the sweep reports its guesses (the thesis
+        // recommends 0.01 for the describing function; Newton's default is 1e-8).
+        if a.tolerance > MAX_TOLERANCE {
+            return Err(FieldError::new(
+                "analysis.tolerance",
+                format!(
+                    "{} is above {MAX_TOLERANCE}: the relative residual of an accepted point would be meaningless",
+                    a.tolerance
+                ),
+            ));
+        }
+        if a.max_iterations == 0 {
+            return Err(FieldError::new(
+                "analysis.max_iterations",
+                "must be at least 1",
+            ));
+        }
+        for (k, r) in a.relaxation.iter().enumerate() {
+            if !(r.is_finite() && *r > 0.0 && *r <= 1.0) {
+                return Err(FieldError::new(
+                    format!("analysis.relaxation[{k}]"),
+                    format!("must lie in (0, 1], got {r}"),
+                ));
+            }
+        }
+        if a.time_samples != 0 && (!a.time_samples.is_power_of_two() || a.time_samples < 16) {
+            return Err(FieldError::new(
+                "analysis.time_samples",
+                format!(
+                    "must be 0 (automatic) or a power of two >= 16, got {}",
+                    a.time_samples
+                ),
+            ));
+        }
+        if a.time_samples > MAX_TIME_SAMPLES {
+            return Err(FieldError::new(
+                "analysis.time_samples",
+                format!(
+                    "{} is above the limit of {MAX_TIME_SAMPLES} (200 harmonics need 1024; the memory grows with it): use 0 (automatic) or a smaller power of two",
+                    a.time_samples
+                ),
+            ));
+        }
+        if a.time_history_speeds_rpm.len() > MAX_TIME_HISTORY_SPEEDS {
+            return Err(FieldError::new(
+                "analysis.time_history_speeds_rpm",
+                format!(
+                    "has {} speeds, above the limit of {MAX_TIME_HISTORY_SPEEDS} (each writes its own files)",
+                    a.time_history_speeds_rpm.len()
+                ),
+            ));
+        }
+        for (k, s) in a.time_history_speeds_rpm.iter().enumerate() {
+            positive(format!("analysis.time_history_speeds_rpm[{k}]"), *s)?;
+            if a.time_history_speeds_rpm[..k].contains(s) {
+                return Err(FieldError::new(
+                    format!("analysis.time_history_speeds_rpm[{k}]"),
+                    format!("{s} rpm is listed twice"),
+                ));
+            }
+        }
+        a.continuation.validate()
+    }
+
     /// Make the case's speed range follow an explicit grid `speeds_rpm` (ascending, at least one
     /// point; `--speeds`): start, stop and step from the grid, so that everything derived from
     /// the range (the narrow-resonance windows, the manifest's record) agrees with it, and time
@@ -1124,7 +1221,37 @@ impl LoadedCase {
     /// ```
     pub fn edit(mut self, edit: impl FnOnce(&mut Case)) -> Result<LoadedCase, CaseError> {
         edit(&mut self.case);
-        match self.case.validate() {
+        let checked = self.case.validate();
+        self.checked_after_edit(checked)
+    }
+
+    /// [`LoadedCase::edit`] for an edit of the analysis settings only, which are checked
+    /// again on their own ([`Analysis::validate`]): nothing else in the case refers to them,
+    /// so the rest stays valid without its checks being made again (a load-distribution
+    /// table's check builds its whole model). The command line's options edit the case this
+    /// way.
+    ///
+    /// ```
+    /// use gearsim::case;
+    /// let loaded = case::load(std::path::Path::new("cases/kubo.toml")).unwrap();
+    /// let five = loaded.edit_analysis(|a| a.harmonics = 5).unwrap();
+    /// assert_eq!(five.case().analysis.harmonics, 5);
+    /// let err = five.edit_analysis(|a| a.speed_step_rpm = -1.0).unwrap_err();
+    /// assert!(err.to_string().starts_with("cases/kubo.toml: analysis.speed_step_rpm: "));
+    /// ```
+    pub fn edit_analysis(
+        mut self,
+        edit: impl FnOnce(&mut Analysis),
+    ) -> Result<LoadedCase, CaseError> {
+        edit(&mut self.case.analysis);
+        let checked = self.case.analysis.validate();
+        self.checked_after_edit(checked)
+    }
+
+    /// The edited case, or the check's error naming the file and the field without a line
+    /// (the edited value is not in the file).
+    fn checked_after_edit(self, checked: Result<(), FieldError>) -> Result<LoadedCase, CaseError> {
+        match checked {
             Ok(()) => Ok(self),
             Err(FieldError { path, problem }) => Err(CaseError::Invalid {
                 file: self.path,
@@ -2026,98 +2153,6 @@ impl Case {
                 }
             }
         }
-        let a = &self.analysis;
-        positive("analysis.speed_start_rpm".into(), a.speed_start_rpm)?;
-        positive("analysis.speed_step_rpm".into(), a.speed_step_rpm)?;
-        finite("analysis.speed_stop_rpm".into(), a.speed_stop_rpm)?;
-        if a.speed_stop_rpm < a.speed_start_rpm {
-            return Err(FieldError::new(
-                "analysis.speed_stop_rpm",
-                format!(
-                    "the speed range is empty: stop {} rpm is below start {} rpm",
-                    a.speed_stop_rpm, a.speed_start_rpm
-                ),
-            ));
-        }
-        let count = a.speed_count();
-        if !(count.is_finite() && count <= MAX_SPEED_POINTS as f64) {
-            return Err(FieldError::new(
-                "analysis.speed_step_rpm",
-                format!(
-                    "gives {count:.3e} speed points from {:.6e} to {:.6e} rpm, above the limit of {MAX_SPEED_POINTS}: use a larger step or a narrower range",
-                    a.speed_start_rpm, a.speed_stop_rpm
-                ),
-            ));
-        }
-        if a.harmonics == 0 || a.harmonics > 200 {
-            return Err(FieldError::new(
-                "analysis.harmonics",
-                format!("must lie in 1..=200, got {}", a.harmonics),
-            ));
-        }
-        positive("analysis.tolerance".into(), a.tolerance)?;
-        // Above 1 % every start "converges" and the sweep reports its guesses (the thesis
-        // recommends 0.01 for the describing function; Newton's default is 1e-8).
-        if a.tolerance > MAX_TOLERANCE {
-            return Err(FieldError::new(
-                "analysis.tolerance",
-                format!(
-                    "{} is above {MAX_TOLERANCE}: the relative residual of an accepted point would be meaningless",
-                    a.tolerance
-                ),
-            ));
-        }
-        if a.max_iterations == 0 {
-            return Err(FieldError::new(
-                "analysis.max_iterations",
-                "must be at least 1",
-            ));
-        }
-        for (k, r) in a.relaxation.iter().enumerate() {
-            if !(r.is_finite() && *r > 0.0 && *r <= 1.0) {
-                return Err(FieldError::new(
-                    format!("analysis.relaxation[{k}]"),
-                    format!("must lie in (0, 1], got {r}"),
-                ));
-            }
-        }
-        if a.time_samples != 0 && (!a.time_samples.is_power_of_two() || a.time_samples < 16) {
-            return Err(FieldError::new(
-                "analysis.time_samples",
-                format!(
-                    "must be 0 (automatic) or a power of two >= 16, got {}",
-                    a.time_samples
-                ),
-            ));
-        }
-        if a.time_samples > MAX_TIME_SAMPLES {
-            return Err(FieldError::new(
-                "analysis.time_samples",
-                format!(
-                    "{} is above the limit of {MAX_TIME_SAMPLES} (200 harmonics need 1024; the memory grows with it): use 0 (automatic) or a smaller power of two",
-                    a.time_samples
-                ),
-            ));
-        }
-        if a.time_history_speeds_rpm.len() > MAX_TIME_HISTORY_SPEEDS {
-            return Err(FieldError::new(
-                "analysis.time_history_speeds_rpm",
-                format!(
-                    "has {} speeds, above the limit of {MAX_TIME_HISTORY_SPEEDS} (each writes its own files)",
-                    a.time_history_speeds_rpm.len()
-                ),
-            ));
-        }
-        for (k, s) in a.time_history_speeds_rpm.iter().enumerate() {
-            positive(format!("analysis.time_history_speeds_rpm[{k}]"), *s)?;
-            if a.time_history_speeds_rpm[..k].contains(s) {
-                return Err(FieldError::new(
-                    format!("analysis.time_history_speeds_rpm[{k}]"),
-                    format!("{s} rpm is listed twice"),
-                ));
-            }
-        }
-        a.continuation.validate()?;
-        Ok(())
+        self.analysis.validate()
     }
 }

@@ -259,6 +259,40 @@ fn an_edit_is_validated_again() {
     );
 }
 
+/// The command line edits only the analysis settings (`edit_analysis`), which are checked
+/// again on their own: the same error, named by the same field, as the whole case's check
+/// gives for the same edit, and the same accepted case.
+#[test]
+fn an_edit_of_the_analysis_is_checked_as_the_whole_case_would_be() {
+    let loaded = parse(BASE).unwrap_or_else(|e| panic!("{e}"));
+    type AnalysisEdit = fn(&mut gearsim::case::Analysis);
+    let bad_edits: [(&str, AnalysisEdit); 4] = [
+        ("analysis.harmonics", |a| a.harmonics = 0),
+        ("analysis.speed_step_rpm", |a| a.speed_step_rpm = -5.0),
+        ("analysis.speed_stop_rpm", |a| a.speed_stop_rpm = f64::NAN),
+        ("analysis.continuation.min_step", |a| {
+            a.continuation.min_step = -1.0
+        }),
+    ];
+    for (field, edit) in bad_edits {
+        let whole = loaded
+            .clone()
+            .edit(|c| edit(&mut c.analysis))
+            .unwrap_err()
+            .to_string();
+        let alone = loaded.clone().edit_analysis(edit).unwrap_err().to_string();
+        assert_eq!(alone, whole);
+        assert!(alone.starts_with(&format!("{FILE}: {field}: ")), "{alone}");
+    }
+    let five = loaded
+        .clone()
+        .edit_analysis(|a| a.harmonics = 5)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(five.case().analysis.harmonics, 5);
+    five.case().validate().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(five.text(), BASE);
+}
+
 #[test]
 fn io_error_names_the_file() {
     let err = case::load(Path::new("no/such/case.toml")).unwrap_err();

@@ -211,6 +211,11 @@ fn outputs_are_whole_or_untouched_and_one_folder_takes_one_run() {
     // and no lock.
     let out = gearsim(&["sweep", "cases/lin.toml", "--harmonics", "0", "--out", d]);
     assert_eq!(out.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("cases/lin.toml: analysis.harmonics: must lie in 1..=200, got 0"),
+        "{said}"
+    );
     assert_eq!(
         std::fs::read_to_string(dir.join("dslr.csv")).unwrap(),
         before

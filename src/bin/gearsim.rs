@@ -299,11 +299,12 @@ fn load(path: &Path) -> Result<(LoadedCase, Model)> {
     load_with(path, |_| {})
 }
 
+/// The case at `path` with the command line's `edit` of its analysis settings, and its model.
 fn load_with(
     path: &Path,
-    edit: impl FnOnce(&mut gearsim::case::Case),
+    edit: impl FnOnce(&mut gearsim::case::Analysis),
 ) -> Result<(LoadedCase, Model)> {
-    let loaded = case::load(path)?.edit(edit)?;
+    let loaded = case::load(path)?.edit_analysis(edit)?;
     let model = Model::from_case(&loaded)
         .with_context(|| format!("{}: cannot build the model", path.display()))?;
     Ok((loaded, model))
@@ -529,27 +530,27 @@ fn run_sweep(path: &Path, out: Option<PathBuf>, o: SweepOverrides) -> Result<()>
         )?),
         None => None,
     };
-    let (loaded, model) = load_with(path, |c| {
+    let (loaded, model) = load_with(path, |a| {
         if let Some(h) = o.harmonics {
-            c.analysis.harmonics = h;
+            a.harmonics = h;
         }
         match o.method.as_deref() {
-            Some("newton") => c.analysis.method = Method::Newton,
-            Some("describing-function") => c.analysis.method = Method::DescribingFunction,
+            Some("newton") => a.method = Method::Newton,
+            Some("describing-function") => a.method = Method::DescribingFunction,
             _ => {}
         }
         match o.sweep.as_deref() {
-            Some("forward") => c.analysis.sweep = SweepDirection::Forward,
-            Some("backward") => c.analysis.sweep = SweepDirection::Backward,
-            Some("both") => c.analysis.sweep = SweepDirection::Both,
-            Some("independent") => c.analysis.sweep = SweepDirection::Independent,
+            Some("forward") => a.sweep = SweepDirection::Forward,
+            Some("backward") => a.sweep = SweepDirection::Backward,
+            Some("both") => a.sweep = SweepDirection::Both,
+            Some("independent") => a.sweep = SweepDirection::Independent,
             _ => {}
         }
         if o.stepped {
-            c.analysis.continuation.enabled = false;
+            a.continuation.enabled = false;
         }
         if let Some(v) = &speeds {
-            c.analysis.use_speed_grid(v);
+            a.use_speed_grid(v);
         }
     })?;
     let mut opts = gearsim::sweep::SweepOptions::from_analysis(&loaded.case().analysis);
