@@ -223,12 +223,36 @@ pub fn peak_to_peak(x: &[f64]) -> f64 {
     if x.is_empty() {
         return 0.0;
     }
-    let (lo, hi) = x
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
+    let (lo, hi) = extremes(x);
     hi - lo
+}
+
+/// Lanes of the extremes' scans: the samples of a period are hundreds, and one running
+/// extreme per lane lets the scan vectorise where a single running extreme (each step waiting
+/// for the last) does not.
+const LANES: usize = 4;
+
+/// (min, max) of `x` ((inf, -inf) if empty), NaN samples ignored as `f64::min` and `f64::max`
+/// ignore them. Extremes of numbers do not depend on the order they are taken in (up to the
+/// sign of a zero extreme), so the lanes give the sequential scan's values.
+pub fn extremes(x: &[f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; LANES];
+    let mut hi = [f64::NEG_INFINITY; LANES];
+    let mut chunks = x.chunks_exact(LANES);
+    for chunk in &mut chunks {
+        for l in 0..LANES {
+            lo[l] = lo[l].min(chunk[l]);
+            hi[l] = hi[l].max(chunk[l]);
+        }
+    }
+    for &v in chunks.remainder() {
+        lo[0] = lo[0].min(v);
+        hi[0] = hi[0].max(v);
+    }
+    (
+        lo.iter().fold(f64::INFINITY, |a, &v| a.min(v)),
+        hi.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v)),
+    )
 }
 
 /// RMS about the mean of a signal sampled uniformly over one period (its unit); 0 if empty.
@@ -263,20 +287,14 @@ pub fn summarize_mesh(
             found: f.len(),
         });
     }
-    let max_f = f.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v));
-    let min_f = f.iter().fold(f64::INFINITY, |a, &v| a.min(v));
+    let (min_f, max_f) = extremes(f);
     let mean_f = f.iter().sum::<f64>() / f.len() as f64;
-    let min_p = p.iter().fold(f64::INFINITY, |a, &v| a.min(v));
-    let max_p = p.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v));
+    let (min_p, max_p) = extremes(p);
     // Extremes over the elastic force samples; without them (a history built by hand) from
     // those of p, the elastic force of a constant stiffness being monotonic in p (the same
     // numbers: rounding keeps k (p - b) monotonic).
     let (elastic_lo, elastic_hi) = if history.elastic_force_n.len() == p.len() {
-        let e = &history.elastic_force_n;
-        (
-            e.iter().fold(f64::INFINITY, |a, &v| a.min(v)),
-            e.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v)),
-        )
+        extremes(&history.elastic_force_n)
     } else {
         (law.elastic_force_n(min_p), law.elastic_force_n(max_p))
     };
@@ -299,6 +317,40 @@ pub fn summarize_mesh(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The extremes in lanes are those of the plain sequential scan, bit for bit, at every
+    /// length (whole lanes and remainders), with NaN samples ignored as the scan ignores them.
+    #[test]
+    fn extremes_in_lanes_are_the_sequential_ones() {
+        let sequential = |x: &[f64]| {
+            x.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        for len in 0..=19 {
+            let x: Vec<f64> = (0..len)
+                .map(|i| {
+                    if i % 7 == 3 {
+                        f64::NAN
+                    } else {
+                        ((i * 37 % 11) as f64 - 5.0) * 1.3e-6 + (i as f64 * 0.9).sin()
+                    }
+                })
+                .collect();
+            let (lo, hi) = extremes(&x);
+            let (slo, shi) = sequential(&x);
+            assert_eq!(
+                (lo.to_bits(), hi.to_bits()),
+                (slo.to_bits(), shi.to_bits()),
+                "{x:?}"
+            );
+            if !x.is_empty() {
+                assert_eq!(peak_to_peak(&x).to_bits(), (shi - slo).to_bits());
+            }
+        }
+        assert_eq!(peak_to_peak(&[]), 0.0);
+    }
 
     #[test]
     fn regimes_follow_eqs_2_18_to_2_20() {
