@@ -56,7 +56,7 @@
 //!   (mesh frequency for a one-cycle record), from the DFT of the N_rec samples (rustfft):
 //!   X_0 = Y_0 / N_rec, X_k = 2 Y_k / N_rec; |X_k| is the amplitude of harmonic k.
 
-use crate::ldp::compliance::{tooth_compliance, HertzContact};
+use crate::ldp::compliance::{tooth_compliance, FilletSamples, HertzContact};
 use crate::ldp::contact::{active_set_stiffness, solve_contact, ComplianceMatrix};
 use crate::ldp::error::LdpError;
 use crate::ldp::geometry::GearPairGeometry;
@@ -450,10 +450,13 @@ impl LoadDistributionModel {
         // An internal gear's flank is concave: its radius of curvature enters Hertz with a
         // negative sign, 1/R' = 1/l1 - 1/l2 (docs/ldp.md, "Internal gears").
         let gear_curvature_sign = if geometry.internal { -1.0 } else { 1.0 };
+        let pinion_fillet = FilletSamples::new(&geometry.pinion_form, a.profile_segments);
+        let gear_fillet = FilletSamples::new(&geometry.gear_form, a.profile_segments);
         let slice_setup = |l1: f64| -> Result<SliceSetup, LdpError> {
             let l2 = geometry.gear_roll_distance_m(l1);
             let cp = tooth_compliance(
                 &geometry.pinion_form,
+                &pinion_fillet,
                 p.youngs_modulus_pa,
                 p.poisson_ratio,
                 l1,
@@ -461,6 +464,7 @@ impl LoadDistributionModel {
             )?;
             let cg = tooth_compliance(
                 &geometry.gear_form,
+                &gear_fillet,
                 g.youngs_modulus_pa,
                 g.poisson_ratio,
                 l2,

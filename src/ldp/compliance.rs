@@ -103,10 +103,41 @@ impl ToothPointCompliance {
     }
 }
 
+/// The fillet's quadrature points of a tooth form (x, y, dy/dphi and the weight 0.5 dphi w
+/// of each Gauss point, root to form point): they do not depend on where the tooth is
+/// loaded, so a load-distribution model computes them once per gear rather than at every
+/// contact position.
+#[derive(Debug, Clone)]
+pub(crate) struct FilletSamples {
+    points: Vec<[f64; 4]>,
+}
+
+impl FilletSamples {
+    /// The samples of `form` over `segments` Gauss-Legendre segments (at least one).
+    pub(crate) fn new(form: &ToothForm, segments: usize) -> Self {
+        let n = segments.max(1);
+        let (p0, p1) = (form.phi_start, form.phi_form);
+        let dp = (p1 - p0) / n as f64;
+        let mut points = Vec::with_capacity(4 * n);
+        for i in 0..n {
+            let a = p0 + dp * i as f64;
+            for (t, w) in GAUSS4 {
+                let phi = a + 0.5 * dp * (t + 1.0);
+                let (x, y) = form.fillet_point(phi);
+                let (_, dy) = form.fillet_derivative(phi);
+                points.push([x, y, dy, 0.5 * dp * w]);
+            }
+        }
+        FilletSamples { points }
+    }
+}
+
 /// Compliance of a tooth loaded at roll distance `roll_distance_m` (from its own base
-/// tangency point) by a normal load along the line of action.
+/// tangency point) by a normal load along the line of action, with the form's fillet samples
+/// `fillet` ([`FilletSamples::new`] of the same form and `segments`).
 pub(crate) fn tooth_compliance(
     form: &ToothForm,
+    fillet: &FilletSamples,
     youngs_modulus_pa: f64,
     poisson_ratio: f64,
     roll_distance_m: f64,
@@ -131,16 +162,8 @@ pub(crate) fn tooth_compliance(
     };
     let n = segments.max(1);
     // Fillet part, parameter phi from the root to the form point.
-    let (p0, p1) = (form.phi_start, form.phi_form);
-    let dp = (p1 - p0) / n as f64;
-    for i in 0..n {
-        let a = p0 + dp * i as f64;
-        for (t, w) in GAUSS4 {
-            let phi = a + 0.5 * dp * (t + 1.0);
-            let (x, y) = form.fillet_point(phi);
-            let (_, dy) = form.fillet_derivative(phi);
-            add(x, y, dy, 0.5 * dp * w);
-        }
+    for &[x, y, dy, w] in &fillet.points {
+        add(x, y, dy, w);
     }
     // Involute part, parameter r from the form radius to the contact radius.
     let rf = form.form_radius();
@@ -152,8 +175,7 @@ pub(crate) fn tooth_compliance(
             let a = rf + dr * i as f64;
             for (t, w) in GAUSS4 {
                 let r = a + 0.5 * dr * (t + 1.0);
-                let (x, y) = form.involute_point(r);
-                let (_, dy) = form.involute_derivative(r);
+                let ((x, y), (_, dy)) = form.involute_point_and_derivative(r);
                 add(x, y, dy, 0.5 * dr * w);
             }
         }

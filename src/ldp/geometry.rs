@@ -1268,14 +1268,47 @@ impl ToothForm {
     }
 
     /// Point (half thickness x, centre-line coordinate y) of the involute at radius r
-    /// (internal gear: y = -r cos(psi), the cantilever frame).
+    /// (internal gear: y = -r cos(psi), the cantilever frame): the reference of
+    /// [`ToothForm::involute_point_and_derivative`] in tests.
+    #[cfg(test)]
     pub fn involute_point(&self, radius: f64) -> (f64, f64) {
         let psi = self.half_angle(radius);
         let y = radius * psi.cos();
         (radius * psi.sin(), if self.internal { -y } else { y })
     }
 
-    /// d(x, y)/dr of the involute point.
+    /// [`ToothForm::involute_point`] and [`ToothForm::involute_derivative`] at one radius,
+    /// the pressure angle there and its involute computed once for both (the same numbers as
+    /// the two calls: each quantity by the same expression).
+    pub fn involute_point_and_derivative(&self, radius: f64) -> ((f64, f64), (f64, f64)) {
+        let a_r = (self.base_radius / radius).clamp(-1.0, 1.0).acos();
+        let tan_a_r = a_r.tan();
+        let inv_a_r = tan_a_r - a_r;
+        let half_thickness = self.thickness / (2.0 * self.reference_radius);
+        let (psi, dpsi) = if self.internal {
+            (
+                half_thickness - involute(self.pressure_angle) + inv_a_r,
+                tan_a_r / radius,
+            )
+        } else {
+            (
+                half_thickness + involute(self.pressure_angle) - inv_a_r,
+                -tan_a_r / radius,
+            )
+        };
+        let (sin_psi, cos_psi) = (psi.sin(), psi.cos());
+        let y = radius * cos_psi;
+        let point = (radius * sin_psi, if self.internal { -y } else { y });
+        let along = cos_psi - radius * sin_psi * dpsi;
+        let derivative = (
+            sin_psi + radius * cos_psi * dpsi,
+            if self.internal { -along } else { along },
+        );
+        (point, derivative)
+    }
+
+    /// d(x, y)/dr of the involute point (the reference in tests, as above).
+    #[cfg(test)]
     pub fn involute_derivative(&self, radius: f64) -> (f64, f64) {
         let psi = self.half_angle(radius);
         let a_r = (self.base_radius / radius).clamp(-1.0, 1.0).acos();
@@ -1521,6 +1554,31 @@ mod tests {
             let (dx, dy) = f.involute_derivative(r);
             assert!(((xp - xm) / (2.0 * h) - dx).abs() < 1e-7);
             assert!(((yp - ym) / (2.0 * h) - dy).abs() < 1e-7);
+        }
+    }
+
+    /// The involute's point and derivative computed together are those of the two separate
+    /// functions bit for bit, on an external and an internal tooth, from the form circle to
+    /// the tip.
+    #[test]
+    fn involute_point_and_derivative_together_are_the_separate_ones() {
+        let external = sample_pair();
+        let internal = internal_pair("tip_diameter_m = 0.1752");
+        for (form, tip) in [
+            (&external.pinion_form, external.pinion.tip_radius_m),
+            (&internal.gear_form, internal.gear.tip_radius_m),
+        ] {
+            for t in 0..=40 {
+                let r = form.form_radius() + t as f64 / 40.0 * (tip - form.form_radius());
+                let (point, derivative) = form.involute_point_and_derivative(r);
+                let bits = |(a, b): (f64, f64)| (a.to_bits(), b.to_bits());
+                assert_eq!(bits(point), bits(form.involute_point(r)), "r = {r}");
+                assert_eq!(
+                    bits(derivative),
+                    bits(form.involute_derivative(r)),
+                    "r = {r}"
+                );
+            }
         }
     }
 
