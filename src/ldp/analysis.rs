@@ -460,7 +460,6 @@ impl LoadDistributionModel {
                 p.youngs_modulus_pa,
                 p.poisson_ratio,
                 l1,
-                a.profile_segments,
             )?;
             let cg = tooth_compliance(
                 &geometry.gear_form,
@@ -468,7 +467,6 @@ impl LoadDistributionModel {
                 g.youngs_modulus_pa,
                 g.poisson_ratio,
                 l2,
-                a.profile_segments,
             )?;
             let hertz = HertzContact::new(
                 [p.youngs_modulus_pa, g.youngs_modulus_pa],

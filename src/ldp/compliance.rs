@@ -110,6 +110,8 @@ impl ToothPointCompliance {
 #[derive(Debug, Clone)]
 pub(crate) struct FilletSamples {
     points: Vec<[f64; 4]>,
+    /// Segments per part of the profile (at least one); the involute part uses as many.
+    segments: usize,
 }
 
 impl FilletSamples {
@@ -128,20 +130,23 @@ impl FilletSamples {
                 points.push([x, y, dy, 0.5 * dp * w]);
             }
         }
-        FilletSamples { points }
+        FilletSamples {
+            points,
+            segments: n,
+        }
     }
 }
 
 /// Compliance of a tooth loaded at roll distance `roll_distance_m` (from its own base
 /// tangency point) by a normal load along the line of action, with the form's fillet samples
-/// `fillet` ([`FilletSamples::new`] of the same form and `segments`).
+/// `fillet` ([`FilletSamples::new`] of the same form; the involute part takes as many
+/// segments).
 pub(crate) fn tooth_compliance(
     form: &ToothForm,
     fillet: &FilletSamples,
     youngs_modulus_pa: f64,
     poisson_ratio: f64,
     roll_distance_m: f64,
-    segments: usize,
 ) -> Result<ToothPointCompliance, LdpError> {
     let rb = form.base_radius;
     let rc = (rb * rb + roll_distance_m * roll_distance_m).sqrt();
@@ -160,7 +165,7 @@ pub(crate) fn tooth_compliance(
         jb += w * moment_arm * moment_arm / inertia * dy;
         ja += w / (2.0 * h) * dy;
     };
-    let n = segments.max(1);
+    let n = fillet.segments;
     // Fillet part, parameter phi from the root to the form point.
     for &[x, y, dy, w] in &fillet.points {
         add(x, y, dy, w);

@@ -1258,13 +1258,23 @@ impl ToothForm {
     /// Angular half thickness psi(r) of the involute part at radius r (rad). An internal
     /// gear's tooth thickens towards the root: psi = s / (2 r) - inv(alpha) + inv(alpha_r).
     pub fn half_angle(&self, radius: f64) -> f64 {
+        self.half_angle_and_tan(radius).0
+    }
+
+    /// psi(r) as [`ToothForm::half_angle`] and tan(alpha_r), the tangent of the pressure
+    /// angle at r, which its involute took.
+    fn half_angle_and_tan(&self, radius: f64) -> (f64, f64) {
         let a_r = (self.base_radius / radius).clamp(-1.0, 1.0).acos();
-        if self.internal {
-            return self.thickness / (2.0 * self.reference_radius) - involute(self.pressure_angle)
-                + involute(a_r);
-        }
-        self.thickness / (2.0 * self.reference_radius) + involute(self.pressure_angle)
-            - involute(a_r)
+        let tan_a_r = a_r.tan();
+        // involute(a_r), from the tangent at hand.
+        let inv_a_r = tan_a_r - a_r;
+        let half_thickness = self.thickness / (2.0 * self.reference_radius);
+        let psi = if self.internal {
+            half_thickness - involute(self.pressure_angle) + inv_a_r
+        } else {
+            half_thickness + involute(self.pressure_angle) - inv_a_r
+        };
+        (psi, tan_a_r)
     }
 
     /// Point (half thickness x, centre-line coordinate y) of the involute at radius r
@@ -1281,20 +1291,11 @@ impl ToothForm {
     /// the pressure angle there and its involute computed once for both (the same numbers as
     /// the two calls: each quantity by the same expression).
     pub fn involute_point_and_derivative(&self, radius: f64) -> ((f64, f64), (f64, f64)) {
-        let a_r = (self.base_radius / radius).clamp(-1.0, 1.0).acos();
-        let tan_a_r = a_r.tan();
-        let inv_a_r = tan_a_r - a_r;
-        let half_thickness = self.thickness / (2.0 * self.reference_radius);
-        let (psi, dpsi) = if self.internal {
-            (
-                half_thickness - involute(self.pressure_angle) + inv_a_r,
-                tan_a_r / radius,
-            )
+        let (psi, tan_a_r) = self.half_angle_and_tan(radius);
+        let dpsi = if self.internal {
+            tan_a_r / radius
         } else {
-            (
-                half_thickness + involute(self.pressure_angle) - inv_a_r,
-                -tan_a_r / radius,
-            )
+            -tan_a_r / radius
         };
         let (sin_psi, cos_psi) = (psi.sin(), psi.cos());
         let y = radius * cos_psi;
